@@ -1,0 +1,259 @@
+"""The AHC controllers of the paper and the bound: PID, + Smith, + AR, oracle.
+
+One structure, configured by :class:`ControllerConfig`:
+
+    reference r  (measured | AR forecast tau ahead | true future)
+    feedback  f = y + [Smith correction G u - G e^{-tau s} u]
+    command   u = PID(r - f) + [feedforward of the reference speed]
+
+followed by the safety layer every controller has: the command is clipped to
+the spool range that keeps the hook within the specified speed, and slowed to
+zero before the Smith model's predicted compensation displacement reaches the
+stroke limit. Compensation is switched on and off without a bump: the PID's
+integral is preset to the command already applied, and the reference fades in
+(and out) over ``ramp`` seconds. An operator's hoisting/lowering speed is
+superimposed on the compensation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from heavecomp._validation import require_choice, require_positive
+from heavecomp.control.pid import PID, PIDGains
+from heavecomp.control.reference import ARHeavePredictor, FilteredDifferentiator
+from heavecomp.control.smith import SmithPredictor
+from heavecomp.plant import DiscreteDrive
+
+__all__ = ["ControllerConfig", "CONTROLLERS", "AHCController", "controller_config"]
+
+REFERENCES = ("measured", "ar", "oracle")
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Which parts a controller uses.
+
+    Attributes
+    ----------
+    name : str
+        Name used on the command line and in reports.
+    smith : bool
+        Close the loop through the Smith predictor (section 4.3).
+    reference : str
+        "measured", "ar" (section 4.4) or "oracle" (true future, a bound).
+    feedforward : bool
+        Add the reference speed divided by the drive's speed gain to the command.
+    description : str
+        One line for reports.
+    """
+
+    name: str
+    smith: bool
+    reference: str
+    feedforward: bool
+    description: str
+
+    def __post_init__(self) -> None:
+        require_choice("reference", self.reference, REFERENCES)
+
+
+CONTROLLERS: dict[str, ControllerConfig] = {
+    c.name: c
+    for c in (
+        ControllerConfig("pid", False, "measured", False, "PID of eq. (9)-(10), no delay handling"),
+        ControllerConfig("pid-smith", True, "measured", False, "PID + Smith predictor (4.3)"),
+        ControllerConfig(
+            "pid-smith-ar", True, "ar", False, "PID + Smith + AR prediction (4.4): the paper's"
+        ),
+        ControllerConfig(
+            "oracle", True, "oracle", True,
+            "true future crane-tip motion + feedforward, same plant and limits: the bound",
+        ),
+    )
+}
+
+
+def controller_config(name: str) -> ControllerConfig:
+    """The configuration registered as ``name`` (one clear error if unknown)."""
+    require_choice("controller", name, CONTROLLERS)
+    return CONTROLLERS[name]
+
+
+def smoothstep(s: float) -> float:
+    """0 for s <= 0, 1 for s >= 1, 3 s^2 - 2 s^3 between (continuous slope)."""
+    s = min(max(s, 0.0), 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
+class AHCController:
+    """A heave compensation controller with ``step()``.
+
+    Parameters
+    ----------
+    config : ControllerConfig
+        Which parts to use.
+    model : DiscreteDrive
+        Internal model of the drive and dead time (Smith predictor, stroke guard).
+    gains : PIDGains
+        PID gains (from :func:`heavecomp.control.tuning.tune_pid`).
+    speed : bool
+        Speed compensation (True) or displacement compensation (False).
+    ramp : float
+        Fade-in/out time of the compensation [s].
+    stroke_margin : float
+        Distance before the stroke limit over which the guard slows the hook [m].
+    ar : ARHeavePredictor or None
+        Predictor for ``reference == "ar"`` (a default one is made if None).
+    """
+
+    def __init__(
+        self,
+        config: ControllerConfig,
+        model: DiscreteDrive,
+        gains: PIDGains,
+        speed: bool,
+        ramp: float = 10.0,
+        stroke_margin: float = 0.3,
+        ar: ARHeavePredictor | None = None,
+    ) -> None:
+        require_positive("ramp [s]", ramp)
+        require_positive("stroke_margin [m]", stroke_margin)
+        self.config = config
+        self.model = model
+        self.speed = speed
+        self.ramp = float(ramp)
+        self.stroke_margin = float(stroke_margin)
+        w = model.winch
+        self.u_min, self.u_max = w.command_limits()
+        self.u_hold = w.hold_spool
+        self.stroke = w.spec.stroke
+        self.velocity_gain = w.velocity_gain
+        self.pid = PID(gains, model.dt, self.u_min, self.u_max)
+        self.smith = SmithPredictor(model, speed)
+        self.differentiator = FilteredDifferentiator(model.dt)
+        self.ar = ar
+        if config.reference == "ar" and self.ar is None:
+            self.ar = ARHeavePredictor(model.dt)
+        self.k = 0
+        self.engaged = False
+        self.fade_from = 0.0
+        self.fade_to = 0.0
+        self.t_fade = 0.0
+        self.last_u = self.u_hold
+        self.limited = False
+
+    @property
+    def horizon(self) -> float:
+        """Preview of the reference [s]: the model dead time (+ drive lag for the oracle)."""
+        tau = self.model.dead_time.delay
+        if self.config.reference == "oracle":
+            w = self.model.winch
+            return tau + w.valve_time_constant + 2.0 * w.damping_ratio / w.natural_frequency
+        return tau
+
+    def fade(self, t: float) -> float:
+        """Compensation weight at ``t``, 0 (off) .. 1 (on)."""
+        return self.fade_from + (self.fade_to - self.fade_from) * smoothstep(
+            (t - self.t_fade) / self.ramp
+        )
+
+    def engage(self, t: float) -> None:
+        """Switch compensation on at ``t``: train the AR model, preset for no bump."""
+        if self.ar is not None and self.ar.model is None:
+            self.ar.train()
+        self.pid.reset(self.last_u)
+        self.smith.reset(self.last_u)
+        self.fade_from, self.fade_to, self.t_fade = self.fade(t), 1.0, t
+        self.engaged = True
+
+    def disengage(self, t: float) -> None:
+        """Start fading compensation out at ``t`` (the winch keeps following the fade)."""
+        self.fade_from, self.fade_to, self.t_fade = self.fade(t), 0.0, t
+
+    def observe(self, z_meas: float) -> None:
+        """Take one MRU sample while compensation is off (winch braked)."""
+        self._measure(z_meas)
+        self.k += 1
+
+    def _measure(self, z_meas: float) -> float:
+        v_est = self.differentiator.step(z_meas)
+        if self.ar is not None:
+            self.ar.collect(self.k, z_meas)
+        return v_est
+
+    def step(
+        self,
+        t: float,
+        z_meas: float,
+        y: float,
+        v: float,
+        operator_y: float = 0.0,
+        operator_v: float = 0.0,
+        preview: tuple[float, float] | None = None,
+    ) -> float:
+        """One controller period while compensating.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        z_meas : float
+            MRU crane-tip vertical displacement (noisy) [m].
+        y, v : float
+            Winch compensation displacement [m] and speed [m/s] (encoders).
+        operator_y, operator_v : float
+            Operator's commanded hook travel [m] and speed [m/s] (0: none).
+        preview : tuple of float or None
+            True (z, dz/dt) at ``t + horizon`` (oracle only) [m, m/s].
+
+        Returns
+        -------
+        float
+            Spool command within the drive's command limits [-].
+        """
+        v_est = self._measure(z_meas)
+        src = self.config.reference
+        if src == "measured":
+            r_pos, r_vel = z_meas, v_est
+        elif src == "ar":
+            r_pos, r_vel = self.ar.predict(t, self.horizon)
+        else:
+            if preview is None:
+                raise ValueError("the oracle needs the true future motion (preview)")
+            r_pos, r_vel = preview
+        w = self.fade(t)
+        if self.speed:
+            r = w * r_vel + operator_v
+            f = v
+        else:
+            r = w * r_pos + operator_y
+            f = y
+        if self.config.smith:
+            f += self.smith.correction
+        u_ff = w * r_vel / self.velocity_gain if self.config.feedforward else 0.0
+        u = self.pid.step(r - f, u_ff)
+        u = self._guard(u, y + self._stroke_prediction() - operator_y)
+        if not math.isfinite(u):
+            u = self.u_hold
+        self.smith.update(u)
+        self.last_u = u
+        self.k += 1
+        return u
+
+    def _stroke_prediction(self) -> float:
+        """Displacement the model says the winch will have moved within the dead time [m]."""
+        s = self.smith
+        return self.model.output(s.x_fast, False) - self.model.output(s.x_slow, False)
+
+    def _guard(self, u: float, y_pred: float) -> float:
+        """Clip to the speed range; slow to zero before the stroke limit."""
+        span_up = self.u_max - self.u_hold
+        span_dn = self.u_hold - self.u_min
+        room_out = min(max((self.stroke - y_pred) / self.stroke_margin, 0.0), 1.0)
+        room_in = min(max((self.stroke + y_pred) / self.stroke_margin, 0.0), 1.0)
+        hi = self.u_hold + span_up * room_out
+        lo = self.u_hold - span_dn * room_in
+        self.limited = u >= hi or u <= lo
+        return min(max(u, lo), hi)

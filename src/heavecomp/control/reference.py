@@ -1,0 +1,178 @@
+"""Reference generators: what the winch is told to follow.
+
+The controller sees only the MRU's noisy crane-tip displacement (AHC-Bench:
+100 Hz, 0.02 m white noise). From it the reference is made in one of three ways:
+
+- ``measured``: the MRU sample itself (displacement mode), or its filtered
+  derivative (speed mode), see :class:`FilteredDifferentiator`;
+- ``ar``: the AR extremely short-term forecast tau ahead (section 4.4), see
+  :class:`ARHeavePredictor`;
+- ``oracle``: the true future motion, handed in by the simulation (a bound).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from heavecomp._validation import HeavecompInputError, require_positive
+from heavecomp.predict import RecursiveAR, select_order
+
+__all__ = ["FilteredDifferentiator", "ARHeavePredictor", "differentiator_coefficients"]
+
+
+def differentiator_coefficients(
+    cutoff: float, damping: float, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Biquad of the filtered differentiator s w^2 / (s^2 + 2 zeta w s + w^2), by Tustin.
+
+    Parameters
+    ----------
+    cutoff : float
+        w, filter corner [rad/s].
+    damping : float
+        zeta [-].
+    dt : float
+        Sample period [s].
+
+    Returns
+    -------
+    b, a : np.ndarray
+        Numerator and denominator (a[0] = 1), length 3 each.
+    """
+    from scipy.signal import bilinear
+
+    b, a = bilinear([cutoff**2, 0.0], [1.0, 2.0 * damping * cutoff, cutoff**2], fs=1.0 / dt)
+    b = np.concatenate([np.zeros(3 - len(b)), b])
+    return b / a[0], a / a[0]
+
+
+class FilteredDifferentiator:
+    """Speed estimate from noisy displacement samples: a low-passed derivative.
+
+    A second-order low-pass (corner ``cutoff``, damping ``damping``) times s,
+    discretised by Tustin; its phase lag at wave frequencies is the price for
+    keeping the differentiated MRU noise small.
+
+    Parameters
+    ----------
+    dt : float
+        Sample period [s].
+    cutoff : float
+        Corner frequency [rad/s] (default 5 rad/s, about 5 times the wave band).
+    damping : float
+        Damping ratio of the low-pass [-].
+    """
+
+    def __init__(self, dt: float, cutoff: float = 5.0, damping: float = 0.7071) -> None:
+        require_positive("cutoff [rad/s]", cutoff)
+        self.b, self.a = differentiator_coefficients(cutoff, damping, dt)
+        self.reset()
+
+    def reset(self, x0: float = 0.0) -> None:
+        """Start at rest at displacement ``x0``."""
+        self.x1 = self.x2 = float(x0)
+        self.y1 = self.y2 = 0.0
+
+    def step(self, x: float) -> float:
+        """Take one displacement sample [m]; return the speed estimate [m/s]."""
+        b, a = self.b, self.a
+        y = b[0] * x + b[1] * self.x1 + b[2] * self.x2 - a[1] * self.y1 - a[2] * self.y2
+        self.x2, self.x1 = self.x1, x
+        self.y2, self.y1 = self.y1, y
+        return y
+
+
+class ARHeavePredictor:
+    """The paper's AR extremely short-term heave prediction (section 4.4), in a loop.
+
+    MRU samples are decimated by ``decimation`` (AHC-Bench: 100 Hz -> 10 Hz, plain
+    decimation as the paper describes, no filtering); the AR order is chosen by
+    AIC (eq. 26-27) on the training data collected before compensation starts,
+    fitted by least squares (eq. 23), and then updated by recursive least squares
+    (eq. 24-25) on every new decimated sample. Forecasts tau ahead use the
+    multi-step recursion (eq. 28 with earlier forecasts substituted).
+
+    Parameters
+    ----------
+    dt : float
+        MRU sample period [s].
+    decimation : int
+        Keep every ``decimation``-th sample [-].
+    max_order : int
+        Largest AR order AIC may choose [-].
+    max_horizon : float
+        Longest forecast that will be asked for [s].
+    forgetting : float
+        RLS forgetting factor (1 = the paper's growing-memory least squares).
+    """
+
+    def __init__(
+        self,
+        dt: float,
+        decimation: int = 10,
+        max_order: int = 40,
+        max_horizon: float = 2.0,
+        forgetting: float = 1.0,
+    ) -> None:
+        if decimation < 1:
+            raise HeavecompInputError(f"decimation must be >= 1, got {decimation!r}")
+        self.dt = float(dt)
+        self.decimation = int(decimation)
+        self.max_order = int(max_order)
+        self.forgetting = float(forgetting)
+        self.step_ar = self.dt * self.decimation  # AR sample period [s]
+        self.n_forecast = int(math.ceil(max_horizon / self.step_ar)) + 3
+        self.samples: list[float] = []
+        self.model: RecursiveAR | None = None
+        self.forecasts = np.zeros(self.n_forecast + 1)  # [0] = last sample, [j] = j ahead
+        self.t_last = math.nan
+
+    @property
+    def order(self) -> int:
+        """AR order in use (0 before training)."""
+        return 0 if self.model is None else self.model.order
+
+    def collect(self, k: int, x: float) -> bool:
+        """Offer MRU sample number ``k``; return True if it was a decimated sample."""
+        if k % self.decimation != 0:
+            return False
+        if self.model is None:
+            self.samples.append(float(x))
+        else:
+            self.model.update(float(x))
+            self._refresh(float(x))
+        self.t_last = k * self.dt
+        return True
+
+    def train(self) -> None:
+        """Choose the order by AIC and fit by least squares on the collected samples."""
+        data = np.asarray(self.samples)
+        p = select_order(data, min(self.max_order, len(data) // 2))
+        self.model = RecursiveAR.from_batch(data, p, forgetting=self.forgetting)
+        self._refresh(float(data[-1]))
+
+    def _refresh(self, last: float) -> None:
+        assert self.model is not None
+        self.forecasts[0] = last
+        self.forecasts[1:] = self.model.forecast(self.n_forecast)
+
+    def predict(self, t: float, horizon: float) -> tuple[float, float]:
+        """Forecast displacement [m] and speed [m/s] at time ``t + horizon``.
+
+        Linear interpolation between the AR's forecasts at its own sample
+        instants; the speed is the central difference of the interpolated
+        forecast over one AR sample period.
+        """
+        h = (t + horizon - self.t_last) / self.step_ar
+        pos = self._interp(h)
+        vel = (self._interp(h + 0.5) - self._interp(h - 0.5)) / self.step_ar
+        return pos, vel
+
+    def _interp(self, h: float) -> float:
+        f = self.forecasts
+        h = min(max(h, 0.0), len(f) - 1.000001)
+        j = int(h)
+        w = h - j
+        return (1.0 - w) * f[j] + w * f[j + 1]

@@ -1,0 +1,246 @@
+"""PID tuning by the paper's trial-and-error procedure (section 4.2), as an algorithm.
+
+The paper tunes "in the order P, then I, then D":
+
+1. T_I = inf, T_D = 0: raise K_P until the step response of the closed loop
+   decays 10:1 (successive overshoots in the ratio 10 to 1, the servo-system
+   rule of thumb).
+2. Add the integral: reduce K_P by 10-20 % (we take 15 %), then lower T_I from
+   large to small while the response stays satisfactory: decay ratio still at
+   least 10:1 and overshoot at most 30 %. The smallest such T_I is kept.
+3. Derivative if it helps: preset T_D = T_I/4 ... T_I/3 and try it from small
+   to large; keep the T_D that most reduces the integral of absolute error
+   (IAE) without breaking step 2's criteria, or none.
+
+The loop being tuned is the one the controller closes: the drive with the dead
+time for plain PID, the delay-free internal model for the Smith predictor (with
+a perfect model the Smith loop *is* the delay-free loop, delayed).
+Step responses are simulated on the linearised drive (no load, no limits) at the
+controller period, with the exact zero-order-hold discretisation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from heavecomp.control.pid import PID, PIDGains
+from heavecomp.delay import DeadTime, DelayLine
+from heavecomp.plant import DiscreteDrive
+
+__all__ = ["TuningReport", "step_response", "decay_ratio", "tune_pid"]
+
+_DECAY_TARGET = 10.0
+_MAX_OVERSHOOT = 0.30
+_KP_REDUCTION = 0.15
+
+
+@dataclass(frozen=True)
+class TuningReport:
+    """Outcome of :func:`tune_pid`.
+
+    Attributes
+    ----------
+    gains : PIDGains
+        The gains chosen.
+    kp_proportional_only : float
+        K_P found in step 1 (10:1 decay with P alone).
+    oscillation_period : float
+        Period of the step-1 oscillation [s].
+    decay_ratio : float
+        Decay ratio of the final loop's step response [-] (inf: no second peak).
+    overshoot : float
+        Overshoot of the final loop's step response, a fraction.
+    iae : float
+        Integral of absolute error of the final unit-step response [s].
+    log : tuple of str
+        What each step tried and why it chose what it chose.
+    """
+
+    gains: PIDGains
+    kp_proportional_only: float
+    oscillation_period: float
+    decay_ratio: float
+    overshoot: float
+    iae: float
+    log: tuple[str, ...]
+
+
+def step_response(
+    drive: DiscreteDrive, gains: PIDGains, speed: bool, with_delay: bool, duration: float
+) -> np.ndarray:
+    """Unit-step response of the PID loop around the linearised drive.
+
+    Parameters
+    ----------
+    drive : DiscreteDrive
+        Discretised drive (its period is the controller period).
+    gains : PIDGains
+        Controller gains.
+    speed : bool
+        Controlled variable: hook speed (True) or displacement (False).
+    with_delay : bool
+        Whether the drive's dead time is in the loop.
+    duration : float
+        Length of the response [s].
+
+    Returns
+    -------
+    np.ndarray
+        Controlled variable at each controller sample, reference 1 from t = 0.
+    """
+    n = int(round(duration / drive.dt))
+    pid = PID(gains, drive.dt, -1e9, 1e9)
+    delay = drive.dead_time if with_delay else DeadTime(0.0, drive.dt)
+    line = DelayLine(delay)
+    local = drive if with_delay else DiscreteDrive.build(drive.winch, delay)
+    x = np.zeros(4)
+    c = drive.c_vel if speed else drive.c_pos
+    y = np.empty(n)
+    for k in range(n):
+        y[k] = c @ x
+        u = pid.step(1.0 - y[k])
+        if not math.isfinite(u) or abs(y[k]) > 1e6:
+            y[k:] = np.inf
+            break
+        first, second = line.push(u)
+        x = local.step(x, first, second, 0.0)
+    return y
+
+
+def _peaks(y: np.ndarray, final: float) -> tuple[list[float], list[int]]:
+    d = y - final
+    idx = [i for i in range(1, len(d) - 1) if d[i] > 0 and d[i] >= d[i - 1] and d[i] > d[i + 1]]
+    return [float(d[i]) for i in idx], idx
+
+
+def decay_ratio(y: np.ndarray, final: float | None = None) -> float:
+    """Ratio of the first to the second overshoot above the final value [-].
+
+    ``inf`` when the response has fewer than two overshoots (no oscillation), 0
+    when it diverges.
+    """
+    if not np.all(np.isfinite(y)):
+        return 0.0
+    final = float(np.mean(y[-max(len(y) // 20, 1) :])) if final is None else final
+    amps, _ = _peaks(y, final)
+    amps = [a for a in amps if a > 1e-3 * max(abs(final), 1e-12)]
+    if len(amps) < 2:
+        return math.inf
+    return amps[0] / amps[1] if amps[1] > 0 else math.inf
+
+
+def _oscillation_period(y: np.ndarray, dt: float) -> float:
+    final = float(np.mean(y[-max(len(y) // 20, 1) :]))
+    _, idx = _peaks(y, final)
+    return (idx[1] - idx[0]) * dt if len(idx) >= 2 else math.nan
+
+
+def _quality(y: np.ndarray, dt: float) -> tuple[float, float, float]:
+    """(decay ratio, overshoot, IAE) of a unit-step response with unit reference."""
+    if not np.all(np.isfinite(y)):
+        return 0.0, math.inf, math.inf
+    return decay_ratio(y, 1.0), max(float(np.max(y)) - 1.0, 0.0), float(np.sum(np.abs(1 - y)) * dt)
+
+
+def tune_pid(drive: DiscreteDrive, speed: bool, with_delay: bool) -> TuningReport:
+    """Tune a PID for the loop around ``drive`` by the procedure of section 4.2.
+
+    Parameters
+    ----------
+    drive : DiscreteDrive
+        Discretised drive with the loop dead time.
+    speed : bool
+        Speed compensation (True) or displacement compensation (False).
+    with_delay : bool
+        True for plain PID (the dead time is in the loop it closes); False for
+        PID inside a Smith predictor.
+
+    Returns
+    -------
+    TuningReport
+        Gains and the reasoning.
+    """
+    dt = drive.dt
+    log: list[str] = []
+    tau = drive.dead_time.delay if with_delay else 0.0
+    base = max(tau, 2.0 * math.pi / drive.winch.natural_frequency, 20 * dt)
+    horizon = 40.0 * base
+
+    def response(g: PIDGains, length: float = horizon) -> np.ndarray:
+        return step_response(drive, g, speed, with_delay, length)
+
+    # step 1: P only, find K_P with a 10:1 decay (bisection on log K_P)
+    lo, hi = 1e-4, 1e-4
+    while decay_ratio(response(PIDGains(kp=hi))) >= _DECAY_TARGET:
+        lo, hi = hi, hi * 2.0
+        if hi > 1e6:
+            raise RuntimeError("no K_P gives a 10:1 decay: the loop does not oscillate")
+    for _ in range(40):
+        mid = math.sqrt(lo * hi)
+        if decay_ratio(response(PIDGains(kp=mid))) >= _DECAY_TARGET:
+            lo = mid
+        else:
+            hi = mid
+        if hi / lo < 1.001:
+            break
+    kp1 = lo
+    y1 = response(PIDGains(kp=kp1))
+    period = _oscillation_period(y1, dt)
+    if not math.isfinite(period):
+        period = base
+    log.append(
+        f"step 1 (P only): K_P = {kp1:.4g} gives decay {decay_ratio(y1):.1f}:1,"
+        f" oscillation period {period:.3g} s"
+    )
+
+    # step 2: K_P reduced by 15 %, T_I from large to small while satisfactory
+    kp2 = kp1 * (1.0 - _KP_REDUCTION)
+    ti_best = math.inf
+    length = max(horizon, 40.0 * period)
+    ti = 100.0 * max(period, tau)
+    while ti > dt:
+        dr, ov, _ = _quality(response(PIDGains(kp=kp2, ti=ti), length), dt)
+        if dr >= _DECAY_TARGET and ov <= _MAX_OVERSHOOT:
+            ti_best = ti
+            ti *= 0.85
+        else:
+            log.append(
+                f"step 2: T_I = {ti:.3g} s gives decay {dr:.1f}:1 and overshoot {ov:.0%}:"
+                " not satisfactory, stop"
+            )
+            break
+    if not math.isfinite(ti_best):
+        raise RuntimeError("no integral time keeps the 10:1 decay; check the loop")
+    g2 = PIDGains(kp=kp2, ti=ti_best)
+    dr2, ov2, iae2 = _quality(response(g2, length), dt)
+    log.append(
+        f"step 2 (PI): K_P reduced 15 % to {kp2:.4g}, smallest satisfactory T_I = {ti_best:.4g} s"
+        f" (decay {dr2:.1f}:1, overshoot {ov2:.0%}, IAE {iae2:.4g} s)"
+    )
+
+    # step 3: derivative T_D from small to large up to T_I/3, keep it if it helps
+    best, best_q = g2, (dr2, ov2, iae2)
+    for td in ti_best * np.array([1 / 32, 1 / 16, 1 / 8, 1 / 4, 1 / 3]):
+        g3 = PIDGains(kp=kp2, ti=ti_best, td=float(td))
+        dr, ov, iae = _quality(response(g3, length), dt)
+        ok = dr >= _DECAY_TARGET and ov <= _MAX_OVERSHOOT and iae < best_q[2] * 0.98
+        log.append(
+            f"step 3: T_D = {td:.3g} s: decay {dr:.1f}:1, overshoot {ov:.0%}, IAE {iae:.4g} s"
+            f" -> {'better' if ok else 'no better'}"
+        )
+        if ok:
+            best, best_q = g3, (dr, ov, iae)
+    if best.td == 0.0:
+        log.append("step 3: derivative action does not help; T_D = 0")
+    return TuningReport(
+        gains=best,
+        kp_proportional_only=kp1,
+        oscillation_period=period,
+        decay_ratio=best_q[0],
+        overshoot=best_q[1],
+        iae=best_q[2],
+        log=tuple(log),
+    )

@@ -1,0 +1,531 @@
+"""Valve-controlled hydraulic motor and winch (paper section III).
+
+The drive is ``n_motors`` identical valve-controlled hydraulic motors in parallel
+on one winch drum (through a gearbox), hauling a load of ``load_mass`` on a rope
+reeved with ``n_falls`` falls. Each motor obeys the paper's three equations:
+
+- eq. (1), linearised valve flow:   Q_L = K_q x_v - K_c p_L
+- eq. (2), continuity:              Q_L = D_M dtheta/dt + C_tM p_L + V_t/(4 beta_e) dp_L/dt
+- eq. (3), torque balance:          D_M p_L = J d2theta/dt2 + B_M dtheta/dt + G theta + T_L
+
+with G = 0 (no elastic load), and a first-order servo valve
+``T_v dx_v/dt = u - x_v`` in front (the spool position x_v is normalised: |x_v| <= 1).
+
+Sign convention: theta > 0 pays rope out, so the hook moves *down* relative to the
+crane tip by ``y = r_eff * theta`` (the compensation displacement of the paper's
+section V). Gravity pulls rope out, so the load torque on each motor is
+``T_L = -m r_eff (g + a_P) / n_motors`` (a_P: vertical acceleration of the crane tip
+P, which adds to the rope tension) and the holding pressure is negative.
+
+The model is linear in its two inputs ``(u, g + a_P)``; :func:`state_space` gives
+``dx/dt = A x + B [u, g + a_P]`` with x = (x_v [-], p_L [Pa], theta [rad],
+omega [rad/s]); :func:`rhs` is the same right-hand side as a pure function.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from heavecomp._validation import HeavecompInputError, require_positive, require_range
+
+__all__ = [
+    "WinchSpec",
+    "HydraulicWinch",
+    "DriveArithmetic",
+    "hydraulic_natural_frequency",
+    "hydraulic_damping_ratio",
+    "motor_transfer_function",
+    "state_space",
+    "rhs",
+    "discretize",
+    "GRAVITY",
+]
+
+GRAVITY = 9.81  # [m/s^2]
+_RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
+
+
+@dataclass(frozen=True)
+class WinchSpec:
+    """The paper's specification of the AHC winch (section III, list (1)-(5)).
+
+    Parameters
+    ----------
+    stroke : float
+        Maximum vertical compensation displacement, either way [m] (paper: 3 m).
+    rated_load : float
+        Rated working load [kg] (paper: 200 t).
+    max_speed : float
+        Maximum compensation speed [m/s] (paper: 62.5 m/min).
+    motor_displacement : float
+        Displacement of one hydraulic motor [m^3/rad] (paper: 355 ml/rev).
+    max_motor_speed : float
+        Maximum motor shaft speed [rad/s] (paper: 2000 rpm).
+    accuracy : float
+        Required compensation accuracy, a fraction (paper: 0.90).
+    """
+
+    stroke: float = 3.0
+    rated_load: float = 200.0e3
+    max_speed: float = 62.5 / 60.0
+    motor_displacement: float = 355.0e-6 / (2.0 * math.pi)
+    max_motor_speed: float = 2000.0 * _RPM
+    accuracy: float = 0.90
+
+    def __post_init__(self) -> None:
+        require_positive("stroke [m]", self.stroke)
+        require_positive("rated_load [kg]", self.rated_load)
+        require_positive("max_speed [m/s]", self.max_speed)
+        require_positive("motor_displacement [m^3/rad]", self.motor_displacement)
+        require_positive("max_motor_speed [rad/s]", self.max_motor_speed)
+        require_range("accuracy", self.accuracy, 0.0, 1.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class HydraulicWinch:
+    """Parameters of the valve-controlled motors, gearbox, drum and reeving.
+
+    All values in SI units. The default set is the project's design for the
+    paper's specification (:class:`WinchSpec`); :meth:`arithmetic` shows how the
+    numbers follow from it.
+
+    Parameters
+    ----------
+    spec : WinchSpec
+        The specification (limits) the drive is designed for.
+    n_motors : int
+        Number of identical motors on the drum [-].
+    drum_radius : float
+        Effective drum radius at the rope centre line [m].
+    n_falls : int
+        Number of rope falls between crane tip and hook [-].
+    load_mass : float
+        Mass of the load hanging on the hook [kg].
+    supply_pressure : float
+        System (supply) pressure [Pa].
+    bulk_modulus : float
+        Effective bulk modulus beta_e of oil, hoses and motor [Pa].
+    chamber_volume : float
+        Total volume V_t of both motor chambers and lines, per motor [m^3].
+    motor_inertia : float
+        Inertia of one motor shaft [kg m^2].
+    drum_inertia : float
+        Inertia of drum, rope on it and gearbox output, at the drum [kg m^2].
+    viscous_damping : float
+        Viscous damping B_M per motor, at the motor shaft [N m s/rad].
+    flow_pressure_coefficient : float
+        K_ce = K_c + C_tM per motor (valve flow-pressure coefficient plus motor
+        leakage) [m^3/(s Pa)].
+    valve_time_constant : float
+        Time constant T_v of the servo valve spool [s].
+    """
+
+    spec: WinchSpec = field(default_factory=WinchSpec)
+    n_motors: int = 6
+    drum_radius: float = 0.6
+    n_falls: int = 4
+    load_mass: float = 200.0e3
+    supply_pressure: float = 350.0e5
+    bulk_modulus: float = 1.0e9
+    chamber_volume: float = 4.0e-3
+    motor_inertia: float = 0.06
+    drum_inertia: float = 2700.0
+    viscous_damping: float = 5.0
+    flow_pressure_coefficient: float = 4.0e-11
+    valve_time_constant: float = 0.016
+
+    def __post_init__(self) -> None:
+        for name in ("n_motors", "n_falls"):
+            value = getattr(self, name)
+            if not isinstance(value, int | np.integer) or value < 1:
+                raise HeavecompInputError(f"{name} must be a whole number >= 1, got {value!r}")
+        require_positive("drum_radius [m]", self.drum_radius)
+        require_range("load_mass [kg]", self.load_mass, 0.0, 10.0 * self.spec.rated_load)
+        require_positive("supply_pressure [Pa]", self.supply_pressure)
+        require_positive("bulk_modulus [Pa]", self.bulk_modulus)
+        require_positive("chamber_volume [m^3]", self.chamber_volume)
+        require_positive("motor_inertia [kg m^2]", self.motor_inertia)
+        require_range("drum_inertia [kg m^2]", self.drum_inertia, 0.0, 1e9)
+        require_range("viscous_damping [N m s/rad]", self.viscous_damping, 0.0, 1e9)
+        require_positive("flow_pressure_coefficient [m^3/(s Pa)]", self.flow_pressure_coefficient)
+        require_positive("valve_time_constant [s]", self.valve_time_constant)
+        if abs(self.holding_pressure) >= self.supply_pressure:
+            raise HeavecompInputError(
+                f"load_mass {self.load_mass:g} kg needs {abs(self.holding_pressure) / 1e5:.0f} bar"
+                f" to hold, above the supply pressure {self.supply_pressure / 1e5:.0f} bar;"
+                " add motors or lower the load"
+            )
+
+    # --- derived quantities ------------------------------------------------
+    @property
+    def motor_displacement(self) -> float:
+        """D_M of one motor [m^3/rad]."""
+        return self.spec.motor_displacement
+
+    @property
+    def effective_radius(self) -> float:
+        """Hook travel per radian of motor shaft, r_eff = v_max / omega_max [m/rad].
+
+        The gear ratio is chosen so that the motors' top speed gives the
+        specified top hook speed.
+        """
+        return self.spec.max_speed / self.spec.max_motor_speed
+
+    @property
+    def gear_ratio(self) -> float:
+        """Gearbox ratio motor:drum, i = r_drum / (n_falls r_eff) [-]."""
+        return self.drum_radius / (self.n_falls * self.effective_radius)
+
+    @property
+    def inertia(self) -> float:
+        """J: inertia of motor, drum and load per motor, at the motor shaft [kg m^2]."""
+        reflected_drum = self.drum_inertia / self.gear_ratio**2
+        reflected_load = self.load_mass * self.effective_radius**2
+        return self.motor_inertia + (reflected_drum + reflected_load) / self.n_motors
+
+    @property
+    def holding_pressure(self) -> float:
+        """Load pressure p_L that holds the static load, T_L / D_M [Pa] (negative)."""
+        torque = -self.load_mass * GRAVITY * self.effective_radius / self.n_motors
+        return torque / self.motor_displacement
+
+    @property
+    def flow_gain(self) -> float:
+        """K_q per motor [m^3/s per unit spool].
+
+        Sized so that the full spool opening drives the motors at their top speed
+        while holding the rated load: K_q = D_M omega_max + K_ce |p_L,hold|.
+        """
+        return (
+            self.motor_displacement * self.spec.max_motor_speed
+            + self.flow_pressure_coefficient * abs(self.holding_pressure)
+        )
+
+    @property
+    def velocity_gain(self) -> float:
+        """Steady hook speed per unit spool, ignoring leakage, K_q r_eff / D_M [m/s]."""
+        return self.flow_gain * self.effective_radius / self.motor_displacement
+
+    @property
+    def hold_spool(self) -> float:
+        """Spool position that holds the static load still [-]."""
+        return self.flow_pressure_coefficient * self.holding_pressure / self.flow_gain
+
+    def command_limits(self) -> tuple[float, float]:
+        """Spool command range (u_min, u_max) that keeps the hook speed within the spec.
+
+        Around the holding spool, a spool change of ``v_max / velocity_gain`` gives
+        the specified top speed at rated load, hoisting or paying out; hoisting at
+        full speed needs the full spool (-1) by the sizing of :attr:`flow_gain`.
+
+        Returns
+        -------
+        tuple of float
+            (u_min, u_max) [-], both within [-1, 1].
+        """
+        span = self.spec.max_speed / self.velocity_gain
+        return self.hold_spool - span, self.hold_spool + span
+
+    @property
+    def natural_frequency(self) -> float:
+        """omega_h of eq. (7) [rad/s]."""
+        return hydraulic_natural_frequency(
+            self.bulk_modulus, self.motor_displacement, self.chamber_volume, self.inertia
+        )
+
+    @property
+    def damping_ratio(self) -> float:
+        """zeta_h of eq. (8) [-]."""
+        return hydraulic_damping_ratio(
+            self.flow_pressure_coefficient,
+            self.motor_displacement,
+            self.bulk_modulus,
+            self.inertia,
+            self.chamber_volume,
+            self.viscous_damping,
+        )
+
+    def arithmetic(self) -> DriveArithmetic:
+        """Return the sizing arithmetic of this drive (see :class:`DriveArithmetic`)."""
+        return DriveArithmetic.of(self)
+
+
+@dataclass(frozen=True)
+class DriveArithmetic:
+    """How the drive's numbers follow from the specification (all SI).
+
+    Attributes
+    ----------
+    effective_radius : float
+        Hook travel per motor radian [m/rad].
+    gear_ratio : float
+        Motor-to-drum gear ratio [-].
+    drum_speed_max : float
+        Drum speed at the top motor speed [rad/s].
+    rope_tension : float
+        Tension in each fall at rated load [N].
+    drum_torque : float
+        Drum torque at rated load [N m].
+    motor_torque : float
+        Torque per motor at rated load [N m].
+    holding_pressure : float
+        |p_L| at rated load [Pa].
+    flow_per_motor_max : float
+        Flow of one motor at the top speed [m^3/s].
+    flow_total_max : float
+        Flow of all motors at the top speed [m^3/s].
+    power_max : float
+        Mechanical power at rated load and top speed [W].
+    natural_frequency : float
+        omega_h [rad/s].
+    damping_ratio : float
+        zeta_h [-].
+    """
+
+    effective_radius: float
+    gear_ratio: float
+    drum_speed_max: float
+    rope_tension: float
+    drum_torque: float
+    motor_torque: float
+    holding_pressure: float
+    flow_per_motor_max: float
+    flow_total_max: float
+    power_max: float
+    natural_frequency: float
+    damping_ratio: float
+
+    @classmethod
+    def of(cls, w: HydraulicWinch) -> DriveArithmetic:
+        """Compute the arithmetic for drive ``w``."""
+        tension = w.load_mass * GRAVITY / w.n_falls
+        drum_torque = tension * w.drum_radius
+        q_motor = w.motor_displacement * w.spec.max_motor_speed
+        return cls(
+            effective_radius=w.effective_radius,
+            gear_ratio=w.gear_ratio,
+            drum_speed_max=w.spec.max_motor_speed / w.gear_ratio,
+            rope_tension=tension,
+            drum_torque=drum_torque,
+            motor_torque=drum_torque / w.gear_ratio / w.n_motors,
+            holding_pressure=abs(w.holding_pressure),
+            flow_per_motor_max=q_motor,
+            flow_total_max=q_motor * w.n_motors,
+            power_max=w.load_mass * GRAVITY * w.spec.max_speed,
+            natural_frequency=w.natural_frequency,
+            damping_ratio=w.damping_ratio,
+        )
+
+    def lines(self) -> list[str]:
+        """Human-readable lines in engineering units (bar, L/min, rpm, kN)."""
+        return [
+            f"hook travel per motor radian r_eff = v_max/omega_max = {self.effective_radius:.4e}"
+            " m/rad",
+            f"gear ratio i = r_drum/(n_falls r_eff) = {self.gear_ratio:.2f}",
+            f"drum speed at 2000 rpm motor speed = {self.drum_speed_max / _RPM:.1f} rpm",
+            f"rope tension per fall at rated load = {self.rope_tension / 1e3:.0f} kN",
+            f"drum torque at rated load = {self.drum_torque / 1e3:.0f} kN m",
+            f"torque per motor = {self.motor_torque:.0f} N m",
+            f"load pressure at rated load = torque/D_M = {self.holding_pressure / 1e5:.0f} bar",
+            f"flow per motor at top speed = {self.flow_per_motor_max * 6e4:.0f} L/min,"
+            f" all motors {self.flow_total_max * 6e4:.0f} L/min",
+            f"power at rated load and top speed = {self.power_max / 1e6:.2f} MW",
+            f"hydraulic natural frequency omega_h (eq. 7) = {self.natural_frequency:.1f} rad/s"
+            f" ({self.natural_frequency / (2 * math.pi):.1f} Hz)",
+            f"hydraulic damping ratio zeta_h (eq. 8) = {self.damping_ratio:.3f}",
+        ]
+
+
+def hydraulic_natural_frequency(
+    bulk_modulus: float, displacement: float, volume: float, inertia: float
+) -> float:
+    """Hydraulic natural frequency, eq. (7): omega_h = sqrt(4 beta_e D_M^2 / (V_t J)).
+
+    Parameters
+    ----------
+    bulk_modulus : float
+        beta_e [Pa].
+    displacement : float
+        D_M [m^3/rad].
+    volume : float
+        V_t [m^3].
+    inertia : float
+        J [kg m^2].
+
+    Returns
+    -------
+    float
+        omega_h [rad/s].
+    """
+    return math.sqrt(4.0 * bulk_modulus * displacement**2 / (volume * inertia))
+
+
+def hydraulic_damping_ratio(
+    kce: float,
+    displacement: float,
+    bulk_modulus: float,
+    inertia: float,
+    volume: float,
+    viscous_damping: float,
+) -> float:
+    """Hydraulic damping ratio, eq. (8).
+
+    zeta_h = K_ce/D_M sqrt(beta_e J / V_t) + B_M/(4 D_M) sqrt(V_t / (beta_e J)).
+
+    Parameters
+    ----------
+    kce : float
+        K_ce [m^3/(s Pa)].
+    displacement : float
+        D_M [m^3/rad].
+    bulk_modulus : float
+        beta_e [Pa].
+    inertia : float
+        J [kg m^2].
+    volume : float
+        V_t [m^3].
+    viscous_damping : float
+        B_M [N m s/rad].
+
+    Returns
+    -------
+    float
+        zeta_h [-].
+    """
+    term_leak = kce / displacement * math.sqrt(bulk_modulus * inertia / volume)
+    term_visc = viscous_damping / (4.0 * displacement) * math.sqrt(volume / (bulk_modulus * inertia))
+    return term_leak + term_visc
+
+
+def motor_transfer_function(
+    w: HydraulicWinch, simplified: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Transfer functions of eq. (5) (or the simplified eq. (6)) for one motor.
+
+    theta_M(s) = [N_x(s) X_v(s) - N_T(s) T_L(s)] / D(s)
+
+    The paper prints the spool gain as ``K_q / M_M``; it is ``K_q / D_M`` (the
+    units and the derivation from eq. (4) say so), which is what this returns.
+    Here ``X_v`` is in flow units: the flow gain K_q multiplies the spool
+    position, so ``N_x = K_q / D_M`` per unit spool.
+
+    Parameters
+    ----------
+    w : HydraulicWinch
+        Drive parameters.
+    simplified : bool
+        If True, eq. (6): G = 0 and B_M K_ce / D_M^2 << 1 dropped, the
+        denominator written as s (s^2/omega_h^2 + 2 zeta_h s/omega_h + 1).
+
+    Returns
+    -------
+    num_x, num_t, den : np.ndarray
+        Polynomial coefficients (highest power first) of N_x, N_T and D.
+    """
+    dm, kce, vt, be = (
+        w.motor_displacement,
+        w.flow_pressure_coefficient,
+        w.chamber_volume,
+        w.bulk_modulus,
+    )
+    j, bm, g = w.inertia, w.viscous_damping, 0.0
+    num_x = np.array([w.flow_gain / dm])
+    num_t = np.array([kce / dm**2 * vt / (4 * be * kce), kce / dm**2])
+    if simplified:
+        wh, zh = w.natural_frequency, w.damping_ratio
+        den = np.array([1.0 / wh**2, 2.0 * zh / wh, 1.0, 0.0])
+    else:
+        den = np.array(
+            [
+                vt * j / (4 * be * dm**2),
+                j * kce / dm**2 + bm * vt / (4 * be * dm**2),
+                1.0 + bm * kce / dm**2 + g * vt / (4 * be * dm**2),
+                g * kce / dm**2,
+            ]
+        )
+    return num_x, num_t, den
+
+
+def state_space(w: HydraulicWinch) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous-time state-space model of valve, motors, drum and load.
+
+    x = (x_v [-], p_L [Pa], theta [rad], omega [rad/s]); inputs (u [-], g + a_P [m/s^2]).
+
+    - valve:        dx_v/dt = (u - x_v) / T_v
+    - eq. (1)+(2):  dp_L/dt = 4 beta_e / V_t (K_q x_v - K_ce p_L - D_M omega)
+    - eq. (3):      domega/dt = (D_M p_L - B_M omega - T_L) / J,
+                    T_L = -m r_eff (g + a_P) / n_motors
+
+    Returns
+    -------
+    a : np.ndarray
+        (4, 4) system matrix.
+    b : np.ndarray
+        (4, 2) input matrix for (u, g + a_P).
+    """
+    dm, kce, vt, be = (
+        w.motor_displacement,
+        w.flow_pressure_coefficient,
+        w.chamber_volume,
+        w.bulk_modulus,
+    )
+    j, bm, tv = w.inertia, w.viscous_damping, w.valve_time_constant
+    c = 4.0 * be / vt
+    a = np.array(
+        [
+            [-1.0 / tv, 0.0, 0.0, 0.0],
+            [c * w.flow_gain, -c * kce, 0.0, -c * dm],
+            [0.0, 0.0, 0.0, 1.0],
+            [0.0, dm / j, 0.0, -bm / j],
+        ]
+    )
+    load_per_accel = w.load_mass * w.effective_radius / w.n_motors  # [N m per m/s^2]
+    b = np.array([[1.0 / tv, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, load_per_accel / j]])
+    return a, b
+
+
+def rhs(t: float, x: np.ndarray, u: float, accel: float, w: HydraulicWinch) -> np.ndarray:
+    """Right-hand side dx/dt = f(t, x, u) of :func:`state_space` as a pure function.
+
+    Parameters
+    ----------
+    t : float
+        Time [s] (unused: the drive is time-invariant).
+    x : np.ndarray
+        State (x_v, p_L, theta, omega).
+    u : float
+        Spool command [-].
+    accel : float
+        g + a_P, gravity plus crane-tip vertical acceleration [m/s^2].
+    w : HydraulicWinch
+        Drive parameters.
+    """
+    a, b = state_space(w)
+    return a @ np.asarray(x, dtype=float) + b @ np.array([u, accel])
+
+
+def discretize(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation: x[k+1] = Phi x[k] + Gamma u[k].
+
+    Uses the matrix exponential of the augmented matrix [[A, B], [0, 0]] dt.
+
+    Parameters
+    ----------
+    a, b : np.ndarray
+        Continuous-time matrices.
+    dt : float
+        Step [s]; dt = 0 gives the identity and zero.
+    """
+    from scipy.linalg import expm
+
+    n, m = b.shape
+    if dt <= 0.0:
+        return np.eye(n), np.zeros((n, m))
+    aug = np.zeros((n + m, n + m))
+    aug[:n, :n] = a
+    aug[:n, n:] = b
+    e = expm(aug * dt)
+    return e[:n, :n].copy(), e[:n, n:].copy()

@@ -1,0 +1,130 @@
+"""Numba-compiled pure kernels behind :class:`heavecomp.predict.RecursiveAR`.
+
+These are the stateless ("filterpy style") twins of the stateful methods
+:meth:`RecursiveAR.update <heavecomp.predict.RecursiveAR.update>` and
+:meth:`RecursiveAR.forecast <heavecomp.predict.RecursiveAR.forecast>`. They are
+compiled with ``numba.njit(cache=True)`` in nopython mode so that other
+numba-compiled loops (the closed-loop simulation kernel) can call them directly.
+
+The kernels do **no** input validation: the caller guarantees float64, C-contiguous
+arrays of consistent shape ``a (p,)``, ``P (p, p)``, ``history (p,)`` with
+finite values and ``0 < lam <= 1``. The arrays are updated **in place**; they must be
+owned by the caller's state object (never a user's array).
+
+The regressor of the paper, ``Phi_{N+1} = [x(N), x(N-1), ..., x(N-p+1)]^T``, is
+exactly ``history`` (most recent sample first).
+
+This module is the only one in :mod:`heavecomp.predict` that imports numba, so that
+``import heavecomp.predict`` and :func:`heavecomp.predict.fit_ar` stay numba-free.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+__all__ = ["rls_update", "ar_forecast"]
+
+
+@numba.njit(cache=True)
+def rls_update(
+    a: np.ndarray, P: np.ndarray, history: np.ndarray, x_new: float, lam: float
+) -> float:
+    """One recursive-least-squares step of eq. (24)-(25), in place.
+
+    Parameters
+    ----------
+    a : ndarray of float64, shape (p,)
+        AR coefficients ``a_1..a_p`` (``a[N]`` on entry, ``a[N+1]`` on exit).
+    P : ndarray of float64, shape (p, p)
+        ``P_N = (Phi_N^T Phi_N)^{-1}`` on entry, ``P_{N+1}`` on exit, in units of
+        1/(signal unit)^2. Symmetrised after the update.
+    history : ndarray of float64, shape (p,)
+        The last ``p`` samples, most recent first: ``[x(N), ..., x(N-p+1)]`` on entry,
+        ``[x(N+1), ..., x(N-p+2)]`` on exit (signal units, e.g. m).
+    x_new : float
+        The new measurement ``x(N+1)`` (signal units).
+    lam : float
+        Exponential forgetting factor in (0, 1]; 1 is the paper's (no forgetting).
+
+    Returns
+    -------
+    float
+        The a-priori prediction error ``x(N+1) - Phi_{N+1}^T a[N]`` (signal units).
+
+    Notes
+    -----
+    With forgetting ``lam`` the gain is ``M = P phi / (lam + phi^T P phi)`` and
+    ``P <- (P - M phi^T P) / lam``; ``lam = 1`` is exactly eq. (24)-(25).
+    """
+    p = a.shape[0]
+    g = np.empty(p)  # P_N Phi_{N+1}
+    h = np.empty(p)  # Phi_{N+1}^T P_N (equal to g for a symmetric P)
+    for i in range(p):
+        si = 0.0
+        sj = 0.0
+        for j in range(p):
+            si += P[i, j] * history[j]
+            sj += history[j] * P[j, i]
+        g[i] = si
+        h[i] = sj
+    denom = lam  # eq. (25): lam + Phi^T P_N Phi  (the paper's 1 + ... for lam = 1)
+    pred = 0.0
+    for i in range(p):
+        denom += history[i] * g[i]
+        pred += history[i] * a[i]
+    err = x_new - pred  # X(N+1) - Phi_{N+1}^T a[N]
+    inv_denom = 1.0 / denom
+    inv_lam = 1.0 / lam
+    for i in range(p):
+        m_i = g[i] * inv_denom  # eq. (25): M(N+1) = P_N Phi / (1 + Phi^T P_N Phi)
+        a[i] += m_i * err  # eq. (25): a[N+1] = a[N] + M (x(N+1) - Phi^T a[N])
+        for j in range(p):
+            # eq. (24): P_{N+1} = (I - M Phi^T) P_N, divided by lam for forgetting
+            P[i, j] = (P[i, j] - m_i * h[j]) * inv_lam
+    for i in range(p):  # numerical hygiene: P <- (P + P^T) / 2
+        for j in range(i + 1, p):
+            v = 0.5 * (P[i, j] + P[j, i])
+            P[i, j] = v
+            P[j, i] = v
+    for i in range(p - 1, 0, -1):  # shift the window: most recent first
+        history[i] = history[i - 1]
+    if p > 0:
+        history[0] = x_new
+    return err
+
+
+@numba.njit(cache=True)
+def ar_forecast(a: np.ndarray, history: np.ndarray, steps: int, out: np.ndarray) -> None:
+    """Write the 1..``steps``-ahead AR forecasts into ``out[:steps]``.
+
+    Parameters
+    ----------
+    a : ndarray of float64, shape (p,)
+        AR coefficients ``a_1..a_p``.
+    history : ndarray of float64, shape (p,)
+        The last ``p`` samples, most recent first: ``[x(k), x(k-1), ..., x(k-p+1)]``
+        (signal units). Not modified.
+    steps : int
+        Number of steps ahead (>= 1, ``<= out.shape[0]``).
+    out : ndarray of float64, shape (>= steps,)
+        Receives ``out[l-1] = x_hat(k+l)`` for ``l = 1..steps`` (signal units).
+
+    Notes
+    -----
+    ``x_hat(k+l) = sum_j a_j x~(k+l-j)``, where ``x~(i)`` is the measurement for
+    ``i <= k`` and the earlier forecast ``x_hat(i)`` for ``i > k``. Eq. (28) as printed,
+    ``x_hat(k+l) = sum_j a_j x(k-j)``, has an off-by-one index (for ``l = 1`` it should
+    read ``x(k+1-j)``) and ignores that ``x(k+l-j)`` is not yet measured for ``j < l``;
+    this kernel implements the standard recursive multi-step AR forecast.
+    """
+    p = a.shape[0]
+    for i in range(steps):  # i = 0 is the one-step-ahead forecast x_hat(k+1)
+        s = 0.0
+        for j in range(1, p + 1):
+            if j <= i:
+                v = out[i - j]  # not yet measured: substitute the forecast x_hat(k+i+1-j)
+            else:
+                v = history[j - i - 1]  # measured sample x(k+i+1-j)
+            s += a[j - 1] * v
+        out[i] = s

@@ -1,0 +1,95 @@
+"""One run: prepare, execute on an engine, measure."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from heavecomp import __version__
+from heavecomp._validation import require_choice
+from heavecomp.control.pid import PIDGains
+from heavecomp.metrics import RunMetrics
+from heavecomp.plant import DiscreteDrive
+from heavecomp.scenarios import Scenario
+from heavecomp.simulation.setup import Traces, metrics_of, prepare
+
+__all__ = ["RunResult", "simulate", "ENGINES"]
+
+ENGINES = ("fast", "reference")
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Result of one run.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        What was run.
+    controller : str
+        Controller name.
+    metrics : RunMetrics
+        Metrics over the AHC-Bench window.
+    gains : PIDGains
+        PID gains in use.
+    ar_order : int
+        AR order (0 if no AR).
+    traces : Traces or None
+        Full-rate traces if asked for.
+    version : str
+        heavecomp version that produced it.
+    """
+
+    scenario: Scenario
+    controller: str
+    metrics: RunMetrics
+    gains: PIDGains
+    ar_order: int
+    traces: Traces | None
+    version: str = __version__
+
+
+def simulate(
+    scenario: Scenario,
+    controller: str,
+    *,
+    engine: str = "fast",
+    keep_traces: bool = False,
+    model: DiscreteDrive | None = None,
+) -> RunResult:
+    """Run ``controller`` on ``scenario``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run (sea, mode, seed, drive, delay, timeline).
+    controller : str
+        "pid", "pid-smith", "pid-smith-ar" or "oracle".
+    engine : str
+        "fast" (compiled) or "reference" (readable Python).
+    keep_traces : bool
+        Keep the full-rate traces in the result.
+    model : DiscreteDrive or None
+        Controller's internal model (default: perfect).
+
+    Returns
+    -------
+    RunResult
+    """
+    require_choice("engine", engine, ENGINES)
+    setup = prepare(scenario, controller, model)
+    if engine == "reference":
+        from heavecomp.simulation.reference import run_reference
+
+        tr = run_reference(setup)
+    else:
+        from heavecomp.simulation.kernel import run_fast
+
+        tr = run_fast(setup)
+    return RunResult(
+        scenario=scenario,
+        controller=controller,
+        metrics=metrics_of(setup, tr),
+        gains=setup.gains,
+        ar_order=tr.ar_order,
+        traces=tr if keep_traces else None,
+    )

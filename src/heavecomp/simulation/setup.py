@@ -1,0 +1,170 @@
+"""What a run is made of: scenario, drive, model, tuned gains, tip motion; and its traces."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from heavecomp.control.ahc import AHCController, ControllerConfig, controller_config
+from heavecomp.control.pid import PIDGains
+from heavecomp.control.reference import ARHeavePredictor
+from heavecomp.control.tuning import TuningReport, tune_pid
+from heavecomp.delay import DeadTime
+from heavecomp.hydraulics import HydraulicWinch
+from heavecomp.metrics import RunMetrics, compensation_accuracy, rms_efficiency
+from heavecomp.plant import DiscreteDrive
+from heavecomp.scenarios import Scenario
+from heavecomp.simulation.signals import TipMotion, tip_motion
+
+__all__ = ["RunSetup", "Traces", "prepare", "tuned", "metrics_of"]
+
+
+@lru_cache(maxsize=32)
+def _drive(winch: HydraulicWinch, delay: float, dt: float) -> DiscreteDrive:
+    return DiscreteDrive.build(winch, DeadTime(delay, dt))
+
+
+@lru_cache(maxsize=32)
+def tuned(winch: HydraulicWinch, delay: float, dt: float, speed: bool, smith: bool) -> TuningReport:
+    """PID gains by the section-4.2 procedure for this loop (cached)."""
+    return tune_pid(_drive(winch, delay, dt), speed, with_delay=not smith)
+
+
+@dataclass
+class Traces:
+    """Full-rate traces of one run (SI units), sampled at the controller period.
+
+    Attributes
+    ----------
+    dt : float
+        Sample period [s].
+    y, v : np.ndarray
+        Winch compensation displacement [m] and speed [m/s].
+    u : np.ndarray
+        Spool command [-].
+    p : np.ndarray
+        Load pressure [Pa].
+    limited : np.ndarray
+        True where the command was clipped by a speed or stroke limit.
+    ar_order : int
+        AR order chosen by AIC (0 if no AR).
+    """
+
+    dt: float
+    y: np.ndarray
+    v: np.ndarray
+    u: np.ndarray
+    p: np.ndarray
+    limited: np.ndarray
+    ar_order: int = 0
+
+    @classmethod
+    def empty(cls, n: int, dt: float) -> Traces:
+        """Zeroed traces for ``n`` samples."""
+        z = np.zeros
+        return cls(dt, z(n), z(n), z(n), z(n), np.zeros(n, dtype=bool))
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sample times [s]."""
+        return np.arange(len(self.y)) * self.dt
+
+
+@dataclass
+class RunSetup:
+    """Everything prepared for one run of ``config`` on ``scenario``."""
+
+    scenario: Scenario
+    config: ControllerConfig
+    drive: DiscreteDrive
+    model: DiscreteDrive
+    tuning: TuningReport
+    motion: TipMotion
+    ar_decimation: int = 10
+    ar_max_order: int = 40
+    _op: tuple[float, float] = field(default=(0.0, 0.0))
+
+    @property
+    def gains(self) -> PIDGains:
+        """PID gains in use."""
+        return self.tuning.gains
+
+    @property
+    def n(self) -> int:
+        """Number of controller samples, t = 0 .. t_end [-]."""
+        return len(self.motion.z)
+
+    @property
+    def k_on(self) -> int:
+        """Sample index at which compensation is switched on [-]."""
+        return int(round(self.scenario.t_on / self.scenario.dt))
+
+    def operator(self, t: float) -> tuple[float, float]:
+        """Operator's commanded hook travel [m] and speed [m/s] at ``t``."""
+        s = self.scenario
+        if t < s.t_on or s.operator_speed == 0.0:
+            return 0.0, 0.0
+        return s.operator_speed * (t - s.t_on), s.operator_speed
+
+    def new_ar(self) -> ARHeavePredictor | None:
+        """A fresh AR predictor if the controller uses one."""
+        if self.config.reference != "ar":
+            return None
+        return ARHeavePredictor(
+            self.scenario.dt, decimation=self.ar_decimation, max_order=self.ar_max_order
+        )
+
+    def new_controller(self) -> AHCController:
+        """A fresh controller object for this run."""
+        return AHCController(
+            self.config, self.model, self.gains, self.scenario.speed_mode, ar=self.new_ar()
+        )
+
+
+def prepare(scenario: Scenario, controller: str, model: DiscreteDrive | None = None) -> RunSetup:
+    """Build the :class:`RunSetup` for ``controller`` on ``scenario``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run.
+    controller : str
+        A name from :data:`heavecomp.control.ahc.CONTROLLERS`.
+    model : DiscreteDrive or None
+        The controller's internal model; default: the true drive (perfect model).
+    """
+    config = controller_config(controller)
+    drive = _drive(scenario.winch, scenario.delay, scenario.dt)
+    model = drive if model is None else model
+    tuning = tuned(scenario.winch, scenario.delay, scenario.dt, scenario.speed_mode, config.smith)
+    n = int(round(scenario.t_end / scenario.dt)) + 1
+    w = model.winch
+    preview = model.dead_time.delay + w.valve_time_constant + 2 * w.damping_ratio / (
+        w.natural_frequency
+    )
+    motion = tip_motion(scenario.sea, scenario.seed, scenario.dt, n, scenario.noise_std, preview)
+    return RunSetup(scenario, config, drive, model, tuning, motion)
+
+
+def metrics_of(setup: RunSetup, tr: Traces) -> RunMetrics:
+    """AHC-Bench metrics of traces ``tr`` over the metric window."""
+    sc, m = setup.scenario, setup.motion
+    k0 = int(round(sc.t_metric / sc.dt))
+    t = np.arange(setup.n) * sc.dt
+    op_y = np.where(t >= sc.t_on, sc.operator_speed * (t - sc.t_on), 0.0)
+    op_v = np.where(t >= sc.t_on, sc.operator_speed, 0.0)
+    y_c = (tr.y - op_y)[k0:]
+    v_c = (tr.v - op_v)[k0:]
+    z, vz = m.z[k0:], m.vz[k0:]
+    out, ref = (v_c, vz) if sc.speed_mode else (y_c, z)
+    return RunMetrics(
+        accuracy=compensation_accuracy(out, ref),
+        rms_efficiency=rms_efficiency(out, ref),
+        peak_residual=float(np.max(np.abs(z - y_c))),
+        max_stroke=float(np.max(np.abs(y_c))),
+        max_speed=float(np.max(np.abs(tr.v[k0:]))),
+        limit_fraction=float(np.mean(tr.limited[k0:])),
+        max_pressure=float(np.max(np.abs(tr.p[k0:]))),
+    )

@@ -1,0 +1,92 @@
+"""The crane-tip motion a run needs: truth, MRU measurement, and the oracle's preview."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from heavecomp.sea import SeaState, synthesize, wave_components
+from heavecomp.vessel import CraneVessel
+
+__all__ = ["TipMotion", "tip_motion", "streams"]
+
+N_COMPONENTS = 300
+
+
+def streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """Independent generators for (sea, MRU noise) from one seed."""
+    sea_ss, noise_ss = np.random.SeedSequence(seed).spawn(2)
+    return np.random.default_rng(sea_ss), np.random.default_rng(noise_ss)
+
+
+@dataclass(frozen=True)
+class TipMotion:
+    """Vertical motion of crane tip P at the controller samples t_k = k dt.
+
+    Attributes
+    ----------
+    dt : float
+        Sample period [s].
+    z, vz, az : np.ndarray
+        True displacement [m], speed [m/s] and acceleration [m/s^2].
+    z_meas : np.ndarray
+        MRU displacement: z plus white noise [m].
+    preview_z, preview_vz : np.ndarray
+        True displacement [m] and speed [m/s] at t_k + preview (oracle).
+    preview : float
+        Preview time of the oracle arrays [s].
+    """
+
+    dt: float
+    z: np.ndarray
+    vz: np.ndarray
+    az: np.ndarray
+    z_meas: np.ndarray
+    preview_z: np.ndarray
+    preview_vz: np.ndarray
+    preview: float
+
+
+@lru_cache(maxsize=64)
+def tip_motion(
+    sea: SeaState,
+    seed: int,
+    dt: float,
+    n: int,
+    noise_std: float,
+    preview: float,
+    vessel: CraneVessel | None = None,
+) -> TipMotion:
+    """Synthesise the crane-tip motion for ``n`` samples (cached; arrays read-only).
+
+    Parameters
+    ----------
+    sea : SeaState
+        Sea state.
+    seed : int
+        Seed: the same seed gives the same sea and noise for every controller.
+    dt : float
+        Sample period [s].
+    n : int
+        Number of samples [-].
+    noise_std : float
+        MRU noise standard deviation [m].
+    preview : float
+        Oracle preview time [s].
+    vessel : CraneVessel or None
+        Vessel (default: :meth:`CraneVessel.default`).
+    """
+    vessel = CraneVessel.default() if vessel is None else vessel
+    sea_rng, noise_rng = streams(seed)
+    comp = wave_components(sea, sea_rng, n_components=N_COMPONENTS)
+    c = comp.complex_amplitude() * vessel.tip_transfer(comp.omega, sea.heading)
+    arrays = [synthesize(comp.omega, c, 0.0, dt, n, derivative=d) for d in (0, 1, 2)]
+    z_meas = arrays[0] + noise_std * noise_rng.standard_normal(n)
+    pz = synthesize(comp.omega, c, preview, dt, n, derivative=0)
+    pv = synthesize(comp.omega, c, preview, dt, n, derivative=1)
+    out = TipMotion(dt, *arrays, z_meas, pz, pv, preview)
+    for a in (out.z, out.vz, out.az, out.z_meas, out.preview_z, out.preview_vz):
+        a.flags.writeable = False
+    return out
