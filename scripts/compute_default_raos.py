@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import gc
 import json
 import logging
 import time
@@ -189,20 +190,32 @@ def main() -> None:  # noqa: C901 - a linear script
     body.hydrostatic_stiffness = label(DOFS, hs["C"])
 
     # --- BEM: 6 radiation + 13 diffraction problems per frequency -------------------------------
+    # Solved one frequency at a time and assembled into a small dataset each time: capytaine's
+    # result objects keep a heavy copy of the body (~0.6 GB per frequency for this mesh), so a
+    # single solve_all over all frequencies runs out of memory.
     headings_deg = np.arange(0.0, 180.1, 15.0)
-    problems = []
-    for w in omega:
-        problems += [cpt.RadiationProblem(body=body, omega=float(w), radiating_dof=d,
-                                          rho=RHO, g=G, water_depth=np.inf) for d in DOFS]
+    solver = cpt.BEMSolver()
+    t_bem = time.perf_counter()
+    parts = []
+    for iw, w in enumerate(omega):
+        problems = [cpt.RadiationProblem(body=body, omega=float(w), radiating_dof=d,
+                                         rho=RHO, g=G, water_depth=np.inf) for d in DOFS]
         problems += [cpt.DiffractionProblem(body=body, omega=float(w), wave_direction=float(b),
                                             rho=RHO, g=G, water_depth=np.inf)
                      for b in np.radians(headings_deg)]
-    solver = cpt.BEMSolver()
-    t_bem = time.perf_counter()
-    results = solver.solve_all(problems, keep_details=False, progress_bar=False)
+        results = solver.solve_all(problems, keep_details=False, progress_bar=False)
+        parts.append(cpt.assemble_dataset(results, hydrostatics=False))
+        del problems, results
+        gc.collect()
+        if iw % 10 == 0 or iw == len(omega) - 1:
+            print(f"  BEM {iw + 1}/{len(omega)} omega = {w:.3f} rad/s, "
+                  f"{time.perf_counter() - t_bem:.0f} s", flush=True)
     t_bem = time.perf_counter() - t_bem
-    ds = cpt.assemble_dataset(results)
-    print(f"BEM: {len(problems)} problems, {len(omega)} frequencies in {t_bem:.1f} s")
+    ds = xr.concat(parts, dim="omega")
+    ds["inertia_matrix"] = body.inertia_matrix
+    ds["hydrostatic_stiffness"] = body.hydrostatic_stiffness
+    print(f"BEM: {len(omega) * (len(DOFS) + len(headings_deg))} problems, {len(omega)} "
+          f"frequencies in {t_bem:.1f} s")
     ds = ds.sel(radiating_dof=list(DOFS), influenced_dof=list(DOFS))
     A = ds["added_mass"].transpose("omega", "influenced_dof", "radiating_dof").values
     Bp = ds["radiation_damping"].transpose("omega", "influenced_dof", "radiating_dof").values

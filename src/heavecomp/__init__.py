@@ -27,6 +27,9 @@ _SUBMODULES = {
     "metrics",
     "reporting",
     "cli",
+    "io",
+    "experiments",
+    "plant",
 }
 
 __all__ = ["__version__", *sorted(_SUBMODULES)]

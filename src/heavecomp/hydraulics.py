@@ -133,7 +133,7 @@ class HydraulicWinch:
     chamber_volume: float = 4.0e-3
     motor_inertia: float = 0.06
     drum_inertia: float = 2700.0
-    viscous_damping: float = 5.0
+    viscous_damping: float = 0.4
     flow_pressure_coefficient: float = 4.0e-11
     valve_time_constant: float = 0.016
 

@@ -87,8 +87,13 @@ class FilteredDifferentiator:
 class ARHeavePredictor:
     """The paper's AR extremely short-term heave prediction (section 4.4), in a loop.
 
-    MRU samples are decimated by ``decimation`` (AHC-Bench: 100 Hz -> 10 Hz, plain
-    decimation as the paper describes, no filtering); the AR order is chosen by
+    MRU samples are decimated by ``decimation`` (AHC-Bench: 100 Hz -> 10 Hz). The
+    paper does not say how; the data-acquisition step here averages each block
+    of ``decimation`` samples (integrate-and-dump, the least an engineer would do
+    before subsampling: it is the anti-alias filter, and it cuts white MRU noise
+    by sqrt(decimation)); the block mean is time-stamped at the block's centre,
+    so forecasts reach (decimation - 1)/2 samples further. ``block_mean=False``
+    subsamples instead (every ``decimation``-th raw sample). The AR order is chosen by
     AIC (eq. 26-27) on the training data collected before compensation starts,
     fitted by least squares (eq. 23), and then updated by recursive least squares
     (eq. 24-25) on every new decimated sample. Forecasts tau ahead use the
@@ -106,6 +111,8 @@ class ARHeavePredictor:
         Longest forecast that will be asked for [s].
     forgetting : float
         RLS forgetting factor (1 = the paper's growing-memory least squares).
+    block_mean : bool
+        Average each block of samples (True) or subsample (False).
     """
 
     def __init__(
@@ -115,6 +122,7 @@ class ARHeavePredictor:
         max_order: int = 40,
         max_horizon: float = 2.0,
         forgetting: float = 1.0,
+        block_mean: bool = True,
     ) -> None:
         if decimation < 1:
             raise HeavecompInputError(f"decimation must be >= 1, got {decimation!r}")
@@ -122,6 +130,8 @@ class ARHeavePredictor:
         self.decimation = int(decimation)
         self.max_order = int(max_order)
         self.forgetting = float(forgetting)
+        self.block_mean = bool(block_mean)
+        self._acc = 0.0
         self.step_ar = self.dt * self.decimation  # AR sample period [s]
         self.n_forecast = int(math.ceil(max_horizon / self.step_ar)) + 3
         self.samples: list[float] = []
@@ -135,15 +145,24 @@ class ARHeavePredictor:
         return 0 if self.model is None else self.model.order
 
     def collect(self, k: int, x: float) -> bool:
-        """Offer MRU sample number ``k``; return True if it was a decimated sample."""
-        if k % self.decimation != 0:
-            return False
-        if self.model is None:
-            self.samples.append(float(x))
+        """Offer MRU sample number ``k``; return True if it completed an AR sample."""
+        d = self.decimation
+        if self.block_mean:
+            self._acc += x
+            if k % d != d - 1:
+                return False
+            value, self._acc = self._acc / d, 0.0
+            self.t_last = (k - 0.5 * (d - 1)) * self.dt
         else:
-            self.model.update(float(x))
-            self._refresh(float(x))
-        self.t_last = k * self.dt
+            if k % d != 0:
+                return False
+            value = float(x)
+            self.t_last = k * self.dt
+        if self.model is None:
+            self.samples.append(value)
+        else:
+            self.model.update(value)
+            self._refresh(value)
         return True
 
     def train(self) -> None:

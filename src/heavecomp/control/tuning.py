@@ -6,8 +6,10 @@ The paper tunes "in the order P, then I, then D":
    decays 10:1 (successive overshoots in the ratio 10 to 1, the servo-system
    rule of thumb).
 2. Add the integral: reduce K_P by 10-20 % (we take 15 %), then lower T_I from
-   large to small while the response stays satisfactory: decay ratio still at
-   least 10:1 and overshoot at most 30 %. The smallest such T_I is kept.
+   large to small while the response stays satisfactory: decay ratio at least
+   4:1 (the classical quarter-decay limit; 10:1 cannot be kept once the slow
+   integral mode is added to a loop tuned to exactly 10:1) and overshoot at most
+   30 %. The smallest such T_I is kept.
 3. Derivative if it helps: preset T_D = T_I/4 ... T_I/3 and try it from small
    to large; keep the T_D that most reduces the integral of absolute error
    (IAE) without breaking step 2's criteria, or none.
@@ -33,6 +35,7 @@ from heavecomp.plant import DiscreteDrive
 __all__ = ["TuningReport", "step_response", "decay_ratio", "tune_pid"]
 
 _DECAY_TARGET = 10.0
+_DECAY_SATISFACTORY = 4.0
 _MAX_OVERSHOOT = 0.30
 _KP_REDUCTION = 0.15
 
@@ -203,7 +206,7 @@ def tune_pid(drive: DiscreteDrive, speed: bool, with_delay: bool) -> TuningRepor
     ti = 100.0 * max(period, tau)
     while ti > dt:
         dr, ov, _ = _quality(response(PIDGains(kp=kp2, ti=ti), length), dt)
-        if dr >= _DECAY_TARGET and ov <= _MAX_OVERSHOOT:
+        if dr >= _DECAY_SATISFACTORY and ov <= _MAX_OVERSHOOT:
             ti_best = ti
             ti *= 0.85
         else:
@@ -213,7 +216,7 @@ def tune_pid(drive: DiscreteDrive, speed: bool, with_delay: bool) -> TuningRepor
             )
             break
     if not math.isfinite(ti_best):
-        raise RuntimeError("no integral time keeps the 10:1 decay; check the loop")
+        raise RuntimeError("no integral time gives a satisfactory response; check the loop")
     g2 = PIDGains(kp=kp2, ti=ti_best)
     dr2, ov2, iae2 = _quality(response(g2, length), dt)
     log.append(
@@ -226,7 +229,7 @@ def tune_pid(drive: DiscreteDrive, speed: bool, with_delay: bool) -> TuningRepor
     for td in ti_best * np.array([1 / 32, 1 / 16, 1 / 8, 1 / 4, 1 / 3]):
         g3 = PIDGains(kp=kp2, ti=ti_best, td=float(td))
         dr, ov, iae = _quality(response(g3, length), dt)
-        ok = dr >= _DECAY_TARGET and ov <= _MAX_OVERSHOOT and iae < best_q[2] * 0.98
+        ok = dr >= _DECAY_SATISFACTORY and ov <= _MAX_OVERSHOOT and iae < best_q[2] * 0.98
         log.append(
             f"step 3: T_D = {td:.3g} s: decay {dr:.1f}:1, overshoot {ov:.0%}, IAE {iae:.4g} s"
             f" -> {'better' if ok else 'no better'}"

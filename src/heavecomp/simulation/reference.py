@@ -10,7 +10,9 @@ sample. Both implement the same loop:
 3. each period: the controller turns the MRU sample and the winch encoders into
    a spool command; the command reaches the drive after the dead time; the
    drive is stepped exactly (zero-order hold), loaded by the rope tension
-   m (g + a_P); a hard end stop at the stroke limit backs up the stroke guard.
+   m (g + a_P); relief valves cap |p_L| at the supply pressure, and a hard end
+   stop at the stroke limit backs up the controller's stroke guard (both applied
+   at the step boundaries).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ def run_reference(setup: RunSetup) -> Traces:
     x = drive.x_hold.copy()
     line = DelayLine(drive.dead_time, initial=drive.winch.hold_spool)
     r_eff, stroke = drive.winch.effective_radius, drive.winch.spec.stroke
+    p_max = drive.winch.supply_pressure
     tr = Traces.empty(n, sc.dt)
     for k in range(n):
         t = k * sc.dt
@@ -52,6 +55,8 @@ def run_reference(setup: RunSetup) -> Traces:
         first, second = line.push(u)
         accel = GRAVITY + 0.5 * (m.az[k] + m.az[k + 1])
         x = drive.step(x, first, second, accel)
+        # relief valves: |p_L| never above the supply pressure
+        x[1] = min(max(x[1], -p_max), p_max)
         # hard end stop at the stroke limit (relative to the operator's travel)
         op_next = setup.operator(t + sc.dt)[0]
         y_c = r_eff * x[2] - op_next

@@ -1,0 +1,253 @@
+"""Command line: ``heavecomp reproduce | simulate | predict``.
+
+The parser is built and heavy modules are imported inside :func:`main`, so that
+``heavecomp --help`` stays fast. Bad input gives one line on stderr and exit
+status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+from heavecomp import __version__
+from heavecomp._validation import HeavecompInputError
+
+__all__ = ["main"]
+
+CONTROLLERS = ("pid", "pid-smith", "pid-smith-ar", "oracle")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a usage error as one line and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"heavecomp: error: {message} (see '{self.prog} --help')\n")
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="heavecomp", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"heavecomp {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    r = sub.add_parser("reproduce", help="run AHC-Bench, print Tables 1 and 2, write figures")
+    r.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    r.add_argument("--seeds", type=int, default=5, help="number of seeds, 1..5 (default 5)")
+
+    s = sub.add_parser("simulate", help="one closed-loop run")
+    s.add_argument("--mode", choices=("speed", "displacement"), required=True)
+    s.add_argument("--hs", type=float, required=True, help="significant wave height [m]")
+    s.add_argument("--tp", type=float, help="peak period [s] (default: AHC-Bench Tp for Hs)")
+    s.add_argument("--delay", type=float, default=0.5, help="loop dead time [s]")
+    s.add_argument("--controller", default="pid-smith-ar", help=", ".join(CONTROLLERS))
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--operator-speed", type=float, default=0.0,
+                   help="operator's lowering (+) / lifting (-) speed [m/min]")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+
+    q = sub.add_parser("predict", help="the Fig. 4 AR prediction experiment")
+    q.add_argument("--hs", type=float, help="significant wave height [m] (synthetic sea)")
+    q.add_argument("--tp", type=float, help="peak period [s]")
+    q.add_argument("--seed", type=int, default=0)
+    q.add_argument("--input", type=Path, help="CSV with a header and time [s], heave [m]")
+    q.add_argument("--time-column", default="time")
+    q.add_argument("--heave-column", default="heave")
+    q.add_argument("--train", type=float, default=100.0, help="training length [s]")
+    q.add_argument("--horizon", type=float, default=15.0, help="forecast length [s]")
+    q.add_argument("--json", action="store_true")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``heavecomp`` console script."""
+    args = _build_parser().parse_args(argv)
+    try:
+        if args.command == "reproduce":
+            return _reproduce(args)
+        if args.command == "simulate":
+            return _simulate(args)
+        return _predict(args)
+    except HeavecompInputError as exc:
+        print(f"heavecomp: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("heavecomp: interrupted", file=sys.stderr)
+        return 130
+
+
+# --- simulate -------------------------------------------------------------
+def _simulate(args: argparse.Namespace) -> int:
+    from heavecomp._validation import require_choice, require_positive
+    from heavecomp.scenarios import AHC_BENCH, Scenario, bench_tp
+    from heavecomp.sea import SeaState
+    from heavecomp.simulation import simulate
+
+    require_choice("controller", args.controller, CONTROLLERS)
+    hs = require_positive("--hs [m]", args.hs)
+    tp = bench_tp(hs) if args.tp is None else require_positive("--tp [s]", args.tp)
+    sea = SeaState(hs=hs, tp=tp, heading=AHC_BENCH.heading)
+    if args.seed < 0:
+        raise HeavecompInputError(f"--seed must be >= 0, got {args.seed}")
+    sc = Scenario(sea=sea, mode=args.mode, seed=args.seed, delay=args.delay,
+                  operator_speed=args.operator_speed / 60.0)
+    res = simulate(sc, args.controller)
+    m = res.metrics
+    out = {
+        "mode": sc.mode, "hs_m": hs, "tp_s": tp, "delay_s": sc.delay,
+        "controller": args.controller, "seed": sc.seed,
+        "accuracy_pct": 100 * m.accuracy, "rms_efficiency_pct": 100 * m.rms_efficiency,
+        "peak_residual_m": m.peak_residual, "max_stroke_m": m.max_stroke,
+        "max_speed_m_per_min": 60 * m.max_speed, "limit_fraction": m.limit_fraction,
+        "max_pressure_bar": m.max_pressure / 1e5, "ar_order": res.ar_order,
+        "kp": res.gains.kp, "ti_s": res.gains.ti if math.isfinite(res.gains.ti) else None,
+        "td_s": res.gains.td, "heavecomp_version": res.version,
+    }
+    if args.json:
+        print(json.dumps(out))
+    else:
+        name = "Hc (eq. 29)" if sc.mode == "speed" else "Pc (eq. 30)"
+        print(f"{args.controller} {sc.mode} Hs={hs:g} m Tp={tp:g} s tau={sc.delay:g} s"
+              f" seed={sc.seed}: {name} = {out['accuracy_pct']:.2f} %")
+        for k in ("rms_efficiency_pct", "peak_residual_m", "max_stroke_m",
+                  "max_speed_m_per_min", "limit_fraction", "max_pressure_bar"):
+            print(f"  {k} = {out[k]:.4g}")
+    return 0
+
+
+# --- predict --------------------------------------------------------------
+def _read_heave_csv(path: Path, time_col: str, heave_col: str):
+    import numpy as np
+
+    from heavecomp.io import read_heave_csv
+
+    t, z = read_heave_csv(path, time_col, heave_col)
+    dt = float(np.median(np.diff(t)))
+    return z, dt
+
+
+def _predict(args: argparse.Namespace) -> int:
+    from heavecomp._validation import require_positive
+    from heavecomp.experiments import predict_series, prediction_case
+    from heavecomp.scenarios import AHC_BENCH, bench_tp
+    from heavecomp.sea import SeaState
+
+    if args.input is not None:
+        if args.hs is not None or args.tp is not None:
+            raise HeavecompInputError("give either --input FILE or --hs/--tp, not both")
+        z, dt = _read_heave_csv(args.input, args.time_column, args.heave_column)
+        case = predict_series(z, z, dt, args.train, args.horizon, label=str(args.input))
+        source = {"input": str(args.input), "sample_period_s": dt}
+    else:
+        if args.hs is None:
+            raise HeavecompInputError("give --hs (and optionally --tp) or --input FILE")
+        hs = require_positive("--hs [m]", args.hs)
+        tp = bench_tp(hs) if args.tp is None else require_positive("--tp [s]", args.tp)
+        sea = SeaState(hs=hs, tp=tp, heading=AHC_BENCH.heading)
+        case = prediction_case(sea, args.seed, args.train, args.horizon,
+                               label=f"Hs={hs:g} m Tp={tp:g} s seed {args.seed}")
+        source = {"hs_m": hs, "tp_s": tp, "seed": args.seed, "sample_period_s": case.dt}
+    out = {
+        **source, "train_s": args.train, "horizon_s": args.horizon, "order": case.order,
+        "coefficients": [float(a) for a in case.coefficients], "error_pct": 100 * case.error,
+    }
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"{case.label}: AR({case.order}) trained on {args.train:g} s, "
+              f"{args.horizon:g} s forecast error {out['error_pct']:.2f} %"
+              " (sum|forecast-true| / sum|true|)")
+    return 0
+
+
+# --- reproduce ------------------------------------------------------------
+def _reproduce(args: argparse.Namespace) -> int:
+    from rich.progress import Progress
+
+    from heavecomp import experiments, reporting
+    from heavecomp.scenarios import AHC_BENCH
+
+    if not 1 <= args.seeds <= len(AHC_BENCH.seeds):
+        raise HeavecompInputError(f"--seeds must be in 1..{len(AHC_BENCH.seeds)}, got {args.seeds}")
+    out: Path = args.out
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HeavecompInputError(f"cannot create output folder {out}: {exc.strerror}") from None
+    seeds = AHC_BENCH.seeds[: args.seeds]
+    t0 = time.perf_counter()
+    with Progress(transient=True) as bar:
+        task = bar.add_task("AHC-Bench", total=None)
+
+        def tick(done: int, total: int, label: str) -> None:
+            bar.update(task, completed=done, total=total, description=label)
+
+        rows = experiments.run_bench(seeds=seeds, progress=tick)
+    wall = time.perf_counter() - t0
+    summary = experiments.summarise(rows)
+    cols = reporting.TABLE_COLUMNS
+    reporting.write_csv(out / "table1.csv", reporting.paper_table(summary, "speed"), cols)
+    reporting.write_csv(out / "table2.csv", reporting.paper_table(summary, "displacement"), cols)
+    runs = [
+        {"case": r.case.case, "mode": r.mode, "controller": r.controller, "seed": r.seed,
+         **r.result.metrics.as_dict(), "ar_order": r.result.ar_order}
+        for r in rows
+    ]
+    reporting.write_json(out / "summary.json", {
+        "benchmark": "AHC-Bench v1", "seeds": list(seeds), "wall_time_s": wall,
+        "tables": summary, "runs": runs,
+    })
+    ctrls = AHC_BENCH.controllers
+    reporting.print_table(summary, "speed",
+                          "Table 1: speed compensation accuracy Hc (eq. 29)", ctrls)
+    reporting.print_table(summary, "displacement",
+                          "Table 2: displacement compensation accuracy Pc (eq. 30)", ctrls)
+    _figures(out)
+    print(f"{len(rows)} runs in {wall:.1f} s; tables, summary.json and figures in {out}/")
+    return 0
+
+
+def _figures(out: Path) -> None:
+    import numpy as np
+
+    from heavecomp import experiments, reporting
+    from heavecomp.scenarios import AHC_BENCH, bench_scenario
+    from heavecomp.simulation import simulate
+
+    by_name = {c.case: c for c in AHC_BENCH.cases}
+    cases = []
+    for name, seed in experiments.FIG4_CASES:
+        c = by_name[name]
+        sea = bench_scenario(c, "displacement", seed).sea
+        cases.append(experiments.prediction_case(
+            sea, seed, label=f"Case {'ABC'[len(cases)]}: {name} Hs={c.hs:g} m Tp={c.tp:g} s"))
+    reporting.plot_prediction_cases(cases, out / "fig4_prediction.png")
+    figs = {"speed": (("S1", 6), ("S2", 7), ("S3", 8), ("S4", 9)),
+            "displacement": (("S2", 11), ("S3", 12), ("S4", 13), ("S6", 14))}
+    for mode, items in figs.items():
+        for name, num in items:
+            c = by_name[name]
+            sc = bench_scenario(c, mode, 0)
+            res = simulate(sc, "pid-smith-ar", keep_traces=True)
+            tr = res.traces
+            from heavecomp.simulation.setup import prepare
+
+            motion = prepare(sc, "pid-smith-ar").motion
+            k = slice(int(200 / sc.dt), int(260 / sc.dt))
+            t = np.arange(len(tr.y))[k] * sc.dt
+            if mode == "speed":
+                ref, outp, lab, nm = motion.vz[k], tr.v[k], "speed [m/s]", "Hc"
+            else:
+                ref, outp, lab, nm = motion.z[k], tr.y[k], "displacement [m]", "Pc"
+            reporting.plot_compensation(
+                t, ref, outp,
+                f"Fig. {num}: {mode} compensation, pid-smith-ar, {name} h1/3={c.hs:g} m"
+                f" Tp={c.tp:g} s, seed 0: {nm} = {100 * res.metrics.accuracy:.1f} %",
+                lab, out / f"fig{num}_{mode}_{name}.png")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

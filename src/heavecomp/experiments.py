@@ -1,0 +1,220 @@
+"""The paper's experiments on AHC-Bench: Tables 1-2 and the Fig. 4 prediction case."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from heavecomp._validation import HeavecompInputError, require_finite_array, require_positive
+from heavecomp.predict import RecursiveAR, select_order
+from heavecomp.scenarios import AHC_BENCH, MODES, BenchCase, bench_scenario
+from heavecomp.sea import SeaState
+from heavecomp.simulation import RunResult, simulate
+
+__all__ = [
+    "BenchRow",
+    "run_bench",
+    "summarise",
+    "PredictionCase",
+    "prediction_case",
+    "predict_series",
+    "FIG4_CASES",
+]
+
+#: The three "typical" sea states of our Fig. 4 reproduction (case label, seed).
+FIG4_CASES = (("S2", 0), ("S4", 0), ("S6", 0))
+
+
+@dataclass(frozen=True)
+class BenchRow:
+    """One AHC-Bench run's headline numbers."""
+
+    case: BenchCase
+    mode: str
+    controller: str
+    seed: int
+    result: RunResult
+
+
+def run_bench(
+    seeds: Iterable[int] = AHC_BENCH.seeds,
+    controllers: Iterable[str] = AHC_BENCH.controllers,
+    modes: Iterable[str] = MODES,
+    cases: Iterable[BenchCase] = AHC_BENCH.cases,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> list[BenchRow]:
+    """Run AHC-Bench: every case x mode x controller x seed.
+
+    Parameters
+    ----------
+    seeds, controllers, modes, cases
+        Which part of the benchmark to run (default: all of it).
+    progress : callable or None
+        Called as ``progress(done, total, label)`` after each run.
+    """
+    jobs = [
+        (c, m, k, s)
+        for c in cases
+        for m in modes
+        for s in seeds
+        for k in controllers
+    ]
+    rows: list[BenchRow] = []
+    for i, (case, mode, ctrl, seed) in enumerate(jobs):
+        res = simulate(bench_scenario(case, mode, seed), ctrl)
+        rows.append(BenchRow(case, mode, ctrl, seed, res))
+        if progress is not None:
+            progress(i + 1, len(jobs), f"{case.case} {mode} {ctrl} seed {seed}")
+    return rows
+
+
+def summarise(rows: list[BenchRow]) -> list[dict[str, object]]:
+    """Mean and worst over seeds for each (mode, case, controller), as plain records.
+
+    Accuracies in percent: ``mean_pct``, ``worst_pct``, ``paper_pct`` (the paper's
+    Table 1 for speed mode, Table 2 for displacement mode; only the paper's
+    scheme ``pid-smith-ar`` has a paper value, the others repeat it for reference).
+    """
+    out: list[dict[str, object]] = []
+    keys = sorted(
+        {(r.mode, r.case.case, r.controller) for r in rows},
+        key=lambda k: (MODES.index(k[0]), k[1], AHC_BENCH.controllers.index(k[2])
+                       if k[2] in AHC_BENCH.controllers else 99),
+    )
+    for mode, case_name, ctrl in keys:
+        sel = [r for r in rows if (r.mode, r.case.case, r.controller) == (mode, case_name, ctrl)]
+        case = sel[0].case
+        acc = np.array([r.result.metrics.accuracy for r in sel]) * 100.0
+        met = [r.result.metrics for r in sel]
+        out.append(
+            {
+                "mode": mode,
+                "case": case_name,
+                "hs_m": case.hs,
+                "tp_s": case.tp,
+                "controller": ctrl,
+                "seeds": len(sel),
+                "mean_pct": float(acc.mean()),
+                "worst_pct": float(acc.min()),
+                "paper_pct": 100.0 * (case.paper_hc if mode == "speed" else case.paper_pc),
+                "rms_efficiency_pct": float(np.mean([m.rms_efficiency for m in met]) * 100),
+                "peak_residual_m": float(np.max([m.peak_residual for m in met])),
+                "max_stroke_m": float(np.max([m.max_stroke for m in met])),
+                "max_speed_m_per_min": float(np.max([m.max_speed for m in met]) * 60.0),
+                "limit_fraction": float(np.mean([m.limit_fraction for m in met])),
+                "max_pressure_bar": float(np.max([m.max_pressure for m in met]) / 1e5),
+                "ar_order": float(np.mean([r.result.ar_order for r in sel])),
+            }
+        )
+    return out
+
+
+@dataclass(frozen=True)
+class PredictionCase:
+    """The Fig. 4 experiment: train an AR model, forecast, measure the error.
+
+    Attributes
+    ----------
+    label : str
+        Case label.
+    dt : float
+        AR sample period [s].
+    train : np.ndarray
+        Training samples (measured) [m].
+    truth : np.ndarray
+        True motion over the forecast window [m].
+    forecast : np.ndarray
+        AR forecast over the forecast window [m].
+    order : int
+        AR order chosen by AIC (eq. 26-27).
+    coefficients : np.ndarray
+        a_1..a_p (eq. 23).
+    error : float
+        sum |forecast - truth| / sum |truth| over the window, a fraction.
+    """
+
+    label: str
+    dt: float
+    train: np.ndarray
+    truth: np.ndarray
+    forecast: np.ndarray
+    order: int
+    coefficients: np.ndarray
+    error: float
+
+
+def predict_series(
+    measured: np.ndarray,
+    truth: np.ndarray,
+    dt: float,
+    train: float,
+    horizon: float,
+    max_order: int = 40,
+    label: str = "",
+) -> PredictionCase:
+    """Fit on the first ``train`` seconds of ``measured``, forecast ``horizon`` seconds.
+
+    Parameters
+    ----------
+    measured : np.ndarray
+        Measured series at period ``dt`` [m].
+    truth : np.ndarray
+        What the forecast is scored against, same sampling [m] (the measured series
+        itself for real records).
+    dt : float
+        Sample period [s].
+    train, horizon : float
+        Training length and forecast length [s].
+    max_order : int
+        Largest AR order for AIC.
+    label : str
+        Case label.
+    """
+    measured = require_finite_array("heave", measured)
+    require_positive("train [s]", train)
+    require_positive("horizon [s]", horizon)
+    n_train = int(round(train / dt))
+    n_fc = int(round(horizon / dt))
+    if n_train + n_fc > len(measured):
+        raise HeavecompInputError(
+            f"the record has {len(measured) * dt:.1f} s, fewer than train + horizon ="
+            f" {train + horizon:.1f} s; shorten --train or --horizon"
+        )
+    x = measured[:n_train]
+    if n_train < 4:
+        raise HeavecompInputError(f"train [s] gives only {n_train} samples; need at least 4")
+    p = select_order(x, min(max_order, n_train // 2))
+    model = RecursiveAR.from_batch(x, p)
+    fc = model.forecast(n_fc)
+    tr = np.asarray(truth[n_train : n_train + n_fc], dtype=float)
+    err = float(np.sum(np.abs(fc - tr)) / np.sum(np.abs(tr)))
+    return PredictionCase(label, dt, x, tr, fc, p, model.coefficients, err)
+
+
+def prediction_case(
+    sea: SeaState,
+    seed: int,
+    train: float = 100.0,
+    horizon: float = 15.0,
+    decimation: int = 10,
+    label: str = "",
+) -> PredictionCase:
+    """Fig. 4 on a synthetic sea: MRU at 100 Hz with AHC-Bench noise, block-averaged.
+
+    The AR runs on the same 10 Hz block means the in-loop predictor uses
+    (:class:`heavecomp.control.reference.ARHeavePredictor`); the forecast is
+    scored against the true crane-tip motion at the block centres.
+    """
+    from heavecomp.simulation.signals import tip_motion
+
+    dt = AHC_BENCH.dt
+    n = int(round((train + horizon) / dt)) + decimation
+    m = tip_motion(sea, seed, dt, n, AHC_BENCH.noise_std, 0.0)
+    k = (n // decimation) * decimation
+    meas = m.z_meas[:k].reshape(-1, decimation).mean(axis=1)
+    # truth at the block centres, (decimation - 1)/2 samples into each block
+    t_c = (np.arange(len(meas)) * decimation + 0.5 * (decimation - 1)) * dt
+    truth = np.interp(t_c, np.arange(n) * dt, m.z)
+    return predict_series(meas, truth, dt * decimation, train, horizon, label=label)

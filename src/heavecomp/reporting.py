@@ -1,0 +1,135 @@
+"""Tables, CSV/JSON files and figures for reports (matplotlib imported lazily)."""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from heavecomp import __version__
+
+__all__ = [
+    "write_csv",
+    "write_json",
+    "paper_table",
+    "print_table",
+    "plot_prediction_cases",
+    "plot_compensation",
+]
+
+TABLE_COLUMNS = (
+    "hs_m", "tp_s", "controller", "mean_pct", "worst_pct", "paper_pct", "rms_efficiency_pct",
+    "peak_residual_m", "max_stroke_m", "max_speed_m_per_min", "limit_fraction",
+    "max_pressure_bar", "ar_order", "seeds", "case", "mode",
+)
+
+
+def write_csv(path: Path, records: Sequence[dict[str, object]], columns: Sequence[str]) -> None:
+    """Write ``records`` to ``path`` with the given column order."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(columns), extrasaction="ignore")
+        w.writeheader()
+        for r in records:
+            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+
+
+def write_json(path: Path, obj: object) -> None:
+    """Write ``obj`` as indented JSON, stamped with the package version."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if isinstance(obj, dict):
+        obj = {"heavecomp_version": __version__, **obj}
+    path.write_text(json.dumps(obj, indent=2, default=float) + "\n", encoding="utf-8")
+
+
+def paper_table(summary: Sequence[dict[str, object]], mode: str) -> list[dict[str, object]]:
+    """Rows of Table 1 (speed) or Table 2 (displacement): one per case and controller."""
+    return [r for r in summary if r["mode"] == mode]
+
+
+def print_table(
+    summary: Sequence[dict[str, object]], mode: str, title: str, controllers: Sequence[str]
+) -> None:
+    """Print one paper table with our results beside the paper's, using rich."""
+    from rich.console import Console
+    from rich.table import Table
+
+    rows = paper_table(summary, mode)
+    cases = sorted({(r["hs_m"], r["tp_s"]) for r in rows})
+    t = Table(title=title)
+    t.add_column("h1/3 [m]", justify="right")
+    t.add_column("Tp [s]", justify="right")
+    t.add_column("paper [%]", justify="right")
+    for c in controllers:
+        t.add_column(f"{c}\nmean / worst [%]", justify="right")
+    for hs, tp in cases:
+        sel = {r["controller"]: r for r in rows if (r["hs_m"], r["tp_s"]) == (hs, tp)}
+        paper = next(iter(sel.values()))["paper_pct"]
+        cells = [
+            f"{sel[c]['mean_pct']:.2f} / {sel[c]['worst_pct']:.2f}" if c in sel else "-"
+            for c in controllers
+        ]
+        t.add_row(f"{hs:g}", f"{tp:g}", f"{paper:.2f}", *cells)
+    Console(width=140).print(t)
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_prediction_cases(cases: Sequence[object], path: Path) -> None:
+    """Fig. 4: training tail, 15 s forecast vs truth, and the forecast error, per case."""
+    plt = _plt()
+    fig, axes = plt.subplots(len(cases), 1, figsize=(9, 2.6 * len(cases)), squeeze=False)
+    for ax, c in zip(axes[:, 0], cases, strict=True):
+        n_show = min(len(c.train), int(round(20.0 / c.dt)))
+        t_tr = (np.arange(-n_show, 0) + 1) * c.dt
+        t_fc = (np.arange(len(c.forecast)) + 1) * c.dt
+        ax.plot(t_tr, c.train[-n_show:], color="0.6", lw=1, label="training data (measured)")
+        ax.plot(t_fc, c.truth, color="k", lw=1.2, label="true motion")
+        ax.plot(t_fc, c.forecast, color="C3", lw=1.2, ls="--", label="AR forecast")
+        ax.plot(t_fc, c.forecast - c.truth, color="C0", lw=0.8, label="forecast error")
+        ax.axvline(0.0, color="0.3", lw=0.6)
+        ax.set_title(f"{c.label}: AR({c.order}), 15 s forecast error {c.error * 100:.1f} %",
+                     fontsize=10)
+        ax.set_ylabel("crane-tip heave [m]")
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("time from end of 100 s training [s]")
+    axes[0, 0].legend(fontsize=8, ncol=4, loc="upper left")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_compensation(
+    t: np.ndarray,
+    reference: np.ndarray,
+    output: np.ndarray,
+    title: str,
+    ylabel: str,
+    path: Path,
+) -> None:
+    """Fig. 6-9 / 11-14 style: crane-tip motion, compensation output and residual."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(9, 3.2))
+    ax.plot(t, reference, color="k", lw=1.1, label="crane tip P (before compensation)")
+    ax.plot(t, output, color="C3", lw=1.0, ls="--", label="compensation output")
+    ax.plot(t, reference - output, color="C0", lw=0.8, label="residual (load)")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, ncol=3, loc="upper left")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
