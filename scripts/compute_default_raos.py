@@ -85,7 +85,7 @@ def frequency_grid(quick: bool) -> np.ndarray:
     if quick:
         return np.array([0.15, 0.4, 0.6, 0.8, 1.0, 1.2, 1.6, 2.2, 3.0])
     parts = [np.arange(0.15, 0.45, 0.05), np.arange(0.45, 1.30, 0.02), np.arange(1.30, 3.001, 0.05)]
-    return np.round(np.concatenate(parts), 4)
+    return np.unique(np.round(np.concatenate(parts), 4))
 
 
 def box_particulars(L: float, B: float, T: float, KG: float) -> dict:
@@ -141,6 +141,15 @@ def natural_frequencies(omega, M, A, C) -> dict:
     return out
 
 
+def _clear_capytaine_matrix_cache() -> None:
+    from capytaine.tools import block_circulant_matrices as bcm
+
+    for cls in vars(bcm).values():
+        method = getattr(cls, "to_BlockCirculantMatrix", None) if isinstance(cls, type) else None
+        if hasattr(method, "cache_clear"):
+            method.cache_clear()
+
+
 def main() -> None:  # noqa: C901 - a linear script
     args = parse_args()
     t0 = time.perf_counter()
@@ -190,9 +199,10 @@ def main() -> None:  # noqa: C901 - a linear script
     body.hydrostatic_stiffness = label(DOFS, hs["C"])
 
     # --- BEM: 6 radiation + 13 diffraction problems per frequency -------------------------------
-    # Solved one frequency at a time and assembled into a small dataset each time: capytaine's
-    # result objects keep a heavy copy of the body (~0.6 GB per frequency for this mesh), so a
-    # single solve_all over all frequencies runs out of memory.
+    # Solved one frequency at a time. capytaine 3.0.0 memoises
+    # NestedBlockCirculantMatrix.to_BlockCirculantMatrix with functools.lru_cache, which keeps
+    # every frequency's influence matrices alive (~0.6 GB per frequency for this mesh, out of
+    # memory after ~40 frequencies); the cache is cleared after each frequency.
     headings_deg = np.arange(0.0, 180.1, 15.0)
     solver = cpt.BEMSolver()
     t_bem = time.perf_counter()
@@ -206,6 +216,7 @@ def main() -> None:  # noqa: C901 - a linear script
         results = solver.solve_all(problems, keep_details=False, progress_bar=False)
         parts.append(cpt.assemble_dataset(results, hydrostatics=False))
         del problems, results
+        _clear_capytaine_matrix_cache()
         gc.collect()
         if iw % 10 == 0 or iw == len(omega) - 1:
             print(f"  BEM {iw + 1}/{len(omega)} omega = {w:.3f} rad/s, "
@@ -224,19 +235,24 @@ def main() -> None:  # noqa: C901 - a linear script
 
     # --- natural frequencies and the added viscous roll damping ---------------------------------
     wn = natural_frequencies(omega, M, A, hs["C"])
-    for n, (w, _, _) in wn.items():
-        print(f"  natural {n}: omega_n = {w:.4f} rad/s, T_n = {2 * np.pi / w:.2f} s")
+
+    def at_wn(arr, w, k):  # linear interpolation of a (n_omega, 6, 6) array at w
+        return arr[k] + (arr[k + 1] - arr[k]) * (w - omega[k]) / (omega[k + 1] - omega[k])
+
+    modal = {}  # modal mass, stiffness and radiation damping ratio at each natural frequency
+    for n, (w, v, k) in wn.items():
+        m_n, c_n = v @ (M + at_wn(A, w, k)) @ v, v @ hs["C"] @ v
+        modal[n] = (m_n, c_n, float(v @ at_wn(Bp, w, k) @ v / (2.0 * np.sqrt(m_n * c_n))))
+        print(f"  natural {n}: omega_n = {w:.4f} rad/s, T_n = {2 * np.pi / w:.2f} s, "
+              f"radiation damping {100 * modal[n][2]:.1f} % of critical")
     w_r, v_r, k_r = wn["roll"]
-    A_r = A[k_r] + (A[k_r + 1] - A[k_r]) * (w_r - omega[k_r]) / (omega[k_r + 1] - omega[k_r])
-    m_modal, c_modal = v_r @ (M + A_r) @ v_r, v_r @ hs["C"] @ v_r
+    m_modal, c_modal, _ = modal["roll"]
     zeta = args.roll_damping
     b44 = 2.0 * zeta * np.sqrt(m_modal * c_modal) / v_r[3] ** 2  # modal: v_r[3] = 1
-    b44_uncoupled = 2.0 * zeta * np.sqrt((M[3, 3] + A_r[3, 3]) * hs["C"][3, 3])
-    B_r = Bp[k_r] + (Bp[k_r + 1] - Bp[k_r]) * (w_r - omega[k_r]) / (omega[k_r + 1] - omega[k_r])
-    zeta_rad = (v_r @ B_r @ v_r) / (2.0 * np.sqrt(m_modal * c_modal))
-    print(f"  roll mode (sway-coupled): radiation damping {100 * zeta_rad:.2f} % of critical;"
-          f" added B44_visc = {b44:.4e} N m s/rad ({100 * zeta:.0f} % of critical of the mode; "
-          f"uncoupled 2 zeta sqrt((I44+A44) C44) about the origin would be {b44_uncoupled:.4e})")
+    b44_uncoupled = 2.0 * zeta * np.sqrt((M[3, 3] + at_wn(A, w_r, k_r)[3, 3]) * hs["C"][3, 3])
+    print(f"  added roll damping B44_visc = {b44:.4e} N m s/rad: {100 * zeta:.0f} % of critical "
+          "of the sway-coupled roll mode (the uncoupled 2 zeta sqrt((I44 + A44) C44) about the "
+          f"origin would be {b44_uncoupled:.4e})")
     Bv = np.zeros((6, 6))
     Bv[3, 3] = b44
 
@@ -289,6 +305,9 @@ def main() -> None:  # noqa: C901 - a linear script
                                   f"r_zz = {args.rzz} L",
         "center_of_gravity_m": [0.0, 0.0, zg],
         "natural_periods_s": {n: 2 * np.pi / w for n, (w, _, _) in wn.items()},
+        "natural_periods_note": "undamped coupled modes of the free-floating body, from "
+                                "C v = w^2 (M + A(w)) v",
+        "radiation_damping_ratios": {n: v[2] for n, v in modal.items()},
         "mesh": f"capytaine mesh_parallelepiped, reflection symmetric (xOz, yOz); hull "
                 f"{hull.nb_faces} panels ({nx} x {ny} x {nz}), irregular-frequency lid "
                 f"{lid.nb_faces} panels at z = {z_lid:.3f} m",

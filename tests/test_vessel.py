@@ -167,9 +167,20 @@ def test_crane_tip_motion_in_ahc_bench_seas(hs, tp):
     hs_tip, vs_tip = tip_significant(v, hs, tp)
     print(f"Hs={hs} Tp={tp}: tip Hs={hs_tip:.3f} m ({hs_tip / hs:.2f} Hs), "
           f"significant velocity {vs_tip:.3f} m/s")
-    assert 0.2 * hs < hs_tip < 1.5 * hs
-    # Velocity: 4 sqrt(m2) ~ Hs_tip * mean frequency, between 0.3 and 1.6 rad/s.
-    assert 0.3 * hs_tip < vs_tip < 1.6 * hs_tip
+    # A 120 m barge filters short waves: at Tp = 5.5 s (wavelength 47 m, 0.4 L) the crane tip
+    # moves only ~0.1 Hs; from Tp = 6.5 s on it is between 0.2 and 1.5 Hs.
+    assert (0.2 if tp >= 6.5 else 0.05) * hs < hs_tip < 1.5 * hs
+    # Velocity: 4 sqrt(m2) = Hs_tip * (mean zero-crossing frequency 0.6..1.2 rad/s).
+    assert 0.5 * hs_tip < vs_tip < 1.2 * hs_tip
+
+
+def test_crane_tip_motion_grows_with_the_sea_and_fits_the_winch():
+    v = CraneVessel.default()
+    stats = [tip_significant(v, hs, tp) for hs, tp in AHC_BENCH_SEAS]
+    ratios = [s[0] / hs for s, (hs, _) in zip(stats, AHC_BENCH_SEAS, strict=True)]
+    assert np.all(np.diff(ratios) > 0)  # longer waves, larger response per metre of wave
+    hs_tip, vs_tip = stats[-1]  # Hs = 3 m, Tp = 9 s: stresses the +-3 m, 1.04 m/s winch
+    assert hs_tip / 2 < 1.5 and vs_tip / 2 < 1.0
 
 
 def test_jonswap_helper_normalisation():

@@ -205,9 +205,38 @@ def _reproduce(args: argparse.Namespace) -> int:
                           "Table 1: speed compensation accuracy Hc (eq. 29)", ctrls)
     reporting.print_table(summary, "displacement",
                           "Table 2: displacement compensation accuracy Pc (eq. 30)", ctrls)
+    _noise_diagnosis(out)
     _figures(out)
     print(f"{len(rows)} runs in {wall:.1f} s; tables, summary.json and figures in {out}/")
     return 0
+
+
+def _noise_diagnosis(out: Path) -> None:
+    """What limits the paper's scheme: the same runs (seed 0) without MRU noise."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from heavecomp import reporting
+    from heavecomp.scenarios import AHC_BENCH, bench_scenario
+    from heavecomp.simulation import simulate
+
+    recs = []
+    t = Table(title="Diagnosis, seed 0: pid-smith-ar with and without the 0.02 m MRU noise")
+    for col in ("h1/3 [m]", "Hc noisy [%]", "Hc noise-free [%]", "Pc noisy [%]",
+                "Pc noise-free [%]"):
+        t.add_column(col, justify="right")
+    for case in AHC_BENCH.cases:
+        rec = {"case": case.case, "hs_m": case.hs, "tp_s": case.tp}
+        for mode in ("speed", "displacement"):
+            for label, noise in (("noisy", AHC_BENCH.noise_std), ("noise_free", 0.0)):
+                res = simulate(bench_scenario(case, mode, 0, noise_std=noise), "pid-smith-ar")
+                rec[f"{mode}_{label}_pct"] = 100 * res.metrics.accuracy
+        recs.append(rec)
+        t.add_row(f"{case.hs:g}", *(f"{rec[k]:.2f}" for k in (
+            "speed_noisy_pct", "speed_noise_free_pct", "displacement_noisy_pct",
+            "displacement_noise_free_pct")))
+    Console(width=140).print(t)
+    reporting.write_csv(out / "diagnosis_noise.csv", recs, list(recs[0]))
 
 
 def _figures(out: Path) -> None:

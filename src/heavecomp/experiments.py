@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from heavecomp._validation import HeavecompInputError, require_finite_array, require_positive
-from heavecomp.predict import RecursiveAR, select_order
+from heavecomp.predict import fit_selected
 from heavecomp.scenarios import AHC_BENCH, MODES, BenchCase, bench_scenario
 from heavecomp.sea import SeaState
 from heavecomp.simulation import RunResult, simulate
@@ -185,8 +185,8 @@ def predict_series(
     x = measured[:n_train]
     if n_train < 4:
         raise HeavecompInputError(f"train [s] gives only {n_train} samples; need at least 4")
-    p = select_order(x, min(max_order, n_train // 2))
-    model = RecursiveAR.from_batch(x, p)
+    model = fit_selected(x, max_order)
+    p = model.order
     fc = model.forecast(n_fc)
     tr = np.asarray(truth[n_train : n_train + n_fc], dtype=float)
     err = float(np.sum(np.abs(fc - tr)) / np.sum(np.abs(tr)))

@@ -196,13 +196,15 @@ class HydraulicWinch:
     def flow_gain(self) -> float:
         """K_q per motor [m^3/s per unit spool].
 
-        Sized so that the full spool opening drives the motors at their top speed
-        while holding the rated load: K_q = D_M omega_max + K_ce |p_L,hold|.
+        Sized so that the full spool opening hoists the rated load at the motors'
+        top speed: K_q = D_M omega_max + K_ce (|p_L,hold| + B_M omega_max / D_M),
+        the second term being the leakage at the pressure that holds the load and
+        overcomes the viscous friction at top speed.
         """
-        return (
-            self.motor_displacement * self.spec.max_motor_speed
-            + self.flow_pressure_coefficient * abs(self.holding_pressure)
-        )
+        w_max = self.spec.max_motor_speed
+        friction = self.viscous_damping * w_max / self.motor_displacement  # [Pa]
+        p_hoist = abs(self.holding_pressure) + friction
+        return self.motor_displacement * w_max + self.flow_pressure_coefficient * p_hoist
 
     @property
     def velocity_gain(self) -> float:
@@ -226,8 +228,15 @@ class HydraulicWinch:
         tuple of float
             (u_min, u_max) [-], both within [-1, 1].
         """
-        span = self.spec.max_speed / self.velocity_gain
+        span = self.spec.max_speed / self.velocity_gain * self._friction_factor
         return self.hold_spool - span, self.hold_spool + span
+
+    @property
+    def _friction_factor(self) -> float:
+        """1 + B_M K_ce / D_M^2: steady speed per unit spool is velocity_gain / this."""
+        return 1.0 + self.viscous_damping * self.flow_pressure_coefficient / (
+            self.motor_displacement**2
+        )
 
     @property
     def natural_frequency(self) -> float:
@@ -396,7 +405,9 @@ def hydraulic_damping_ratio(
         zeta_h [-].
     """
     term_leak = kce / displacement * math.sqrt(bulk_modulus * inertia / volume)
-    term_visc = viscous_damping / (4.0 * displacement) * math.sqrt(volume / (bulk_modulus * inertia))
+    term_visc = (
+        viscous_damping / (4.0 * displacement) * math.sqrt(volume / (bulk_modulus * inertia))
+    )
     return term_leak + term_visc
 
 

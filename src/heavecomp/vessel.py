@@ -43,10 +43,8 @@ __all__ = [
 ]
 
 #: Columns a RAO CSV must have (any order; extra columns are ignored).
-RAO_COLUMNS = (
-    "omega_rad_s", "heading_deg", "heave_re", "heave_im", "roll_re", "roll_im",
-    "pitch_re", "pitch_im",
-)
+RAO_COLUMNS = ("omega_rad_s", "heading_deg", "heave_re", "heave_im", "roll_re", "roll_im",
+               "pitch_re", "pitch_im")
 _HEADING_TOL = 1e-6  # [rad] tolerance on the 0 and pi ends of the heading grid
 
 
@@ -134,6 +132,8 @@ class RAOTable:
             Complex arrays of the shape of ``omega``: heave [m/m], roll and pitch [rad/m].
         """
         w = require_finite_array("omega", omega)
+        if np.ndim(heading) != 0:
+            raise HeavecompInputError("heading must be one number [rad], not an array")
         beta = float(require_finite_array("heading", heading)) % (2.0 * math.pi)
         sign = 1.0
         if beta > math.pi:
@@ -175,45 +175,36 @@ def load_rao_csv(path: str | Path) -> RAOTable:
         number, or the rows do not form a full (heading x frequency) grid.
     """
     p = Path(path)
+    where = f"RAO file {str(p)!r}"
     if not p.is_file():
         raise HeavecompInputError(
-            f"RAO file {str(p)!r} not found; give the path of an existing CSV with columns "
-            f"{','.join(RAO_COLUMNS)}"
-        )
+            f"{where} not found; give an existing CSV with columns {','.join(RAO_COLUMNS)}")
     try:
         text = p.read_text(encoding="utf-8").splitlines()
     except (OSError, UnicodeDecodeError) as exc:
-        raise HeavecompInputError(f"cannot read RAO file {str(p)!r}: {exc}") from None
+        raise HeavecompInputError(f"cannot read {where}: {exc}") from None
     comments = [ln[1:].strip() for ln in text if ln.startswith("#")]
     body = [(n, ln) for n, ln in enumerate(text, 1) if ln.strip() and not ln.startswith("#")]
-    if not body:
-        raise HeavecompInputError(f"RAO file {str(p)!r} has no header row and no data")
-    header = [c.strip() for c in next(csv.reader([body[0][1]]))]
+    header = [c.strip() for c in next(csv.reader([body[0][1]]))] if body else []
     missing = [c for c in RAO_COLUMNS if c not in header]
     if missing:
-        raise HeavecompInputError(
-            f"RAO file {str(p)!r} lacks column(s) {', '.join(missing)}; the header row must "
-            f"name {','.join(RAO_COLUMNS)}"
-        )
+        raise HeavecompInputError(f"{where} lacks column(s) {', '.join(missing)}; the header "
+                                  f"row must name {','.join(RAO_COLUMNS)}")
     idx = [header.index(c) for c in RAO_COLUMNS]
     rows = []
-    for lineno, fields in zip((n for n, _ in body[1:]), csv.reader(ln for _, ln in body[1:]),
+    for lineno, fields in zip([n for n, _ in body[1:]], csv.reader(ln for _, ln in body[1:]),
                               strict=True):
         try:
             vals = [float(fields[i]) for i in idx]
         except (IndexError, ValueError):
-            raise HeavecompInputError(
-                f"RAO file {str(p)!r} line {lineno}: expected {len(header)} numbers, got "
-                f"{','.join(fields)!r}"
-            ) from None
+            raise HeavecompInputError(f"{where} line {lineno}: expected {len(header)} numbers, "
+                                      f"got {','.join(fields)!r}") from None
         if not all(math.isfinite(v) for v in vals):
-            raise HeavecompInputError(
-                f"RAO file {str(p)!r} line {lineno}: NaN or infinite value; every RAO entry "
-                "must be a finite number"
-            )
+            raise HeavecompInputError(f"{where} line {lineno}: NaN or infinite value; every RAO "
+                                      "entry must be a finite number")
         rows.append(vals)
     if not rows:
-        raise HeavecompInputError(f"RAO file {str(p)!r} has a header but no data rows")
+        raise HeavecompInputError(f"{where} has a header row but no data rows")
     data = np.array(rows)
     omega, iw = np.unique(data[:, 0], return_inverse=True)
     hdeg, ih = np.unique(data[:, 1], return_inverse=True)
@@ -221,16 +212,18 @@ def load_rao_csv(path: str | Path) -> RAOTable:
     np.add.at(count, (ih, iw), 1)
     if np.any(count != 1):
         raise HeavecompInputError(
-            f"RAO file {str(p)!r} is not a full grid: {int(np.sum(count == 0))} missing and "
+            f"{where} is not a full grid: {int(np.sum(count == 0))} missing and "
             f"{int(np.sum(count > 1))} repeated (heading, omega) pairs for {hdeg.size} headings "
-            f"x {omega.size} frequencies; give every heading at every frequency exactly once"
-        )
+            f"x {omega.size} frequencies; give every heading at every frequency exactly once")
     grids = []
     for k in (2, 4, 6):
         arr = np.empty((hdeg.size, omega.size), dtype=complex)
         arr[ih, iw] = data[:, k] + 1j * data[:, k + 1]
         grids.append(arr)
-    return RAOTable(omega, np.radians(hdeg), *grids, provenance="\n".join(comments))
+    try:
+        return RAOTable(omega, np.radians(hdeg), *grids, provenance="\n".join(comments))
+    except HeavecompInputError as exc:
+        raise HeavecompInputError(f"{where}: {exc}") from None
 
 
 def _data_path(name: str):
@@ -359,28 +352,18 @@ class CraneVessel:
     def tip_transfer_components(
         self, omega: np.ndarray | float, heading: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The three parts of the crane-tip vertical transfer function [m/m].
+        """The three parts ``heave``, ``y_P * roll`` and ``-x_P * pitch`` of :meth:`tip_transfer`.
 
-        Parameters
-        ----------
-        omega : array_like or float
-            Frequencies [rad/s].
-        heading : float
-            Wave heading [rad].
-
-        Returns
-        -------
-        heave, roll_lever, pitch_lever : numpy.ndarray
-            Complex ``heave``, ``y_P * roll`` and ``-x_P * pitch`` [m per m wave amplitude].
+        Parameters and units as :meth:`tip_transfer`; each part is complex [m/m].
         """
         heave, roll, pitch = self.raos.interpolate(omega, heading)
         x_p, y_p, _ = self.tip_position
         return heave, y_p * roll, -x_p * pitch
 
     def tip_transfer(self, omega: np.ndarray | float, heading: float) -> np.ndarray:
-        """Complex transfer from wave elevation at the origin to the vertical motion of P.
+        """Complex transfer H_P from wave elevation at the origin to the vertical motion of P.
 
-        ``H_P = heave + y_P * roll - x_P * pitch`` (small angles; see the module docstring).
+        ``H_P = heave + y_P * roll - x_P * pitch`` (small angles, see the module docstring).
 
         Parameters
         ----------
@@ -394,5 +377,4 @@ class CraneVessel:
         numpy.ndarray
             Complex H_P [m/m] of the shape of ``omega``.
         """
-        heave, roll_lever, pitch_lever = self.tip_transfer_components(omega, heading)
-        return heave + roll_lever + pitch_lever
+        return sum(self.tip_transfer_components(omega, heading))

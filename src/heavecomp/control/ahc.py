@@ -146,12 +146,12 @@ class AHCController:
 
     @property
     def horizon(self) -> float:
-        """Preview of the reference [s]: the model dead time (+ drive lag for the oracle)."""
-        tau = self.model.dead_time.delay
-        if self.config.reference == "oracle":
-            w = self.model.winch
-            return tau + w.valve_time_constant + 2.0 * w.damping_ratio / w.natural_frequency
-        return tau
+        """Preview of the reference [s]: the internal model's dead time tau.
+
+        With the Smith predictor the loop is closed around the delay-free model, so
+        a reference tau ahead arrives at the actuator on time.
+        """
+        return self.model.dead_time.delay
 
     def fade(self, t: float) -> float:
         """Compensation weight at ``t``, 0 (off) .. 1 (on)."""

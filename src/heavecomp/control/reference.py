@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from heavecomp._validation import HeavecompInputError, require_positive
-from heavecomp.predict import RecursiveAR, select_order
+from heavecomp.predict import RecursiveAR, fit_selected
 
 __all__ = ["FilteredDifferentiator", "ARHeavePredictor", "differentiator_coefficients"]
 
@@ -166,10 +166,17 @@ class ARHeavePredictor:
         return True
 
     def train(self) -> None:
-        """Choose the order by AIC and fit by least squares on the collected samples."""
+        """Choose the order by AIC and fit by least squares on the collected samples.
+
+        See :func:`heavecomp.predict.fit_selected` (a singular order steps down).
+        """
         data = np.asarray(self.samples)
-        p = select_order(data, min(self.max_order, len(data) // 2))
-        self.model = RecursiveAR.from_batch(data, p, forgetting=self.forgetting)
+        if len(data) < 8:
+            raise HeavecompInputError(
+                f"the AR predictor has only {len(data)} training samples; switch"
+                " compensation on later (at least 8 AR samples are needed)"
+            )
+        self.model = fit_selected(data, self.max_order, forgetting=self.forgetting)
         self._refresh(float(data[-1]))
 
     def _refresh(self, last: float) -> None:

@@ -4,7 +4,9 @@ The paper tunes "in the order P, then I, then D":
 
 1. T_I = inf, T_D = 0: raise K_P until the step response of the closed loop
    decays 10:1 (successive overshoots in the ratio 10 to 1, the servo-system
-   rule of thumb).
+   rule of thumb): the largest K_P whose response still decays at least 10:1,
+   found by bisection. (Where the second overshoot only becomes visible, 0.5 %
+   of the step, at a ratio already below 10, that onset is the K_P found.)
 2. Add the integral: reduce K_P by 10-20 % (we take 15 %), then lower T_I from
    large to small while the response stays satisfactory: decay ratio at least
    4:1 (the classical quarter-decay limit; 10:1 cannot be kept once the slow
@@ -36,6 +38,7 @@ __all__ = ["TuningReport", "step_response", "decay_ratio", "tune_pid"]
 
 _DECAY_TARGET = 10.0
 _DECAY_SATISFACTORY = 4.0
+_VISIBLE = 0.005  # smallest overshoot that counts, as a fraction of the unit step
 _MAX_OVERSHOOT = 0.30
 _KP_REDUCTION = 0.15
 
@@ -58,6 +61,8 @@ class TuningReport:
         Overshoot of the final loop's step response, a fraction.
     iae : float
         Integral of absolute error of the final unit-step response [s].
+    smoothing : int
+        Moving-average length [samples] used when measuring decay ratios.
     log : tuple of str
         What each step tried and why it chose what it chose.
     """
@@ -68,6 +73,7 @@ class TuningReport:
     decay_ratio: float
     overshoot: float
     iae: float
+    smoothing: int
     log: tuple[str, ...]
 
 
@@ -113,39 +119,84 @@ def step_response(
     return y
 
 
+def _smoothed(y: np.ndarray, smooth: int) -> np.ndarray:
+    """Centred moving average over ``smooth`` samples (1: unchanged)."""
+    if smooth <= 1:
+        return y
+    k = np.ones(smooth) / smooth
+    pad = np.concatenate([np.full(smooth, y[0]), y, np.full(smooth, y[-1])])
+    return np.convolve(pad, k, mode="same")[smooth:-smooth]
+
+
 def _peaks(y: np.ndarray, final: float) -> tuple[list[float], list[int]]:
+    """Overshoots: the maximum of each excursion above ``final``, and where it is.
+
+    An excursion runs from one upward crossing of the final value to the next
+    downward one, so ripple inside one excursion is not a new overshoot.
+    """
     d = y - final
-    idx = [i for i in range(1, len(d) - 1) if d[i] > 0 and d[i] >= d[i - 1] and d[i] > d[i + 1]]
-    return [float(d[i]) for i in idx], idx
+    above = d > 0.0
+    amps: list[float] = []
+    idx: list[int] = []
+    i, n = 0, len(d)
+    while i < n:
+        if above[i]:
+            j = i
+            while j < n and above[j]:
+                j += 1
+            k = i + int(np.argmax(d[i:j]))
+            if j < n:  # only complete excursions (the response came back below)
+                amps.append(float(d[k]))
+                idx.append(k)
+            i = j
+        else:
+            i += 1
+    return amps, idx
 
 
-def decay_ratio(y: np.ndarray, final: float | None = None) -> float:
+def decay_ratio(y: np.ndarray, final: float | None = None, smooth: int = 1) -> float:
     """Ratio of the first to the second overshoot above the final value [-].
 
-    ``inf`` when the response has fewer than two overshoots (no oscillation), 0
-    when it diverges.
+    Parameters
+    ----------
+    y : np.ndarray
+        Response to a unit step (overshoots below 0.5 % of the step are not counted).
+    final : float or None
+        Final value (default: mean of the last 5 % of ``y``).
+    smooth : int
+        Centred moving average over this many samples first, to keep a fast
+        mode (the drive's hydraulic ringing) from hiding the loop's own
+        oscillation; 1 for none.
+
+    Returns
+    -------
+    float
+        ``inf`` when the response has fewer than two overshoots (no oscillation),
+        0 when it diverges.
     """
     if not np.all(np.isfinite(y)):
         return 0.0
     final = float(np.mean(y[-max(len(y) // 20, 1) :])) if final is None else final
-    amps, _ = _peaks(y, final)
-    amps = [a for a in amps if a > 1e-3 * max(abs(final), 1e-12)]
+    amps, _ = _peaks(_smoothed(y, smooth), final)
+    # an overshoot counts when it is visible on the curve: 0.5 % of the unit step
+    amps = [a for a in amps if a > _VISIBLE]
     if len(amps) < 2:
         return math.inf
     return amps[0] / amps[1] if amps[1] > 0 else math.inf
 
 
-def _oscillation_period(y: np.ndarray, dt: float) -> float:
+def _oscillation_period(y: np.ndarray, dt: float, smooth: int = 1) -> float:
     final = float(np.mean(y[-max(len(y) // 20, 1) :]))
-    _, idx = _peaks(y, final)
+    _, idx = _peaks(_smoothed(y, smooth), final)
     return (idx[1] - idx[0]) * dt if len(idx) >= 2 else math.nan
 
 
-def _quality(y: np.ndarray, dt: float) -> tuple[float, float, float]:
+def _quality(y: np.ndarray, dt: float, smooth: int = 1) -> tuple[float, float, float]:
     """(decay ratio, overshoot, IAE) of a unit-step response with unit reference."""
     if not np.all(np.isfinite(y)):
         return 0.0, math.inf, math.inf
-    return decay_ratio(y, 1.0), max(float(np.max(y)) - 1.0, 0.0), float(np.sum(np.abs(1 - y)) * dt)
+    overshoot = max(float(np.max(_smoothed(y, smooth))) - 1.0, 0.0)
+    return decay_ratio(y, 1.0, smooth), overshoot, float(np.sum(np.abs(1 - y)) * dt)
 
 
 def tune_pid(drive: DiscreteDrive, speed: bool, with_delay: bool) -> TuningReport:
@@ -171,19 +222,25 @@ def tune_pid(drive: DiscreteDrive, speed: bool, with_delay: bool) -> TuningRepor
     tau = drive.dead_time.delay if with_delay else 0.0
     base = max(tau, 2.0 * math.pi / drive.winch.natural_frequency, 20 * dt)
     horizon = 40.0 * base
+    # with the dead time in the loop its oscillation is slower than 2 tau; average the
+    # drive's hydraulic ringing (one period 2 pi / omega_h) out of the measurement
+    sm = int(round(2.0 * math.pi / drive.winch.natural_frequency / dt)) if with_delay else 1
+
+    def dr_of(y: np.ndarray) -> float:
+        return decay_ratio(y, smooth=sm)
 
     def response(g: PIDGains, length: float = horizon) -> np.ndarray:
         return step_response(drive, g, speed, with_delay, length)
 
     # step 1: P only, find K_P with a 10:1 decay (bisection on log K_P)
     lo, hi = 1e-4, 1e-4
-    while decay_ratio(response(PIDGains(kp=hi))) >= _DECAY_TARGET:
+    while dr_of(response(PIDGains(kp=hi))) >= _DECAY_TARGET:
         lo, hi = hi, hi * 2.0
         if hi > 1e6:
             raise RuntimeError("no K_P gives a 10:1 decay: the loop does not oscillate")
     for _ in range(40):
         mid = math.sqrt(lo * hi)
-        if decay_ratio(response(PIDGains(kp=mid))) >= _DECAY_TARGET:
+        if dr_of(response(PIDGains(kp=mid))) >= _DECAY_TARGET:
             lo = mid
         else:
             hi = mid
@@ -191,11 +248,11 @@ def tune_pid(drive: DiscreteDrive, speed: bool, with_delay: bool) -> TuningRepor
             break
     kp1 = lo
     y1 = response(PIDGains(kp=kp1))
-    period = _oscillation_period(y1, dt)
+    period = _oscillation_period(y1, dt, sm)
     if not math.isfinite(period):
         period = base
     log.append(
-        f"step 1 (P only): K_P = {kp1:.4g} gives decay {decay_ratio(y1):.1f}:1,"
+        f"step 1 (P only): K_P = {kp1:.4g} gives decay {dr_of(y1):.1f}:1,"
         f" oscillation period {period:.3g} s"
     )
 
@@ -205,7 +262,7 @@ def tune_pid(drive: DiscreteDrive, speed: bool, with_delay: bool) -> TuningRepor
     length = max(horizon, 40.0 * period)
     ti = 100.0 * max(period, tau)
     while ti > dt:
-        dr, ov, _ = _quality(response(PIDGains(kp=kp2, ti=ti), length), dt)
+        dr, ov, _ = _quality(response(PIDGains(kp=kp2, ti=ti), length), dt, sm)
         if dr >= _DECAY_SATISFACTORY and ov <= _MAX_OVERSHOOT:
             ti_best = ti
             ti *= 0.85
@@ -218,7 +275,7 @@ def tune_pid(drive: DiscreteDrive, speed: bool, with_delay: bool) -> TuningRepor
     if not math.isfinite(ti_best):
         raise RuntimeError("no integral time gives a satisfactory response; check the loop")
     g2 = PIDGains(kp=kp2, ti=ti_best)
-    dr2, ov2, iae2 = _quality(response(g2, length), dt)
+    dr2, ov2, iae2 = _quality(response(g2, length), dt, sm)
     log.append(
         f"step 2 (PI): K_P reduced 15 % to {kp2:.4g}, smallest satisfactory T_I = {ti_best:.4g} s"
         f" (decay {dr2:.1f}:1, overshoot {ov2:.0%}, IAE {iae2:.4g} s)"
@@ -228,7 +285,7 @@ def tune_pid(drive: DiscreteDrive, speed: bool, with_delay: bool) -> TuningRepor
     best, best_q = g2, (dr2, ov2, iae2)
     for td in ti_best * np.array([1 / 32, 1 / 16, 1 / 8, 1 / 4, 1 / 3]):
         g3 = PIDGains(kp=kp2, ti=ti_best, td=float(td))
-        dr, ov, iae = _quality(response(g3, length), dt)
+        dr, ov, iae = _quality(response(g3, length), dt, sm)
         ok = dr >= _DECAY_SATISFACTORY and ov <= _MAX_OVERSHOOT and iae < best_q[2] * 0.98
         log.append(
             f"step 3: T_D = {td:.3g} s: decay {dr:.1f}:1, overshoot {ov:.0%}, IAE {iae:.4g} s"
@@ -245,5 +302,6 @@ def tune_pid(drive: DiscreteDrive, speed: bool, with_delay: bool) -> TuningRepor
         decay_ratio=best_q[0],
         overshoot=best_q[1],
         iae=best_q[2],
+        smoothing=sm,
         log=tuple(log),
     )

@@ -14,6 +14,6 @@ needed, so ``import heavecomp.predict`` does not load numba.
 
 from __future__ import annotations
 
-from heavecomp.predict.ar import RecursiveAR, aic, fit_ar, select_order
+from heavecomp.predict.ar import RecursiveAR, aic, fit_ar, fit_selected, select_order
 
-__all__ = ["fit_ar", "aic", "select_order", "RecursiveAR"]
+__all__ = ["fit_ar", "aic", "select_order", "RecursiveAR", "fit_selected"]

@@ -44,7 +44,7 @@ if TYPE_CHECKING:
 
     from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["fit_ar", "aic", "select_order", "RecursiveAR"]
+__all__ = ["fit_ar", "aic", "select_order", "RecursiveAR", "fit_selected"]
 
 
 def _require_int(name: str, value: object, lo: int) -> int:
@@ -412,3 +412,34 @@ class RecursiveAR:
 
     def __repr__(self) -> str:
         return f"RecursiveAR(order={self.order}, forgetting={self._lam:g}, n_samples={self._n})"
+
+
+def fit_selected(x: ArrayLike, max_order: int, forgetting: float = 1.0) -> RecursiveAR:
+    """Choose the order by AIC (eq. 26-27), fit by least squares (eq. 23), ready for RLS.
+
+    If the AIC order makes the regressor matrix singular (noise-free, very smooth
+    data, where eq. (27) keeps choosing the largest order), the next lower order
+    is tried, down to 1.
+
+    Parameters
+    ----------
+    x : array_like, shape (N,)
+        Training series (signal units).
+    max_order : int
+        Largest order AIC may choose; capped at N // 2 (the paper's N >= 2p).
+    forgetting : float
+        RLS forgetting factor in (0, 1].
+
+    Returns
+    -------
+    RecursiveAR
+    """
+    arr = np.asarray(x, dtype=float)
+    p = select_order(arr, max(1, min(_require_int("max_order", max_order, 1), arr.size // 2)))
+    while True:
+        try:
+            return RecursiveAR.from_batch(arr, p, forgetting=forgetting)
+        except HeavecompInputError:
+            if p == 1:
+                raise
+            p -= 1

@@ -14,7 +14,6 @@ import numba
 import numpy as np
 
 from heavecomp.hydraulics import GRAVITY
-from heavecomp.predict import RecursiveAR, select_order
 from heavecomp.predict._kernels import ar_forecast, rls_update
 from heavecomp.simulation.setup import RunSetup, Traces
 
@@ -59,9 +58,9 @@ def _interp(f, h):
 def _loop(
     zm, az, pz, pv,  # MRU, true accel, oracle preview (arrays, length n)
     k_on, dt, speed, smith, ref, ff,  # timeline and configuration
-    op_speed, t_on,
+    op_speed, t_on, tau,
     plant, model, fast,  # (4, 4, 4) stacks: phi_a, gam_a(pad), phi_b, gam_b(pad)
-    m_plant, m_model, x_hold, c_pos, c_vel,
+    m_plant, m_model, x_hold, xm_hold, c_pos, c_vel, cm_pos, cm_vel, u_plant,
     u_hold, u_min, u_max, stroke, margin, vgain, p_max, r_eff, ramp,
     kp, ti, td, nf,  # PID
     db, da,  # differentiator biquad
@@ -70,10 +69,10 @@ def _loop(
 ):
     n = zm.shape[0]
     x = x_hold.copy()
-    xf = x_hold.copy()
-    xs = x_hold.copy()
+    xf = xm_hold.copy()  # Smith model copies start at the model's equilibrium
+    xs = xm_hold.copy()
     tmp = np.empty(4)
-    lp = np.full(m_plant + 1, u_hold)  # plant delay ring
+    lp = np.full(m_plant + 1, u_plant)  # plant delay ring, filled with the true hold spool
     lm = np.full(m_model + 1, u_hold)  # model delay ring
     ip = 0
     im = 0
@@ -112,7 +111,7 @@ def _loop(
                 fc[0] = value
                 ar_forecast(a, hist, fc.shape[0] - 1, fc[1:])
         if k < k_on:
-            u_out[k] = u_hold
+            u_out[k] = u_plant
             continue
         # --- controller
         if op_speed != 0.0:
@@ -136,10 +135,10 @@ def _loop(
         else:
             r = w * r_pos + op_y
             f = y
-        corr_pos = c_pos[2] * (xf[2] - xs[2])
+        corr_pos = cm_pos[2] * (xf[2] - xs[2])
         if smith:
             if speed:
-                f += c_vel[3] * (xf[3] - xs[3])
+                f += cm_vel[3] * (xf[3] - xs[3])
             else:
                 f += corr_pos
         u_ff = w * r_vel / vgain if ff else 0.0
@@ -185,7 +184,8 @@ def _loop(
         _step2(plant[0], plant[1], plant[2], plant[3], x, u1, lp[ip],
                GRAVITY + 0.5 * (az[k] + az[k + 1]), tmp)
         x[1] = min(max(x[1], -p_max), p_max)
-        op_next = op_speed * (t + dt - t_on) if op_speed != 0.0 else 0.0
+        # the operator's travel as delivered: his command reaches the winch tau later
+        op_next = op_speed * max(t + dt - t_on - tau, 0.0) if op_speed != 0.0 else 0.0
         y_c = r_eff * x[2] - op_next
         if abs(y_c) > stroke:
             sgn = 1.0 if y_c > 0.0 else -1.0
@@ -224,25 +224,25 @@ def run_fast(setup: RunSetup) -> Traces:
         arp = ctrl.ar
         d = arp.decimation
         k_blk0 = (k_on // d) * d
-        blocks = m.z_meas[:k_blk0].reshape(-1, d).mean(axis=1)
-        order = select_order(blocks, min(arp.max_order, len(blocks) // 2))
-        rar = RecursiveAR.from_batch(blocks, order, forgetting=arp.forgetting)
+        for k in range(k_blk0):  # the data acquisition before compensation starts
+            arp.collect(k, float(m.z_meas[k]))
+        arp.train()
+        rar = arp.model
+        order = rar.order
         a, P, hist = rar.coefficients, rar.covariance, rar.history
-        lam, dec = arp.forgetting, d
-        t_last0 = (k_blk0 - 1 - 0.5 * (d - 1)) * sc.dt
-        fc = np.empty(arp.n_forecast + 1)
-        fc[0] = blocks[-1]
-        fc[1:] = rar.forecast(arp.n_forecast)
+        lam, dec, t_last0 = arp.forgetting, d, arp.t_last
+        fc = arp.forecasts.copy()
     tr = Traces.empty(n, sc.dt)
     lim = np.zeros(n, dtype=np.bool_)
     _loop(
         np.ascontiguousarray(m.z_meas), np.ascontiguousarray(m.az),
         np.ascontiguousarray(m.preview_z), np.ascontiguousarray(m.preview_vz),
         k_on, sc.dt, sc.speed_mode, cfg.smith, _REF_CODE[cfg.reference], cfg.feedforward,
-        sc.operator_speed, sc.t_on,
+        sc.operator_speed, sc.t_on, drive.dead_time.delay,
         _stack(drive), _stack(model), fast,
-        drive.dead_time.whole, model.dead_time.whole, drive.x_hold.copy(),
-        drive.c_pos.copy(), drive.c_vel.copy(),
+        drive.dead_time.whole, model.dead_time.whole, drive.x_hold.copy(), model.x_hold.copy(),
+        drive.c_pos.copy(), drive.c_vel.copy(), model.c_pos.copy(), model.c_vel.copy(),
+        drive.winch.hold_spool,
         ctrl.u_hold, ctrl.u_min, ctrl.u_max, ctrl.stroke, ctrl.stroke_margin, ctrl.velocity_gain,
         drive.winch.supply_pressure, drive.winch.effective_radius, ctrl.ramp,
         g.kp, g.ti if math.isfinite(g.ti) else 1e301, g.td, g.n_filter,

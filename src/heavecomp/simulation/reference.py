@@ -58,7 +58,7 @@ def run_reference(setup: RunSetup) -> Traces:
         # relief valves: |p_L| never above the supply pressure
         x[1] = min(max(x[1], -p_max), p_max)
         # hard end stop at the stroke limit (relative to the operator's travel)
-        op_next = setup.operator(t + sc.dt)[0]
+        op_next = setup.operator(t + sc.dt - drive.dead_time.delay)[0]  # as delivered
         y_c = r_eff * x[2] - op_next
         if abs(y_c) > stroke:
             x[2] = (np.sign(y_c) * stroke + op_next) / r_eff

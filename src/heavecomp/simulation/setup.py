@@ -140,10 +140,7 @@ def prepare(scenario: Scenario, controller: str, model: DiscreteDrive | None = N
     model = drive if model is None else model
     tuning = tuned(scenario.winch, scenario.delay, scenario.dt, scenario.speed_mode, config.smith)
     n = int(round(scenario.t_end / scenario.dt)) + 1
-    w = model.winch
-    preview = model.dead_time.delay + w.valve_time_constant + 2 * w.damping_ratio / (
-        w.natural_frequency
-    )
+    preview = model.dead_time.delay  # the oracle's look-ahead, AHCController.horizon
     motion = tip_motion(scenario.sea, scenario.seed, scenario.dt, n, scenario.noise_std, preview)
     return RunSetup(scenario, config, drive, model, tuning, motion)
 
@@ -152,7 +149,8 @@ def metrics_of(setup: RunSetup, tr: Traces) -> RunMetrics:
     """AHC-Bench metrics of traces ``tr`` over the metric window."""
     sc, m = setup.scenario, setup.motion
     k0 = int(round(sc.t_metric / sc.dt))
-    t = np.arange(setup.n) * sc.dt
+    # the operator's travel as delivered: it reaches the winch one dead time later
+    t = np.arange(setup.n) * sc.dt - sc.delay
     op_y = np.where(t >= sc.t_on, sc.operator_speed * (t - sc.t_on), 0.0)
     op_v = np.where(t >= sc.t_on, sc.operator_speed, 0.0)
     y_c = (tr.y - op_y)[k0:]
