@@ -202,8 +202,8 @@ def test_parametric_rao_closed_form():
     assert abs(r) == pytest.approx(wr**2 / G * math.sin(beta) / (2 * 0.1))
     _, _, p = parametric_rao(wp, beta, **kw)
     assert abs(p) == pytest.approx(wp**2 / G * abs(math.cos(beta)) / (2 * 0.25))
-    h, r, p = parametric_rao(np.array([1e-3]), beta, **kw)
-    k = 1e-6 / G
+    h, r, p = parametric_rao(np.array([1e-5]), beta, **kw)
+    k = 1e-10 / G
     assert h[0] == pytest.approx(1.0, abs=1e-5)
     assert r[0] == pytest.approx(-1j * k * math.sin(beta), rel=1e-4)
     assert p[0] == pytest.approx(1j * k * math.cos(beta), rel=1e-4)

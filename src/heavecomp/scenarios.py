@@ -125,6 +125,9 @@ class Scenario:
         Start of the metric window [s].
     operator_speed : float
         Operator's lowering (+) / lifting (-) hook speed superimposed from t_on [m/s].
+    t_off : float or None
+        Compensation switched off (faded out) at this time [s]; None: stays on.
+        The metric window then ends at ``t_off``.
     """
 
     sea: SeaState
@@ -138,6 +141,7 @@ class Scenario:
     t_end: float = AHC_BENCH.t_end
     t_metric: float = AHC_BENCH.t_metric
     operator_speed: float = 0.0
+    t_off: float | None = None
 
     def __post_init__(self) -> None:
         require_choice("mode", self.mode, MODES)
@@ -149,6 +153,8 @@ class Scenario:
         require_positive("t_on [s]", self.t_on)
         require_range("t_end [s]", self.t_end, self.t_on, 1e7, lo_open=True)
         require_range("t_metric [s]", self.t_metric, self.t_on, self.t_end, hi_open=True)
+        if self.t_off is not None:
+            require_range("t_off [s]", self.t_off, self.t_metric, self.t_end, lo_open=True)
         require_range(
             "operator_speed [m/s]",
             self.operator_speed,
@@ -160,6 +166,11 @@ class Scenario:
     def speed_mode(self) -> bool:
         """True for the speed compensation system."""
         return self.mode == "speed"
+
+    @property
+    def t_metric_end(self) -> float:
+        """End of the metric window [s]: t_off if compensation is switched off, else t_end."""
+        return self.t_end if self.t_off is None else self.t_off
 
     def with_(self, **changes: object) -> Scenario:
         """A copy with some fields changed (validated again)."""

@@ -241,12 +241,12 @@ def parametric_rao(
     omega: np.ndarray | float,
     heading: float,
     *,
-    heave_period: float = 8.3,
-    roll_period: float = 10.7,
-    pitch_period: float = 7.6,
-    heave_damping: float = 0.25,
+    heave_period: float = 8.2,
+    roll_period: float = 10.6,
+    pitch_period: float = 7.5,
+    heave_damping: float = 0.16,
     roll_damping: float = 0.10,
-    pitch_damping: float = 0.25,
+    pitch_damping: float = 0.12,
     draft: float = 0.0,
     g: float = 9.81,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -257,9 +257,9 @@ def parametric_rao(
     long-wave gains ``G = 1`` (heave follows the surface), ``G = -i k sin(beta)`` (roll = wave
     slope d eta/dy) and ``G = +i k cos(beta)`` (pitch = -d eta/dx), k = w^2 / g, times the
     optional pressure-decay factor exp(-k draft). At resonance ``|RAO| = |G| / (2 zeta)``.
-    The defaults roughly match the default barge's BEM natural periods; the damping ratios
-    are typical, not fitted. Roll and pitch do not vanish at high frequency (|RAO| ->
-    wn^2 / g); use ``draft`` or BEM data where that matters.
+    The defaults are the default barge's BEM natural periods and modal damping ratios
+    (radiation damping for heave and pitch, the added 10 % for roll). Roll and pitch do not
+    vanish at high frequency (|RAO| -> wn^2 / g); use ``draft`` or BEM data where that matters.
 
     Parameters
     ----------

@@ -57,7 +57,7 @@ def _interp(f, h):
 @numba.njit(cache=True)
 def _loop(
     zm, az, pz, pv,  # MRU, true accel, oracle preview (arrays, length n)
-    k_on, dt, speed, smith, ref, ff,  # timeline and configuration
+    k_on, k_off, dt, speed, smith, ref, ff,  # timeline and configuration
     op_speed, t_on, tau,
     plant, model, fast,  # (4, 4, 4) stacks: phi_a, gam_a(pad), phi_b, gam_b(pad)
     m_plant, m_model, x_hold, xm_hold, c_pos, c_vel, cm_pos, cm_vel, u_plant,
@@ -87,6 +87,7 @@ def _loop(
     acc = 0.0
     t_last = t_last0
     p = a.shape[0]
+    w_off = _smooth((k_off * dt - t_on) / ramp)
     for k in range(n):
         t = k * dt
         y = c_pos[2] * x[2]
@@ -129,6 +130,8 @@ def _loop(
             r_pos = pz[k]
             r_vel = pv[k]
         w = _smooth((t - t_on) / ramp)
+        if k >= k_off:  # fading out from the weight reached at t_off
+            w = w_off * (1.0 - _smooth((t - k_off * dt) / ramp))
         if speed:
             r = w * r_vel + op_speed
             f = v
@@ -237,7 +240,7 @@ def run_fast(setup: RunSetup) -> Traces:
     _loop(
         np.ascontiguousarray(m.z_meas), np.ascontiguousarray(m.az),
         np.ascontiguousarray(m.preview_z), np.ascontiguousarray(m.preview_vz),
-        k_on, sc.dt, sc.speed_mode, cfg.smith, _REF_CODE[cfg.reference], cfg.feedforward,
+        k_on, setup.k_off, sc.dt, sc.speed_mode, cfg.smith, _REF_CODE[cfg.reference], cfg.feedforward,
         sc.operator_speed, sc.t_on, drive.dead_time.delay,
         _stack(drive), _stack(model), fast,
         drive.dead_time.whole, model.dead_time.whole, drive.x_hold.copy(), model.x_hold.copy(),

@@ -47,6 +47,8 @@ def run_reference(setup: RunSetup) -> Traces:
             continue
         if k == k_on:
             ctrl.engage(t)
+        if k == setup.k_off:
+            ctrl.disengage(t)
         op_y, op_v = setup.operator(t)
         u = ctrl.step(t, m.z_meas[k], y, v, op_y, op_v, (m.preview_z[k], m.preview_vz[k]))
         tr.u[k], tr.limited[k] = u, ctrl.limited

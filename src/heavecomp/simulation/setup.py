@@ -97,6 +97,12 @@ class RunSetup:
         return len(self.motion.z)
 
     @property
+    def k_off(self) -> int:
+        """Sample index at which compensation is switched off (n if never) [-]."""
+        t_off = self.scenario.t_off
+        return self.n if t_off is None else int(round(t_off / self.scenario.dt))
+
+    @property
     def k_on(self) -> int:
         """Sample index at which compensation is switched on [-]."""
         return int(round(self.scenario.t_on / self.scenario.dt))
@@ -149,20 +155,21 @@ def metrics_of(setup: RunSetup, tr: Traces) -> RunMetrics:
     """AHC-Bench metrics of traces ``tr`` over the metric window."""
     sc, m = setup.scenario, setup.motion
     k0 = int(round(sc.t_metric / sc.dt))
+    k1 = int(round(sc.t_metric_end / sc.dt)) + 1
     # the operator's travel as delivered: it reaches the winch one dead time later
     t = np.arange(setup.n) * sc.dt - sc.delay
     op_y = np.where(t >= sc.t_on, sc.operator_speed * (t - sc.t_on), 0.0)
     op_v = np.where(t >= sc.t_on, sc.operator_speed, 0.0)
-    y_c = (tr.y - op_y)[k0:]
-    v_c = (tr.v - op_v)[k0:]
-    z, vz = m.z[k0:], m.vz[k0:]
+    y_c = (tr.y - op_y)[k0:k1]
+    v_c = (tr.v - op_v)[k0:k1]
+    z, vz = m.z[k0:k1], m.vz[k0:k1]
     out, ref = (v_c, vz) if sc.speed_mode else (y_c, z)
     return RunMetrics(
         accuracy=compensation_accuracy(out, ref),
         rms_efficiency=rms_efficiency(out, ref),
         peak_residual=float(np.max(np.abs(z - y_c))),
         max_stroke=float(np.max(np.abs(y_c))),
-        max_speed=float(np.max(np.abs(tr.v[k0:]))),
-        limit_fraction=float(np.mean(tr.limited[k0:])),
-        max_pressure=float(np.max(np.abs(tr.p[k0:]))),
+        max_speed=float(np.max(np.abs(tr.v[k0:k1]))),
+        limit_fraction=float(np.mean(tr.limited[k0:k1])),
+        max_pressure=float(np.max(np.abs(tr.p[k0:k1]))),
     )
