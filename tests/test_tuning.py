@@ -140,3 +140,15 @@ def test_step1_oscillation_is_the_loop_oscillation(speed: bool) -> None:
     # loop oscillation.
     r = _report(speed, True)
     assert r.oscillation_period >= 2.0 * DELAY
+
+
+@pytest.mark.parametrize(("speed", "with_delay"), LOOPS, ids=IDS)
+def test_compiled_step_response_equals_the_readable_loop(speed: bool, with_delay: bool) -> None:
+    # same arithmetic in a different order of summation: agreement to rounding, scaled by
+    # the response size (<= a few units); 1e-9 leaves room for the 4000-step accumulation
+    g = PIDGains(kp=0.3 if speed else 1.0, ti=2.0, td=0.05)
+    fast = step_response(DRIVE, g, speed, with_delay, 10.0)
+    slow = step_response(DRIVE, g, speed, with_delay, 10.0, fast=False)
+    finite = np.isfinite(slow)
+    assert np.array_equal(finite, np.isfinite(fast))
+    np.testing.assert_allclose(fast[finite], slow[finite], rtol=0, atol=1e-9)

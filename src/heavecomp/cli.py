@@ -47,6 +47,8 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--operator-speed", type=float, default=0.0,
                    help="operator's lowering (+) / lifting (-) speed [m/min]")
+    s.add_argument("--rao-csv", type=Path,
+                   help="your own RAO table (format of heavecomp/data/default_vessel_raos.csv)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
 
     q = sub.add_parser("predict", help="the Fig. 4 AR prediction experiment")
@@ -92,8 +94,16 @@ def _simulate(args: argparse.Namespace) -> int:
     sea = SeaState(hs=hs, tp=tp, heading=AHC_BENCH.heading)
     if args.seed < 0:
         raise HeavecompInputError(f"--seed must be >= 0, got {args.seed}")
+    vessel = None
+    if args.rao_csv is not None:
+        from dataclasses import replace
+
+        from heavecomp.vessel import CraneVessel, load_rao_csv
+
+        vessel = replace(CraneVessel.default(), name=str(args.rao_csv),
+                         raos=load_rao_csv(args.rao_csv))
     sc = Scenario(sea=sea, mode=args.mode, seed=args.seed, delay=args.delay,
-                  operator_speed=args.operator_speed / 60.0)
+                  operator_speed=args.operator_speed / 60.0, vessel=vessel)
     res = simulate(sc, args.controller)
     m = res.metrics
     out = {
@@ -104,7 +114,8 @@ def _simulate(args: argparse.Namespace) -> int:
         "max_speed_m_per_min": 60 * m.max_speed, "limit_fraction": m.limit_fraction,
         "max_pressure_bar": m.max_pressure / 1e5, "ar_order": res.ar_order,
         "kp": res.gains.kp, "ti_s": res.gains.ti if math.isfinite(res.gains.ti) else None,
-        "td_s": res.gains.td, "heavecomp_version": res.version,
+        "td_s": res.gains.td, "vessel": "default" if vessel is None else vessel.name,
+        "heavecomp_version": res.version,
     }
     if args.json:
         print(json.dumps(out))

@@ -19,6 +19,7 @@ from heavecomp._validation import (
 )
 from heavecomp.hydraulics import HydraulicWinch
 from heavecomp.sea import SeaState
+from heavecomp.vessel import CraneVessel
 
 __all__ = [
     "BenchCase",
@@ -128,6 +129,9 @@ class Scenario:
     t_off : float or None
         Compensation switched off (faded out) at this time [s]; None: stays on.
         The metric window then ends at ``t_off``.
+    vessel : CraneVessel or None
+        Crane vessel and tip P; None is the default crane barge
+        (:meth:`heavecomp.vessel.CraneVessel.default`).
     """
 
     sea: SeaState
@@ -142,6 +146,7 @@ class Scenario:
     t_metric: float = AHC_BENCH.t_metric
     operator_speed: float = 0.0
     t_off: float | None = None
+    vessel: CraneVessel | None = None
 
     def __post_init__(self) -> None:
         require_choice("mode", self.mode, MODES)
@@ -153,6 +158,8 @@ class Scenario:
         require_positive("t_on [s]", self.t_on)
         require_range("t_end [s]", self.t_end, self.t_on, 1e7, lo_open=True)
         require_range("t_metric [s]", self.t_metric, self.t_on, self.t_end, hi_open=True)
+        if self.vessel is not None and not isinstance(self.vessel, CraneVessel):
+            raise HeavecompInputError("vessel must be a heavecomp.vessel.CraneVessel or None")
         if self.t_off is not None:
             require_range("t_off [s]", self.t_off, self.t_metric, self.t_end, lo_open=True)
         require_range(

@@ -78,7 +78,13 @@ class TuningReport:
 
 
 def step_response(
-    drive: DiscreteDrive, gains: PIDGains, speed: bool, with_delay: bool, duration: float
+    drive: DiscreteDrive,
+    gains: PIDGains,
+    speed: bool,
+    with_delay: bool,
+    duration: float,
+    *,
+    fast: bool = True,
 ) -> np.ndarray:
     """Unit-step response of the PID loop around the linearised drive.
 
@@ -94,19 +100,30 @@ def step_response(
         Whether the drive's dead time is in the loop.
     duration : float
         Length of the response [s].
+    fast : bool
+        Use the compiled twin (same numbers); False runs :class:`PID` and
+        :class:`DelayLine` objects in Python, the readable reference.
 
     Returns
     -------
     np.ndarray
-        Controlled variable at each controller sample, reference 1 from t = 0.
+        Controlled variable at each controller sample, reference 1 from t = 0;
+        ``inf`` from where the response diverges.
     """
     n = int(round(duration / drive.dt))
-    pid = PID(gains, drive.dt, -1e9, 1e9)
-    delay = drive.dead_time if with_delay else DeadTime(0.0, drive.dt)
-    line = DelayLine(delay)
-    local = drive if with_delay else DiscreteDrive.build(drive.winch, delay)
-    x = np.zeros(4)
+    local = drive if with_delay else _delay_free(drive)
     c = drive.c_vel if speed else drive.c_pos
+    if fast:
+        from heavecomp.control._tuning_kernel import step_response_kernel
+
+        ti = gains.ti if math.isfinite(gains.ti) else 1e301
+        return step_response_kernel(
+            local.phi_a, local.gam_a, local.phi_b, local.gam_b, local.dead_time.whole,
+            c, gains.kp, ti, gains.td, gains.n_filter, drive.dt, n,
+        )
+    pid = PID(gains, drive.dt, -1e9, 1e9)
+    line = DelayLine(local.dead_time)
+    x = np.zeros(4)
     y = np.empty(n)
     for k in range(n):
         y[k] = c @ x
@@ -117,6 +134,19 @@ def step_response(
         first, second = line.push(u)
         x = local.step(x, first, second, 0.0)
     return y
+
+
+_DELAY_FREE: dict[int, DiscreteDrive] = {}
+
+
+def _delay_free(drive: DiscreteDrive) -> DiscreteDrive:
+    """``drive`` without its dead time (memoised per drive object)."""
+    key = id(drive)
+    hit = _DELAY_FREE.get(key)
+    if hit is None or hit.winch is not drive.winch:
+        hit = DiscreteDrive.build(drive.winch, DeadTime(0.0, drive.dt))
+        _DELAY_FREE[key] = hit
+    return hit
 
 
 def _smoothed(y: np.ndarray, smooth: int) -> np.ndarray:

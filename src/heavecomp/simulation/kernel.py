@@ -240,7 +240,8 @@ def run_fast(setup: RunSetup) -> Traces:
     _loop(
         np.ascontiguousarray(m.z_meas), np.ascontiguousarray(m.az),
         np.ascontiguousarray(m.preview_z), np.ascontiguousarray(m.preview_vz),
-        k_on, setup.k_off, sc.dt, sc.speed_mode, cfg.smith, _REF_CODE[cfg.reference], cfg.feedforward,
+        k_on, setup.k_off, sc.dt, sc.speed_mode, cfg.smith, _REF_CODE[cfg.reference],
+        cfg.feedforward,
         sc.operator_speed, sc.t_on, drive.dead_time.delay,
         _stack(drive), _stack(model), fast,
         drive.dead_time.whole, model.dead_time.whole, drive.x_hold.copy(), model.x_hold.copy(),

@@ -147,7 +147,9 @@ def prepare(scenario: Scenario, controller: str, model: DiscreteDrive | None = N
     tuning = tuned(scenario.winch, scenario.delay, scenario.dt, scenario.speed_mode, config.smith)
     n = int(round(scenario.t_end / scenario.dt)) + 1
     preview = model.dead_time.delay  # the oracle's look-ahead, AHCController.horizon
-    motion = tip_motion(scenario.sea, scenario.seed, scenario.dt, n, scenario.noise_std, preview)
+    motion = tip_motion(
+        scenario.sea, scenario.seed, scenario.dt, n, scenario.noise_std, preview, scenario.vessel
+    )
     return RunSetup(scenario, config, drive, model, tuning, motion)
 
 
