@@ -219,3 +219,19 @@ def test_simulate_rejects_unknown_engine_and_controller() -> None:
         simulate(sc, "pid", engine="foo")
     with pytest.raises(HeavecompInputError, match="controller"):
         simulate(sc, "foo")
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_switching_off_is_bumpless_and_both_engines_agree(tip_vessel, mode: str) -> None:
+    # compensation on at 30 s, off at 60 s (faded out over the 10 s ramp), run to 100 s
+    sc = bench_scenario(S2, mode, 0, t_on=30.0, t_metric=40.0, t_off=60.0, t_end=100.0)
+    fast = simulate(sc, "pid-smith-ar", keep_traces=True).traces
+    ref = simulate(sc, "pid-smith-ar", engine="reference", keep_traces=True).traces
+    np.testing.assert_allclose(fast.y, ref.y, rtol=0, atol=1e-9)
+    k_off = int(round(60.0 / sc.dt))
+    # no bump: the hook speed changes by no more than it does while compensating
+    dv = np.abs(np.diff(fast.v))
+    assert dv[k_off - 200 : k_off + 1500].max() < 3.0 * dv[k_off - 2000 : k_off].max() + 1e-6
+    # and 20 s after the fade ended the winch is back near its parked position
+    k_done = int(round(90.0 / sc.dt))
+    assert np.max(np.abs(fast.y[k_done:])) < 0.05

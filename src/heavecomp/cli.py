@@ -126,6 +126,10 @@ def _simulate(args: argparse.Namespace) -> int:
         for k in ("rms_efficiency_pct", "peak_residual_m", "max_stroke_m",
                   "max_speed_m_per_min", "limit_fraction", "max_pressure_bar"):
             print(f"  {k} = {out[k]:.4g}")
+        ti = "inf" if out["ti_s"] is None else f"{out['ti_s']:.4g} s"
+        print(f"  PID (tuned by 4.2): K_P = {out['kp']:.4g}, T_I = {ti}, T_D = {out['td_s']:.4g} s")
+        if res.ar_order:
+            print(f"  AR order (AIC, eq. 27) = {res.ar_order}")
     return 0
 
 
@@ -207,10 +211,15 @@ def _reproduce(args: argparse.Namespace) -> int:
          **r.result.metrics.as_dict(), "ar_order": r.result.ar_order}
         for r in rows
     ]
+    tuning = _tuning_records()
     reporting.write_json(out / "summary.json", {
         "benchmark": "AHC-Bench v1", "seeds": list(seeds), "wall_time_s": wall,
-        "tables": summary, "runs": runs,
+        "tuning": tuning, "tables": summary, "runs": runs,
     })
+    for t in tuning:
+        ti = "inf" if t["ti_s"] is None else f"{t['ti_s']:.4g} s"
+        print(f"PID tuned by 4.2 for {t['mode']} mode, {t['loop']}: K_P = {t['kp']:.4g},"
+              f" T_I = {ti}, T_D = {t['td_s']:.4g} s")
     ctrls = AHC_BENCH.controllers
     reporting.print_table(summary, "speed",
                           "Table 1: speed compensation accuracy Hc (eq. 29)", ctrls)
@@ -220,6 +229,25 @@ def _reproduce(args: argparse.Namespace) -> int:
     _figures(out)
     print(f"{len(rows)} runs in {wall:.1f} s; tables, summary.json and figures in {out}/")
     return 0
+
+
+def _tuning_records() -> list[dict[str, object]]:
+    """The section-4.2 tuning of each loop AHC-Bench uses, with its reasoning."""
+    from heavecomp.hydraulics import HydraulicWinch
+    from heavecomp.scenarios import AHC_BENCH
+    from heavecomp.simulation.setup import tuned
+
+    recs = []
+    for mode in ("speed", "displacement"):
+        for smith in (False, True):
+            r = tuned(HydraulicWinch(), AHC_BENCH.delay, AHC_BENCH.dt, mode == "speed", smith)
+            g = r.gains
+            recs.append({
+                "mode": mode, "loop": "inside the Smith predictor" if smith else "plain PID",
+                "kp": g.kp, "ti_s": g.ti if math.isfinite(g.ti) else None, "td_s": g.td,
+                "decay_ratio": r.decay_ratio, "overshoot": r.overshoot, "log": list(r.log),
+            })
+    return recs
 
 
 def _noise_diagnosis(out: Path) -> None:
