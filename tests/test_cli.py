@@ -104,9 +104,28 @@ def test_reproduce_one_seed(tmp_path: Path) -> None:
 
     for name in ("table1.csv", "table2.csv"):
         rows = list(csv.DictReader((tmp_path / name).open()))
-        assert len(rows) == 6 * 4
+        assert len(rows) == 6 * 5  # the four AHC-Bench controllers and `recommended`
         assert {"hs_m", "tp_s", "controller", "mean_pct", "worst_pct", "paper_pct"} <= set(rows[0])
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert len(summary["runs"]) == 6 * 2 * 4
+    assert len(summary["runs"]) == 6 * 2 * 5
     pngs = sorted(p.name for p in tmp_path.glob("*.png"))
     assert "fig4_prediction.png" in pngs and len(pngs) == 9
+
+
+def test_compare_quick(tmp_path: Path) -> None:
+    r = run("compare", "--quick", "--seeds", "1", "--out", str(tmp_path), timeout=900)
+    assert r.returncode == 0, r.stderr
+    import csv
+
+    rows = list(csv.DictReader((tmp_path / "compare.csv").open()))
+    ctrls = {row["controller"] for row in rows}
+    assert {"pid", "pid-smith-ar", "recommended", "optimal", "oracle"} <= ctrls
+    sweep = list(csv.DictReader((tmp_path / "delay_sweep.csv").open()))
+    assert {float(row["delay_s"]) for row in sweep} == {0.0, 0.5, 1.0}
+    robust = list(csv.DictReader((tmp_path / "robustness.csv").open()))
+    variants = {row["variant"] for row in robust}
+    assert {"nominal", "tau -30%", "tau +30%", "noise x2"} <= variants
+    # the recommended controller stays stable under every model error of +-30 %
+    assert all(row["stable"] == "True" for row in robust if row["controller"] == "recommended")
+    for name in ("compare.png", "delay_sweep.png"):
+        assert (tmp_path / name).stat().st_size > 10_000

@@ -19,7 +19,14 @@ from heavecomp._validation import HeavecompInputError
 
 __all__ = ["main"]
 
-CONTROLLERS = ("pid", "pid-smith", "pid-smith-ar", "oracle")
+CONTROLLERS = (
+    "pid", "pid-smith", "pid-smith-ar", "pid-smith-ar-ff", "kalman", "recommended", "optimal",
+    "oracle",
+)
+
+
+#: What `reproduce` runs: AHC-Bench's four controllers and the recommended one.
+REPRODUCE = ("pid", "pid-smith", "pid-smith-ar", "oracle", "recommended")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -51,15 +58,33 @@ def _build_parser() -> argparse.ArgumentParser:
                    help="your own RAO table (format of heavecomp/data/default_vessel_raos.csv)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
 
-    q = sub.add_parser("predict", help="the Fig. 4 AR prediction experiment")
+    c = sub.add_parser("compare", help="every controller on AHC-Bench, delay sweep, robustness")
+    c.add_argument("--out", type=Path, default=Path("results/compare"), help="output folder")
+    c.add_argument("--seeds", type=int, default=5, help="number of seeds, 1..5 (default 5)")
+    c.add_argument("--quick", action="store_true",
+                   help="a smoke run: S2 and S4 only, tau in {0, 0.5, 1} s")
+
+    q = sub.add_parser("predict", help="the Fig. 4 AR prediction experiment, or a rolling"
+                       " forecast of a measured record (--rolling)")
     q.add_argument("--hs", type=float, help="significant wave height [m] (synthetic sea)")
     q.add_argument("--tp", type=float, help="peak period [s]")
     q.add_argument("--seed", type=int, default=0)
-    q.add_argument("--input", type=Path, help="CSV with a header and time [s], heave [m]")
+    q.add_argument("--input", type=Path,
+                   help="heave record: CSV with a header and time [s], heave [m]; a CDIP"
+                   " netCDF (.nc); or a Sofar Spotter FLT CSV")
     q.add_argument("--time-column", default="time")
     q.add_argument("--heave-column", default="heave")
     q.add_argument("--train", type=float, default=100.0, help="training length [s]")
-    q.add_argument("--horizon", type=float, default=15.0, help="forecast length [s]")
+    q.add_argument("--horizon", type=float,
+                   help="forecast length [s] (default 15 s; with --rolling 1 s ahead)")
+    q.add_argument("--rolling", action="store_true",
+                   help="walk-forward forecast of the whole --input record at --horizon,"
+                   " scored against persistence and the paper's AR")
+    q.add_argument("--predictor", default="recommended",
+                   help="with --rolling: persistence, ar, kalman or recommended"
+                   " (default: recommended = kalman)")
+    q.add_argument("--refit", type=float, default=600.0,
+                   help="with --rolling: re-train every REFIT seconds [s] (default 600)")
     q.add_argument("--json", action="store_true")
     return p
 
@@ -72,6 +97,8 @@ def main(argv: list[str] | None = None) -> int:
             return _reproduce(args)
         if args.command == "simulate":
             return _simulate(args)
+        if args.command == "compare":
+            return _compare(args)
         return _predict(args)
     except HeavecompInputError as exc:
         print(f"heavecomp: error: {exc}", file=sys.stderr)
@@ -134,47 +161,103 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 # --- predict --------------------------------------------------------------
-def _read_heave_csv(path: Path, time_col: str, heave_col: str):
-    import numpy as np
-
-    from heavecomp.io import read_heave_csv
-
-    t, z = read_heave_csv(path, time_col, heave_col)
-    dt = float(np.median(np.diff(t)))
-    return z, dt
-
-
 def _predict(args: argparse.Namespace) -> int:
     from heavecomp._validation import require_positive
     from heavecomp.experiments import predict_series, prediction_case
     from heavecomp.scenarios import AHC_BENCH, bench_tp
     from heavecomp.sea import SeaState
 
+    if args.rolling:
+        return _predict_rolling(args)
+    horizon = 15.0 if args.horizon is None else args.horizon
     if args.input is not None:
+        from heavecomp.io import read_record
+
         if args.hs is not None or args.tp is not None:
             raise HeavecompInputError("give either --input FILE or --hs/--tp, not both")
-        z, dt = _read_heave_csv(args.input, args.time_column, args.heave_column)
-        case = predict_series(z, z, dt, args.train, args.horizon, label=str(args.input))
-        source = {"input": str(args.input), "sample_period_s": dt}
+        train = require_positive("--train [s]", args.train)
+        horizon = require_positive("--horizon [s]", horizon)
+        rec = read_record(args.input, args.time_column, args.heave_column)
+        segs = rec.segments(train + horizon)
+        if not segs:
+            raise HeavecompInputError(
+                f"{args.input}: no clean run of train + horizon = {train + horizon:.1f} s"
+                f" ({rec.gaps} gap(s) of NaN/missing samples or time jumps; longest clean run"
+                f" {rec.longest_segment_s():.1f} s); shorten --train or --horizon"
+            )
+        a, b = segs[0]
+        z = rec.z[a:b]
+        case = predict_series(z, z, rec.dt, train, horizon, label=str(args.input))
+        source = {"input": str(args.input), "sample_period_s": rec.dt, "gaps": rec.gaps,
+                  "segment_start_s": float(rec.t[a] - rec.t[0]), "notes": list(rec.notes)}
     else:
         if args.hs is None:
             raise HeavecompInputError("give --hs (and optionally --tp) or --input FILE")
         hs = require_positive("--hs [m]", args.hs)
         tp = bench_tp(hs) if args.tp is None else require_positive("--tp [s]", args.tp)
         sea = SeaState(hs=hs, tp=tp, heading=AHC_BENCH.heading)
-        case = prediction_case(sea, args.seed, args.train, args.horizon,
+        case = prediction_case(sea, args.seed, args.train, horizon,
                                label=f"Hs={hs:g} m Tp={tp:g} s seed {args.seed}")
         source = {"hs_m": hs, "tp_s": tp, "seed": args.seed, "sample_period_s": case.dt}
     out = {
-        **source, "train_s": args.train, "horizon_s": args.horizon, "order": case.order,
+        **source, "train_s": args.train, "horizon_s": horizon, "order": case.order,
         "coefficients": [float(a) for a in case.coefficients], "error_pct": 100 * case.error,
     }
     if args.json:
         print(json.dumps(out))
     else:
-        print(f"{case.label}: AR({case.order}) trained on {args.train:g} s, "
-              f"{args.horizon:g} s forecast error {out['error_pct']:.2f} %"
+        where = ""
+        if args.input is not None and out["segment_start_s"] > 0:
+            where = f" (first clean run, from {out['segment_start_s']:.1f} s)"
+        print(f"{case.label}{where}: AR({case.order}) trained on {args.train:g} s, "
+              f"{horizon:g} s forecast error {out['error_pct']:.2f} %"
               " (sum|forecast-true| / sum|true|)")
+    return 0
+
+
+def _predict_rolling(args: argparse.Namespace) -> int:
+    """``predict --rolling``: the chosen predictor, persistence and AR on one record."""
+    from heavecomp._validation import require_choice, require_positive
+    from heavecomp.io import read_record
+    from heavecomp.predict.rolling import PREDICTORS, RECOMMENDED, make_predictor, rolling_forecast
+
+    if args.input is None:
+        raise HeavecompInputError("--rolling needs --input FILE (a measured heave record)")
+    if args.hs is not None or args.tp is not None:
+        raise HeavecompInputError("give either --input FILE or --hs/--tp, not both")
+    name = require_choice("--predictor", args.predictor, PREDICTORS)
+    horizon = require_positive("--horizon [s]", 1.0 if args.horizon is None else args.horizon)
+    train = require_positive("--train [s]", args.train)
+    refit = require_positive("--refit [s]", args.refit)
+    make_predictor(name)  # fails early, with one line, if it is not available
+    rec = read_record(args.input, args.time_column, args.heave_column)
+    names = [name] + [n for n in ("persistence", "ar") if n != name]
+    results = {n: rolling_forecast(rec, n, horizon, train, refit) for n in names}
+    chosen = results[name]
+    out: dict[str, object] = {
+        "input": str(args.input), **chosen.as_dict(),
+        "predictor": name, "recommended": RECOMMENDED,
+        "sample_rate_hz": rec.sample_rate_hz, "record_samples": len(rec),
+    }
+    for n in ("persistence", "ar"):
+        out[f"{n}_error_pct"] = results[n].error_pct
+        out[f"{n}_rms_error_m"] = results[n].rms_error_m
+    out["results"] = {n: r.as_dict() for n, r in results.items()}
+    out["notes"] = list(rec.notes)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"{args.input}: {rec.sample_rate_hz:.6g} Hz, {len(rec)} samples, {rec.gaps} gap(s);"
+          f" horizon {horizon:g} s -> {chosen.steps} sample(s) = {chosen.horizon_used_s:.4g} s;"
+          f" train {train:g} s, refit every {refit:g} s, {len(chosen.segments)} segment(s)")
+    print(f"  {'predictor':<24} {'samples':>8} {'error_pct':>10} {'rms_error_m':>12}")
+    for n, r in results.items():
+        label = f"{n} (= {RECOMMENDED})" if n == "recommended" else n
+        print(f"  {label:<24} {r.samples:>8d} {r.error_pct:>10.2f} {r.rms_error_m:>12.4f}")
+    print("  error_pct = 100 sum|forecast - measured| / sum|measured| (Fig. 4 measure)")
+    print("reader notes:")
+    for note in rec.notes:
+        print(f"  - {note}")
     return 0
 
 
@@ -200,7 +283,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         def tick(done: int, total: int, label: str) -> None:
             bar.update(task, completed=done, total=total, description=label)
 
-        rows = experiments.run_bench(seeds=seeds, progress=tick)
+        rows = experiments.run_bench(seeds=seeds, controllers=REPRODUCE, progress=tick)
     wall = time.perf_counter() - t0
     summary = experiments.summarise(rows)
     cols = reporting.TABLE_COLUMNS
@@ -220,7 +303,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         ti = "inf" if t["ti_s"] is None else f"{t['ti_s']:.4g} s"
         print(f"PID tuned by 4.2 for {t['mode']} mode, {t['loop']}: K_P = {t['kp']:.4g},"
               f" T_I = {ti}, T_D = {t['td_s']:.4g} s")
-    ctrls = AHC_BENCH.controllers
+    ctrls = REPRODUCE
     reporting.print_table(summary, "speed",
                           "Table 1: speed compensation accuracy Hc (eq. 29)", ctrls)
     reporting.print_table(summary, "displacement",
@@ -315,6 +398,72 @@ def _figures(out: Path) -> None:
                 f"Fig. {num}: {mode} compensation, pid-smith-ar, {name} h1/3={c.hs:g} m"
                 f" Tp={c.tp:g} s, seed 0: {nm} = {100 * res.metrics.accuracy:.1f} %",
                 lab, out / f"fig{num}_{mode}_{name}.png")
+
+
+# --- compare --------------------------------------------------------------
+def _compare(args: argparse.Namespace) -> int:
+    import numpy as np
+    from rich.console import Console
+    from rich.progress import Progress
+    from rich.table import Table
+
+    from heavecomp import experiments, reporting
+    from heavecomp.scenarios import AHC_BENCH
+
+    if not 1 <= args.seeds <= len(AHC_BENCH.seeds):
+        raise HeavecompInputError(f"--seeds must be in 1..{len(AHC_BENCH.seeds)}, got {args.seeds}")
+    out: Path = args.out
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HeavecompInputError(f"cannot create output folder {out}: {exc.strerror}") from None
+    seeds = AHC_BENCH.seeds[: args.seeds]
+    ctrls = experiments.COMPARE_CONTROLLERS
+    t0 = time.perf_counter()
+    with Progress(transient=True) as bar:
+        task = bar.add_task("compare", total=None)
+
+        def tick(done: int, total: int, label: str) -> None:
+            bar.update(task, completed=done, total=total, description=label)
+
+        cases = AHC_BENCH.cases[1:4:2] if args.quick else AHC_BENCH.cases
+        delays = (0.0, 0.5, 1.0) if args.quick else experiments.SWEEP_DELAYS
+        rows = experiments.run_bench(seeds=seeds, controllers=ctrls, cases=cases, progress=tick)
+        summary = experiments.summarise(rows)
+        cols = reporting.TABLE_COLUMNS
+        reporting.write_csv(out / "compare.csv", summary, ("mode", *cols[:-2]))
+        reporting.plot_compare_bars(summary, ctrls, out / "compare.png")
+        sweep = experiments.delay_sweep(delays=delays, seeds=seeds, progress=tick)
+        reporting.write_csv(out / "delay_sweep.csv", sweep, list(sweep[0]))
+        reporting.plot_delay_sweep(sweep, out / "delay_sweep.png")
+        robust = experiments.robustness(cases=cases, progress=tick)
+        reporting.write_csv(out / "robustness.csv", robust, list(robust[0]))
+    wall = time.perf_counter() - t0
+    for mode, title in (("speed", "Hc (eq. 29)"), ("displacement", "Pc (eq. 30)")):
+        reporting.print_table(summary, mode, f"All controllers, {mode} mode, {title}", ctrls)
+    con = Console(width=160)
+    t = Table(title="Delay sweep (mean Pc [%] at S4 over seeds)")
+    t.add_column("tau [s]", justify="right")
+    for c in ctrls:
+        t.add_column(c, justify="right")
+    for d in delays:
+        vals = {r["controller"]: r["mean_pct"] for r in sweep if r["delay_s"] == d}
+        t.add_row(f"{d:g}", *(f"{vals[c]:.1f}" for c in ctrls))
+    con.print(t)
+    t = Table(title="Robustness: displacement Pc [%] (mean over sea states), loop stability")
+    for col in ("variant", "controller", "mean Pc [%]", "worst Pc [%]", "stable",
+                "gain margin x", "delay margin [s]"):
+        t.add_column(col, justify="right")
+    for v in dict.fromkeys(r["variant"] for r in robust):
+        for c in dict.fromkeys(r["controller"] for r in robust):
+            sel = [r for r in robust if r["variant"] == v and r["controller"] == c]
+            acc = [r["accuracy_pct"] for r in sel]
+            t.add_row(v, c, f"{np.mean(acc):.2f}", f"{np.min(acc):.2f}",
+                      "yes" if sel[0]["stable"] else "NO", f"{sel[0]['gain_margin_up']:.2f}",
+                      f"{sel[0]['delay_margin_s']:.2f}")
+    con.print(t)
+    print(f"compare: {len(rows)} bench runs + sweep + robustness in {wall:.1f} s; files in {out}/")
+    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -80,8 +80,8 @@ def summarise(rows: list[BenchRow]) -> list[dict[str, object]]:
     out: list[dict[str, object]] = []
     keys = sorted(
         {(r.mode, r.case.case, r.controller) for r in rows},
-        key=lambda k: (MODES.index(k[0]), k[1], AHC_BENCH.controllers.index(k[2])
-                       if k[2] in AHC_BENCH.controllers else 99),
+        key=lambda k: (MODES.index(k[0]), k[1], COMPARE_CONTROLLERS.index(k[2])
+                       if k[2] in COMPARE_CONTROLLERS else 99),
     )
     for mode, case_name, ctrl in keys:
         sel = [r for r in rows if (r.mode, r.case.case, r.controller) == (mode, case_name, ctrl)]
@@ -218,3 +218,88 @@ def prediction_case(
     t_c = (np.arange(len(meas)) * decimation + 0.5 * (decimation - 1)) * dt
     truth = np.interp(t_c, np.arange(n) * dt, m.z)
     return predict_series(meas, truth, dt * decimation, train, horizon, label=label)
+
+
+#: Every controller `compare` shows, weakest to strongest.
+COMPARE_CONTROLLERS = (
+    "pid", "pid-smith", "pid-smith-ar", "pid-smith-ar-ff", "kalman", "recommended", "optimal",
+    "oracle",
+)
+#: Dead times of the delay sweep [s].
+SWEEP_DELAYS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5)
+
+
+def delay_sweep(
+    delays: Iterable[float] = SWEEP_DELAYS,
+    controllers: Iterable[str] = COMPARE_CONTROLLERS,
+    case: BenchCase = AHC_BENCH.cases[3],
+    mode: str = "displacement",
+    seeds: Iterable[int] = AHC_BENCH.seeds,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> list[dict[str, object]]:
+    """Accuracy of each controller against the loop dead time tau (mean over seeds).
+
+    Each controller is re-tuned for each tau (the section-4.2 procedure is run on
+    the loop it closes), as a commissioning engineer would.
+    """
+    jobs = [(d, c, s) for d in delays for c in controllers for s in seeds]
+    acc: dict[tuple[float, str], list[float]] = {}
+    for i, (d, c, s) in enumerate(jobs):
+        res = simulate(bench_scenario(case, mode, s, delay=float(d)), c)
+        acc.setdefault((float(d), c), []).append(res.metrics.accuracy)
+        if progress is not None:
+            progress(i + 1, len(jobs), f"tau={d:g} s {c} seed {s}")
+    return [
+        {"delay_s": d, "controller": c, "case": case.case, "hs_m": case.hs, "tp_s": case.tp,
+         "mode": mode, "mean_pct": 100 * float(np.mean(v)), "worst_pct": 100 * float(np.min(v))}
+        for (d, c), v in acc.items()
+    ]
+
+
+def robustness(
+    controllers: Iterable[str] = ("pid-smith-ar", "recommended"),
+    spread: float = 0.3,
+    cases: Iterable[BenchCase] = AHC_BENCH.cases,
+    mode: str = "displacement",
+    seeds: Iterable[int] = (0,),
+    progress: Callable[[int, int, str], None] | None = None,
+) -> list[dict[str, object]]:
+    """How the controllers degrade when their internal model is wrong, or the MRU noisier.
+
+    The true plant stays nominal; the controller's Smith model (and the horizon of
+    its prediction, which is the model's dead time) is wrong by ``spread`` one way
+    at a time (:func:`heavecomp.control.margins.model_errors`), or the MRU noise is
+    doubled. Each row also carries the linearised loop's stability
+    (:func:`heavecomp.control.margins.loop_margins`).
+    """
+    from heavecomp.control.margins import loop_margins, model_errors
+    from heavecomp.simulation.setup import prepare
+
+    nominal = prepare(bench_scenario(AHC_BENCH.cases[0], mode, 0), "pid-smith").drive
+    variants: list[tuple[str, object, float]] = [("nominal", None, 1.0)]
+    variants += [(k, m, 1.0) for k, m in model_errors(nominal, spread).items()]
+    variants.append(("noise x2", None, 2.0))
+    cases = list(cases)
+    seeds = list(seeds)
+    jobs = [(v, c, k, s) for v in variants for c in controllers for k in cases for s in seeds]
+    rows: list[dict[str, object]] = []
+    margins_cache: dict[tuple[str, str], object] = {}
+    for i, ((name, model, noise_factor), ctrl, case, seed) in enumerate(jobs):
+        sc = bench_scenario(case, mode, seed, noise_std=AHC_BENCH.noise_std * noise_factor)
+        res = simulate(sc, ctrl, model=model)
+        key = (name, ctrl)
+        if key not in margins_cache:
+            st = prepare(sc, ctrl, model)
+            margins_cache[key] = loop_margins(st.drive, st.gains, sc.speed_mode, st.model,
+                                              smith=st.config.smith)
+        mg = margins_cache[key]
+        rows.append({
+            "variant": name, "controller": ctrl, "case": case.case, "hs_m": case.hs,
+            "seed": seed, "mode": mode, "accuracy_pct": 100 * res.metrics.accuracy,
+            "limit_fraction": res.metrics.limit_fraction,
+            "spectral_radius": mg.spectral_radius, "stable": bool(mg.stable),
+            "gain_margin_up": mg.gain_up, "delay_margin_s": mg.delay_margin,
+        })
+        if progress is not None:
+            progress(i + 1, len(jobs), f"{name} {ctrl} {case.case}")
+    return rows

@@ -121,6 +121,10 @@ class HydraulicWinch:
         leakage) [m^3/(s Pa)].
     valve_time_constant : float
         Time constant T_v of the servo valve spool [s].
+    flow_gain_scale : float
+        Factor on the valve flow gain K_q sized from the specification [-]: 1 for
+        the design; other values model a valve whose gain is off (tolerance, wear)
+        or a controller model that gets it wrong.
     """
 
     spec: WinchSpec = field(default_factory=WinchSpec)
@@ -136,6 +140,7 @@ class HydraulicWinch:
     viscous_damping: float = 0.4
     flow_pressure_coefficient: float = 4.0e-11
     valve_time_constant: float = 0.016
+    flow_gain_scale: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("n_motors", "n_falls"):
@@ -152,6 +157,7 @@ class HydraulicWinch:
         require_range("viscous_damping [N m s/rad]", self.viscous_damping, 0.0, 1e9)
         require_positive("flow_pressure_coefficient [m^3/(s Pa)]", self.flow_pressure_coefficient)
         require_positive("valve_time_constant [s]", self.valve_time_constant)
+        require_range("flow_gain_scale", self.flow_gain_scale, 0.1, 10.0)
         if abs(self.holding_pressure) >= self.supply_pressure:
             raise HeavecompInputError(
                 f"load_mass {self.load_mass:g} kg needs {abs(self.holding_pressure) / 1e5:.0f} bar"
@@ -204,7 +210,8 @@ class HydraulicWinch:
         w_max = self.spec.max_motor_speed
         friction = self.viscous_damping * w_max / self.motor_displacement  # [Pa]
         p_hoist = abs(self.holding_pressure) + friction
-        return self.motor_displacement * w_max + self.flow_pressure_coefficient * p_hoist
+        k_q = self.motor_displacement * w_max + self.flow_pressure_coefficient * p_hoist
+        return self.flow_gain_scale * k_q
 
     @property
     def velocity_gain(self) -> float:

@@ -133,3 +133,52 @@ def plot_compensation(
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_compare_bars(summary: Sequence[dict[str, object]], controllers: Sequence[str],
+                      path: Path) -> None:
+    """Bar chart: mean accuracy per sea state and controller, one panel per mode."""
+    plt = _plt()
+    modes = ("speed", "displacement")
+    fig, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True)
+    for ax, mode in zip(axes, modes, strict=True):
+        rows = [r for r in summary if r["mode"] == mode]
+        cases = sorted({(r["hs_m"], r["case"]) for r in rows})
+        width = 0.8 / len(controllers)
+        for j, c in enumerate(controllers):
+            vals = [next((r["mean_pct"] for r in rows if r["controller"] == c and r["case"] == k),
+                         np.nan) for _, k in cases]
+            ax.bar(np.arange(len(cases)) + (j - (len(controllers) - 1) / 2) * width,
+                   np.clip(vals, 0, None), width, label=c)
+        ax.set_ylim(0, 100)
+        ax.set_ylabel(("Hc (eq. 29)" if mode == "speed" else "Pc (eq. 30)") + " [%]")
+        ax.set_title(f"{mode} compensation, AHC-Bench (negative values drawn as 0)", fontsize=10)
+        ax.set_xticks(np.arange(len(cases)), [f"{k}\nHs={h:g} m" for h, k in cases])
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend(fontsize=8, ncol=4, loc="lower right")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_delay_sweep(records: Sequence[dict[str, object]], path: Path) -> None:
+    """Accuracy against the loop dead time, one line per controller."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 4.2))
+    for c in dict.fromkeys(r["controller"] for r in records):
+        rows = sorted((r for r in records if r["controller"] == c), key=lambda r: r["delay_s"])
+        ax.plot([r["delay_s"] for r in rows], [max(r["mean_pct"], -20.0) for r in rows],
+                marker="o", label=c)
+    r0 = records[0]
+    ax.set_xlabel("loop dead time tau [s]")
+    ax.set_ylabel("Pc (eq. 30) [%]" if r0["mode"] == "displacement" else "Hc (eq. 29) [%]")
+    ax.set_title(f"Delay sweep, {r0['mode']} mode, {r0['case']} Hs={r0['hs_m']:g} m"
+                 f" Tp={r0['tp_s']:g} s (values below -20 % drawn at -20 %)", fontsize=10)
+    ax.set_ylim(-20, 100)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

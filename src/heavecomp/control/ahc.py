@@ -19,6 +19,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
 
 from heavecomp._validation import require_choice, require_positive
 from heavecomp.control.pid import PID, PIDGains
@@ -26,9 +29,12 @@ from heavecomp.control.reference import ARHeavePredictor, FilteredDifferentiator
 from heavecomp.control.smith import SmithPredictor
 from heavecomp.plant import DiscreteDrive
 
+if TYPE_CHECKING:
+    from heavecomp.predict.modal import KalmanHeavePredictor, ModalPredictor
+
 __all__ = ["ControllerConfig", "CONTROLLERS", "AHCController", "controller_config"]
 
-REFERENCES = ("measured", "ar", "oracle")
+REFERENCES = ("measured", "ar", "kalman", "optimal", "oracle")
 
 
 @dataclass(frozen=True)
@@ -42,11 +48,16 @@ class ControllerConfig:
     smith : bool
         Close the loop through the Smith predictor (section 4.3).
     reference : str
-        "measured", "ar" (section 4.4) or "oracle" (true future, a bound).
+        "measured", "ar" (section 4.4), "kalman" (Kalman filter on a multi-mode
+        model of the spectrum estimated from the training data), "optimal" (the
+        same on the true spectrum: a prediction bound) or "oracle" (true future).
     feedforward : bool
         Add the reference speed divided by the drive's speed gain to the command.
     description : str
         One line for reports.
+    robust : bool
+        Detune the Smith-loop PID for robustness to +-40 % model errors
+        (:func:`heavecomp.control.margins.robust_gains`).
     """
 
     name: str
@@ -54,6 +65,7 @@ class ControllerConfig:
     reference: str
     feedforward: bool
     description: str
+    robust: bool = False
 
     def __post_init__(self) -> None:
         require_choice("reference", self.reference, REFERENCES)
@@ -66,6 +78,27 @@ CONTROLLERS: dict[str, ControllerConfig] = {
         ControllerConfig("pid-smith", True, "measured", False, "PID + Smith predictor (4.3)"),
         ControllerConfig(
             "pid-smith-ar", True, "ar", False, "PID + Smith + AR prediction (4.4): the paper's"
+        ),
+        ControllerConfig(
+            "pid-smith-ar-ff", True, "ar", True,
+            "the paper's scheme + feedforward of the predicted speed",
+        ),
+        ControllerConfig(
+            "kalman", True, "kalman", True,
+            "Kalman prediction from all MRU samples (spectrum estimated from the training"
+            " data) + feedforward + robust Smith-PID",
+            robust=True,
+        ),
+        ControllerConfig(
+            "recommended", True, "ar", True,
+            "AR prediction (4.4) + feedforward of the predicted speed + Smith-PID detuned"
+            " for robustness to +-40 % model errors (chosen from `heavecomp compare`)",
+            robust=True,
+        ),
+        ControllerConfig(
+            "optimal", True, "optimal", True,
+            "as recommended, with the true spectrum: the optimal linear predictor (a bound)",
+            robust=True,
         ),
         ControllerConfig(
             "oracle", True, "oracle", True,
@@ -106,6 +139,9 @@ class AHCController:
         Distance before the stroke limit over which the guard slows the hook [m].
     ar : ARHeavePredictor or None
         Predictor for ``reference == "ar"`` (a default one is made if None).
+    modal : ModalPredictor or None
+        The Kalman predictor's model: required for ``reference == "optimal"``;
+        for ``"kalman"`` it is fitted to the training data at :meth:`engage`.
     """
 
     def __init__(
@@ -117,6 +153,7 @@ class AHCController:
         ramp: float = 10.0,
         stroke_margin: float = 0.3,
         ar: ARHeavePredictor | None = None,
+        modal: ModalPredictor | None = None,
     ) -> None:
         require_positive("ramp [s]", ramp)
         require_positive("stroke_margin [m]", stroke_margin)
@@ -136,6 +173,11 @@ class AHCController:
         self.ar = ar
         if config.reference == "ar" and self.ar is None:
             self.ar = ARHeavePredictor(model.dt)
+        if config.reference == "optimal" and modal is None:
+            raise ValueError("the optimal predictor needs the true model (modal=...)")
+        self.modal = modal
+        self.kalman: KalmanHeavePredictor | None = None
+        self._training: list[float] = []
         self.k = 0
         self.engaged = False
         self.fade_from = 0.0
@@ -163,6 +205,15 @@ class AHCController:
         """Switch compensation on at ``t``: train the AR model, preset for no bump."""
         if self.ar is not None and self.ar.model is None:
             self.ar.train()
+        if self.config.reference in ("kalman", "optimal") and self.kalman is None:
+            from heavecomp.predict.modal import KalmanHeavePredictor, ModalPredictor
+
+            data = np.asarray(self._training)
+            if self.modal is None:
+                self.modal = ModalPredictor.from_series(data, self.model.dt)
+            self.kalman = KalmanHeavePredictor(self.modal)
+            for y in data:  # warm the filter up on the training data
+                self.kalman.step(float(y))
         self.pid.reset(self.last_u)
         self.smith.reset(self.last_u)
         self.fade_from, self.fade_to, self.t_fade = self.fade(t), 1.0, t
@@ -181,6 +232,11 @@ class AHCController:
         v_est = self.differentiator.step(z_meas)
         if self.ar is not None:
             self.ar.collect(self.k, z_meas)
+        if self.config.reference in ("kalman", "optimal"):
+            if self.kalman is None:
+                self._training.append(float(z_meas))
+            else:
+                self.kalman.step(float(z_meas))
         return v_est
 
     def step(
@@ -219,6 +275,8 @@ class AHCController:
             r_pos, r_vel = z_meas, v_est
         elif src == "ar":
             r_pos, r_vel = self.ar.predict(t, self.horizon)
+        elif src in ("kalman", "optimal"):
+            r_pos, r_vel = self.kalman.predict(self.horizon)
         else:
             if preview is None:
                 raise ValueError("the oracle needs the true future motion (preview)")

@@ -19,8 +19,11 @@ from heavecomp.simulation.setup import RunSetup, Traces
 
 __all__ = ["run_fast"]
 
-REF_MEASURED, REF_AR, REF_ORACLE = 0, 1, 2
-_REF_CODE = {"measured": REF_MEASURED, "ar": REF_AR, "oracle": REF_ORACLE}
+REF_MEASURED, REF_AR, REF_ORACLE, REF_KALMAN = 0, 1, 2, 3
+_REF_CODE = {
+    "measured": REF_MEASURED, "ar": REF_AR, "oracle": REF_ORACLE,
+    "kalman": REF_KALMAN, "optimal": REF_KALMAN,
+}
 
 
 @numba.njit(cache=True)
@@ -65,6 +68,7 @@ def _loop(
     kp, ti, td, nf,  # PID
     db, da,  # differentiator biquad
     a, P, hist, lam, dec, k_blk0, t_last0, fc, horizon,  # AR (p = a.size; 0 if unused)
+    kf_phi, kf_gain, kf_c, kf_x, kf_rowp, kf_rowv,  # Kalman predictor (unused: size 1)
     y_out, v_out, u_out, p_out, lim_out,
 ):
     n = zm.shape[0]
@@ -111,6 +115,22 @@ def _loop(
                 rls_update(a, P, hist, value, lam)
                 fc[0] = value
                 ar_forecast(a, hist, fc.shape[0] - 1, fc[1:])
+        if ref == 3 and k >= k_on:  # steady-state Kalman filter on every MRU sample
+            nk = kf_x.shape[0]
+            kf_tmp = np.empty(nk)
+            innov = zk
+            for i in range(nk):
+                acc_i = 0.0
+                for j in range(nk):
+                    acc_i += kf_phi[i, j] * kf_x[j]
+                kf_tmp[i] = acc_i
+                innov -= kf_c[i] * acc_i
+            if math.isfinite(innov):
+                for i in range(nk):
+                    kf_x[i] = kf_tmp[i] + kf_gain[i] * innov
+            else:
+                for i in range(nk):
+                    kf_x[i] = kf_tmp[i]
         if k < k_on:
             u_out[k] = u_plant
             continue
@@ -126,6 +146,12 @@ def _loop(
             hh = (t + horizon - t_last) / (dt * dec)
             r_pos = _interp(fc, hh)
             r_vel = (_interp(fc, hh + 0.5) - _interp(fc, hh - 0.5)) / (dt * dec)
+        elif ref == 3:
+            r_pos = 0.0
+            r_vel = 0.0
+            for i in range(kf_x.shape[0]):
+                r_pos += kf_rowp[i] * kf_x[i]
+                r_vel += kf_rowv[i] * kf_x[i]
         else:
             r_pos = pz[k]
             r_vel = pv[k]
@@ -235,6 +261,17 @@ def run_fast(setup: RunSetup) -> Traces:
         a, P, hist = rar.coefficients, rar.covariance, rar.history
         lam, dec, t_last0 = arp.forgetting, d, arp.t_last
         fc = arp.forecasts.copy()
+    one = np.zeros(1)
+    kf = (np.zeros((1, 1)), one, one, one.copy(), one, one)
+    if cfg.reference in ("kalman", "optimal"):
+        for k in range(k_on):  # what the controller sees before compensation starts
+            ctrl.observe(float(m.z_meas[k]))
+        ctrl.engage(k_on * sc.dt)  # fits (kalman) and warms the filter up
+        kp_ = ctrl.kalman
+        row_p, row_v = kp_.predictor.preview_rows(ctrl.horizon)
+        pr = kp_.predictor
+        kf = (pr.phi, pr.gain, pr.c, kp_.state, row_p, row_v)
+        kf = tuple(np.ascontiguousarray(v, dtype=float) for v in kf)
     tr = Traces.empty(n, sc.dt)
     lim = np.zeros(n, dtype=np.bool_)
     _loop(
@@ -252,6 +289,7 @@ def run_fast(setup: RunSetup) -> Traces:
         g.kp, g.ti if math.isfinite(g.ti) else 1e301, g.td, g.n_filter,
         ctrl.differentiator.b, ctrl.differentiator.a,
         a, P, hist, lam, dec, k_blk0, t_last0, fc, ctrl.horizon,
+        *kf,
         tr.y, tr.v, tr.u, tr.p, lim,
     )
     tr.limited = lim

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from heavecomp.control.ahc import AHCController
 from heavecomp.delay import DelayLine
 from heavecomp.hydraulics import GRAVITY
 from heavecomp.simulation.setup import RunSetup, Traces
@@ -30,7 +29,7 @@ __all__ = ["run_reference"]
 def run_reference(setup: RunSetup) -> Traces:
     """Run ``setup`` with :class:`AHCController` objects and return full traces."""
     sc, drive, m = setup.scenario, setup.drive, setup.motion
-    ctrl = AHCController(setup.config, setup.model, setup.gains, sc.speed_mode, ar=setup.new_ar())
+    ctrl = setup.new_controller()
     n, k_on = setup.n, setup.k_on
     x = drive.x_hold.copy()
     line = DelayLine(drive.dead_time, initial=drive.winch.hold_spool)

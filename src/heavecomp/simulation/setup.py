@@ -16,9 +16,9 @@ from heavecomp.hydraulics import HydraulicWinch
 from heavecomp.metrics import RunMetrics, compensation_accuracy, rms_efficiency
 from heavecomp.plant import DiscreteDrive
 from heavecomp.scenarios import Scenario
-from heavecomp.simulation.signals import TipMotion, tip_motion
+from heavecomp.simulation.signals import TipMotion, tip_motion, true_predictor
 
-__all__ = ["RunSetup", "Traces", "prepare", "tuned", "metrics_of"]
+__all__ = ["RunSetup", "Traces", "prepare", "tuned", "robust_tuning", "metrics_of"]
 
 
 @lru_cache(maxsize=32)
@@ -30,6 +30,23 @@ def _drive(winch: HydraulicWinch, delay: float, dt: float) -> DiscreteDrive:
 def tuned(winch: HydraulicWinch, delay: float, dt: float, speed: bool, smith: bool) -> TuningReport:
     """PID gains by the section-4.2 procedure for this loop (cached)."""
     return tune_pid(_drive(winch, delay, dt), speed, with_delay=not smith)
+
+
+@lru_cache(maxsize=32)
+def robust_tuning(winch: HydraulicWinch, delay: float, dt: float, speed: bool) -> TuningReport:
+    """The Smith-loop tuning of :func:`tuned`, detuned for robustness (cached)."""
+    from dataclasses import replace
+
+    from heavecomp.control.margins import robust_gains
+
+    base = tuned(winch, delay, dt, speed, True)
+    gains, alpha, sigma = robust_gains(_drive(winch, delay, dt), base.gains, speed)
+    note = (
+        f"robust detuning: K_P and K_P/T_I scaled by {alpha:.3g}, the most robust of the"
+        f" grid to +-40 % errors in tau, omega_h and gain (worst decay rate {sigma:.3g} 1/s"
+        + (")" if sigma > 0 else "; NOT stable for all of them)")
+    )
+    return replace(base, gains=gains, log=(*base.log, note))
 
 
 @dataclass
@@ -124,8 +141,13 @@ class RunSetup:
 
     def new_controller(self) -> AHCController:
         """A fresh controller object for this run."""
+        modal = None
+        if self.config.reference == "optimal":
+            sc = self.scenario
+            modal = true_predictor(sc.sea, sc.vessel, sc.dt, sc.noise_std)
         return AHCController(
-            self.config, self.model, self.gains, self.scenario.speed_mode, ar=self.new_ar()
+            self.config, self.model, self.gains, self.scenario.speed_mode, ar=self.new_ar(),
+            modal=modal,
         )
 
 
@@ -145,6 +167,8 @@ def prepare(scenario: Scenario, controller: str, model: DiscreteDrive | None = N
     drive = _drive(scenario.winch, scenario.delay, scenario.dt)
     model = drive if model is None else model
     tuning = tuned(scenario.winch, scenario.delay, scenario.dt, scenario.speed_mode, config.smith)
+    if config.robust:
+        tuning = robust_tuning(scenario.winch, scenario.delay, scenario.dt, scenario.speed_mode)
     n = int(round(scenario.t_end / scenario.dt)) + 1
     preview = model.dead_time.delay  # the oracle's look-ahead, AHCController.horizon
     motion = tip_motion(

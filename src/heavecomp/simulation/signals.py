@@ -10,7 +10,7 @@ import numpy as np
 from heavecomp.sea import SeaState, synthesize, wave_components
 from heavecomp.vessel import CraneVessel
 
-__all__ = ["TipMotion", "tip_motion", "streams"]
+__all__ = ["TipMotion", "tip_motion", "streams", "tip_spectrum", "true_predictor"]
 
 N_COMPONENTS = 300
 
@@ -90,3 +90,27 @@ def tip_motion(
     for a in (out.z, out.vz, out.az, out.z_meas, out.preview_z, out.preview_vz):
         a.flags.writeable = False
     return out
+
+
+def tip_spectrum(
+    sea: SeaState, vessel: CraneVessel | None, omega: np.ndarray
+) -> np.ndarray:
+    """One-sided spectrum of the crane-tip vertical motion, |H_P(omega)|^2 S(omega) [m^2 s/rad]."""
+    vessel = CraneVessel.default() if vessel is None else vessel
+    h = vessel.tip_transfer(omega, sea.heading)
+    return np.abs(h) ** 2 * sea.density(omega)
+
+
+@lru_cache(maxsize=64)
+def true_predictor(sea: SeaState, vessel: CraneVessel | None, dt: float, noise_std: float):
+    """The Kalman predictor on the *true* crane-tip spectrum: the `optimal` bound.
+
+    It knows the sea state and the vessel exactly (no estimation), so it is the
+    optimal linear predictor from the noisy MRU samples up to the accuracy of
+    the multi-mode fit of the spectrum; a bound, not a product.
+    """
+    from heavecomp.predict.modal import ModalPredictor, fit_modes
+
+    omega = np.linspace(0.05, 4.0, 4000)
+    modes = fit_modes(omega, tip_spectrum(sea, vessel, omega))
+    return ModalPredictor.from_modes(modes, dt, noise_std)
