@@ -212,8 +212,8 @@ class AHCController:
             if self.modal is None:
                 self.modal = ModalPredictor.from_series(data, self.model.dt)
             self.kalman = KalmanHeavePredictor(self.modal)
-            for y in data:  # warm the filter up on the training data
-                self.kalman.step(float(y))
+            if data.size:  # warm the filter up on the training data (compiled filter)
+                self.kalman.reset(self.modal.filter(data)[-1])
         self.pid.reset(self.last_u)
         self.smith.reset(self.last_u)
         self.fade_from, self.fade_to, self.t_fade = self.fade(t), 1.0, t
@@ -222,6 +222,15 @@ class AHCController:
     def disengage(self, t: float) -> None:
         """Start fading compensation out at ``t`` (the winch keeps following the fade)."""
         self.fade_from, self.fade_to, self.t_fade = self.fade(t), 0.0, t
+
+    def preload(self, z_meas: np.ndarray) -> None:
+        """Hand over the Kalman predictor's training data in one go (compiled engine).
+
+        Only the samples are stored; the differentiator and the AR data acquisition
+        are run by the compiled loop itself.
+        """
+        self._training.extend(float(v) for v in z_meas)
+        self.k += len(z_meas)
 
     def observe(self, z_meas: float) -> None:
         """Take one MRU sample while compensation is off (winch braked)."""

@@ -199,7 +199,7 @@ def loop_margins(
     def bisect(lo: float, hi: float) -> float:  # lo stable, hi unstable (or the cap)
         if rho(hi) < 1.0:
             return hi
-        for _ in range(30):
+        for _ in range(12):  # log-bisection: 0.06 % resolution on [1, 10]
             mid = math.sqrt(lo * hi)
             lo, hi = (mid, hi) if rho(mid) < 1.0 else (lo, mid)
         return lo
@@ -224,7 +224,7 @@ def _bisect_down(rho) -> float:
     lo, hi = 1.0, 0.01  # lo stable, search downwards
     if rho(hi) < 1.0:
         return hi
-    for _ in range(30):
+    for _ in range(12):  # log-bisection: 0.06 % resolution on [1, 10]
         mid = math.sqrt(lo * hi)
         lo, hi = (mid, hi) if rho(mid) < 1.0 else (lo, mid)
     return lo

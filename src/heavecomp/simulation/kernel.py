@@ -264,8 +264,7 @@ def run_fast(setup: RunSetup) -> Traces:
     one = np.zeros(1)
     kf = (np.zeros((1, 1)), one, one, one.copy(), one, one)
     if cfg.reference in ("kalman", "optimal"):
-        for k in range(k_on):  # what the controller sees before compensation starts
-            ctrl.observe(float(m.z_meas[k]))
+        ctrl.preload(m.z_meas[:k_on])  # what the controller sees before compensation starts
         ctrl.engage(k_on * sc.dt)  # fits (kalman) and warms the filter up
         kp_ = ctrl.kalman
         row_p, row_v = kp_.predictor.preview_rows(ctrl.horizon)
