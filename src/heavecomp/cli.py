@@ -81,8 +81,8 @@ def _build_parser() -> argparse.ArgumentParser:
                    help="walk-forward forecast of the whole --input record at --horizon,"
                    " scored against persistence and the paper's AR")
     q.add_argument("--predictor", default="recommended",
-                   help="with --rolling: persistence, ar, kalman or recommended"
-                   " (default: recommended = kalman)")
+                   help="with --rolling: persistence, ar, kalman, ar-fb-rls or recommended"
+                   " (default: recommended = ar-fb-rls)")
     q.add_argument("--refit", type=float, default=600.0,
                    help="with --rolling: re-train every REFIT seconds [s] (default 600)")
     q.add_argument("--json", action="store_true")

@@ -58,6 +58,8 @@ class ControllerConfig:
     robust : bool
         Detune the Smith-loop PID for robustness to +-40 % model errors
         (:func:`heavecomp.control.margins.robust_gains`).
+    ar_max_order : int
+        Largest AR order AIC may choose (eq. 27) for ``reference == "ar"``.
     """
 
     name: str
@@ -66,6 +68,7 @@ class ControllerConfig:
     feedforward: bool
     description: str
     robust: bool = False
+    ar_max_order: int = 40
 
     def __post_init__(self) -> None:
         require_choice("reference", self.reference, REFERENCES)
@@ -91,9 +94,11 @@ CONTROLLERS: dict[str, ControllerConfig] = {
         ),
         ControllerConfig(
             "recommended", True, "ar", True,
-            "AR prediction (4.4) + feedforward of the predicted speed + Smith-PID detuned"
-            " for robustness to +-40 % model errors (chosen from `heavecomp compare`)",
+            "AR prediction (4.4, orders up to 50) + feedforward of the predicted speed +"
+            " Smith-PID detuned for robustness to +-40 % model errors (chosen by measurement"
+            " in `heavecomp compare`)",
             robust=True,
+            ar_max_order=50,
         ),
         ControllerConfig(
             "optimal", True, "optimal", True,

@@ -1,20 +1,18 @@
 """Heave prediction by a sum of stochastic oscillators and a steady-state Kalman filter.
 
 The crane-tip vertical motion ``z(t)`` is modelled as the sum of ``n`` independent
-damped oscillators driven by white noise (the Wiener-Kolmogorov predictor in
-Kalman form, after Neupert et al. 2008 and Kuechler et al. 2011). Mode ``i`` has
-the state ``(x_i, v_i)``::
+white-noise-driven damped oscillators (the Wiener-Kolmogorov predictor in Kalman form,
+after Neupert et al. 2008 and Kuechler et al. 2011). Mode ``i`` has the state
+``(x_i, v_i)``::
 
     dx_i = v_i dt,   dv_i = (-w_i^2 x_i - 2 zeta_i w_i v_i) dt + sqrt(q_i) dW_i,
 
-``z = sum x_i`` and ``dz/dt = sum v_i``. The MRU gives ``y_k = z(t_k) + e_k``,
-``e_k ~ N(0, r)``. The mode set is fitted to the spectrum of ``z``
-(:func:`estimate_spectrum`, :func:`fit_modes`); the filter runs at the MRU rate
-on every sample (:class:`ModalPredictor`, :class:`KalmanHeavePredictor`) and the
-forecast ``tau`` ahead propagates the filtered state with ``expm(A tau)``.
-
-scipy and numba are imported inside the functions that need them, so that
-``import heavecomp.predict`` stays light.
+``z = sum x_i``, ``dz/dt = sum v_i``; the MRU gives ``y_k = z(t_k) + e_k``,
+``e_k ~ N(0, r)``. The modes are fitted to the spectrum of ``z``
+(:func:`estimate_spectrum`, :func:`fit_modes`), the filter runs on every MRU sample
+(:class:`ModalPredictor`, :class:`KalmanHeavePredictor`) and the forecast ``tau``
+ahead propagates the filtered state with ``expm(A tau)``. scipy and numba are
+imported inside the functions that need them, so ``import heavecomp.predict`` stays light.
 """
 
 from __future__ import annotations
@@ -39,24 +37,21 @@ if TYPE_CHECKING:
 
     from numpy.typing import ArrayLike, NDArray
 
-__all__ = [
-    "ModeSet",
-    "fit_modes",
-    "estimate_spectrum",
-    "ModalPredictor",
-    "KalmanHeavePredictor",
-]
+__all__ = ["ModeSet", "fit_modes", "estimate_spectrum", "ModalPredictor", "KalmanHeavePredictor"]
 
-_BAND_LEVEL = 0.01  # the fitted band is where s >= 1 % of its peak
-_OVERLAP = 1.5  # half-power bandwidth 2 zeta_i w_i = _OVERLAP * width of mode i's cell
+_BAND_LEVEL = 0.01  # the default band is where s >= 1 % of its peak
+_OVERLAP = 1.5  # default half-power bandwidth of a mode, in cell widths
 _ZETA_MAX = 0.7  # cap on zeta: wider modes would only add low-frequency energy
 _R_FLOOR = 1e-12  # r >= _R_FLOOR * Var(z): keeps the Riccati equation regular at noise_std = 0
 _FLOOR_FREQ = 2.0  # [Hz] the white-noise floor is the median PSD above this frequency
+_SEGMENT = 32.0  # [s] default Welch segment of estimate_spectrum
+_TRAIN_SEGMENT = 100.0  # [s] Welch segment of from_series (capped at the record)
+_TRAIN_OVERLAP = 0.5  # overlap of from_series: narrow modes predict better
 _ROW_CACHE = 64  # distinct horizons whose preview rows a KalmanHeavePredictor keeps
 
 
 def _array(name: str, values: ArrayLike) -> NDArray[np.float64]:
-    """A finite, 1-D, read-only float64 copy of ``values``."""
+    """A finite, 1-D, non-empty, read-only float64 copy of ``values``."""
     arr = np.array(require_finite_array(name, values), dtype=np.float64)
     if arr.ndim != 1 or arr.size < 1:
         raise HeavecompInputError(f"{name} must be 1-D and non-empty, got shape {arr.shape}")
@@ -66,7 +61,7 @@ def _array(name: str, values: ArrayLike) -> NDArray[np.float64]:
 
 @dataclass(frozen=True, eq=False)
 class ModeSet:
-    """A set of independent white-noise-driven damped oscillators.
+    """Independent white-noise-driven damped oscillators (read-only arrays).
 
     Parameters
     ----------
@@ -75,23 +70,22 @@ class ModeSet:
     zeta : numpy.ndarray, shape (n,)
         Damping ratios ``zeta_i`` [-], > 0.
     q : numpy.ndarray, shape (n,)
-        Intensities of the white acceleration noise ``q_i`` [m^2 s^-3], >= 0, not all 0:
-        ``E[(sqrt(q_i) dW)^2] = q_i dt``.
+        Intensities of the white acceleration noise [m^2 s^-3], >= 0 and not all 0
+        (``E[(sqrt(q_i) dW)^2] = q_i dt``).
     misfit : float
         Relative L2 misfit of the fit that produced the set [-]; NaN if not fitted.
 
     Notes
     -----
-    One-sided spectral density of ``x_i`` per rad/s. The transfer function from the
-    acceleration noise to ``x_i`` is ``H(jw) = 1 / (w_i^2 - w^2 + 2j zeta_i w_i w)``;
-    white noise of intensity ``q`` has the two-sided density ``q / (2 pi)`` per rad/s
-    (its autocovariance is ``q delta(t) = int q/(2 pi) e^{jwt} dw``). So the
-    two-sided density of ``x_i`` is ``q |H|^2 / (2 pi)`` and the one-sided one, twice
-    that on ``w >= 0``, is ``S_i = q / (pi ((w_i^2 - w^2)^2 + (2 zeta_i w_i w)^2))``.
-    With ``int_-inf^inf dw / |w_i^2 - w^2 + 2j zeta_i w_i w|^2 = pi / (2 zeta_i w_i^3)``
-    (residues), ``int_0^inf S_i dw = q / (2 pi) * pi / (2 zeta_i w_i^3)
-    = q / (4 zeta_i w_i^3) = Var(x_i)``, which is also the (1,1) entry of the stationary
-    Lyapunov solution of the state-space form.
+    From the noise to ``x_i`` the transfer function is
+    ``H(jw) = 1 / (w_i^2 - w^2 + 2j zeta_i w_i w)``. White noise of intensity ``q``
+    (autocovariance ``q delta(t) = int q / (2 pi) e^{jwt} dw``) has the two-sided
+    density ``q / (2 pi)`` per rad/s, so ``x_i`` has ``q |H|^2 / (2 pi)`` two-sided and,
+    folding ``w < 0`` onto ``w > 0``, the one-sided density per rad/s
+    ``S_i = q / (pi ((w_i^2 - w^2)^2 + (2 zeta_i w_i w)^2))``. By residues
+    ``int_-inf^inf |H|^2 dw = pi / (2 zeta_i w_i^3)``, so
+    ``int_0^inf S_i dw = q / (2 pi) * pi / (2 zeta_i w_i^3) = q / (4 zeta_i w_i^3)``,
+    the variance of ``x_i`` (also the stationary Lyapunov solution).
     """
 
     omega: np.ndarray
@@ -118,20 +112,16 @@ class ModeSet:
     def __len__(self) -> int:
         return int(self.omega.size)
 
-    def density(self, omega: ArrayLike) -> NDArray[np.float64]:
-        """Model one-sided spectral density of ``z`` [m^2 s/rad] at ``omega`` [rad/s].
-
-        ``S(w) = sum_i q_i / (pi ((w_i^2 - w^2)^2 + (2 zeta_i w_i w)^2))`` (see Notes
-        of the class); ``omega`` of any shape, the result has the same shape.
-        """
-        w = require_finite_array("omega", omega)
-        return np.tensordot(self._unit_density(w.ravel()), self.q, axes=1).reshape(w.shape)
-
     def _unit_density(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Densities of the modes with ``q = 1``, shape (len(w), n) [m^2 s/rad per m^2 s^-3]."""
+        """Density of each mode with ``q = 1``, shape (len(w), n)."""
         w0, z = self.omega, self.zeta
         den = (w0**2 - w[:, None] ** 2) ** 2 + (2.0 * z * w0 * w[:, None]) ** 2
         return 1.0 / (math.pi * den)
+
+    def density(self, omega: ArrayLike) -> NDArray[np.float64]:
+        """Model one-sided density of ``z`` [m^2 s/rad] at ``omega`` [rad/s] (any shape)."""
+        w = require_finite_array("omega", omega)
+        return (self._unit_density(w.ravel()) @ self.q).reshape(w.shape)
 
     def variance(self) -> float:
         """Model variance of ``z``, ``sum_i q_i / (4 zeta_i w_i^3)`` [m^2]."""
@@ -140,43 +130,36 @@ class ModeSet:
     def state_space(
         self,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Continuous-time model ``dX = A X dt + dB``, ``E[dB dB^T] = Gq dt``.
+        """Continuous model ``dX = A X dt + dB``, ``E[dB dB^T] = Gq dt``.
 
         Returns
         -------
-        A : numpy.ndarray, shape (2n, 2n)
-            Block diagonal, block ``i`` = ``[[0, 1], [-w_i^2, -2 zeta_i w_i]]`` [1/s, 1/s^2];
-            the state is ordered ``[x_1, v_1, x_2, v_2, ...]`` [m, m/s].
-        Gq : numpy.ndarray, shape (2n, 2n)
-            Process-noise covariance rate, ``q_i`` at ``(2i+1, 2i+1)`` [m^2 s^-3], else 0.
+        A, Gq : numpy.ndarray, shape (2n, 2n)
+            Block diagonal ``[[0, 1], [-w_i^2, -2 zeta_i w_i]]`` for the state
+            ``[x_1, v_1, x_2, ...]`` [m, m/s]; ``q_i`` at ``(2i+1, 2i+1)`` [m^2 s^-3], else 0.
         c_pos, c_vel : numpy.ndarray, shape (2n,)
-            ``z = c_pos @ X`` ([1, 0, 1, 0, ...]) and ``dz/dt = c_vel @ X`` ([0, 1, 0, 1, ...]).
+            ``z = c_pos @ X`` (``[1, 0, 1, 0, ...]``), ``dz/dt = c_vel @ X`` (``[0, 1, ...]``).
         """
-        n = len(self)
-        a = np.zeros((2 * n, 2 * n))
-        gq = np.zeros((2 * n, 2 * n))
-        i = np.arange(n)
+        n, i = len(self), np.arange(len(self))
+        a, gq = np.zeros((2 * n, 2 * n)), np.zeros((2 * n, 2 * n))
         a[2 * i, 2 * i + 1] = 1.0
-        a[2 * i + 1, 2 * i] = -self.omega**2
+        a[2 * i + 1, 2 * i] = -(self.omega**2)
         a[2 * i + 1, 2 * i + 1] = -2.0 * self.zeta * self.omega
         gq[2 * i + 1, 2 * i + 1] = self.q
-        c_pos = np.tile([1.0, 0.0], n)
-        return a, gq, c_pos, np.tile([0.0, 1.0], n)
+        return a, gq, np.tile([1.0, 0.0], n), np.tile([0.0, 1.0], n)
 
 
 def _discretise(modes: ModeSet, h: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Exact ``phi = expm(A h)`` and ``Qd = int_0^h expm(A s) Gq expm(A s)^T ds``.
 
     Van Loan (1978): ``expm([[-A, Gq], [0, A^T]] h) = [[., F12], [0, F22]]`` gives
-    ``phi = F22^T`` and ``Qd = phi @ F12``. The modes are independent, so it is done
-    on each 2 x 2 block (a 4 x 4 exponential each) and the blocks are assembled.
+    ``phi = F22^T``, ``Qd = phi F12``; done per 2 x 2 block, since the modes are independent.
     """
     from scipy.linalg import expm
 
     a, gq, _, _ = modes.state_space()
-    n2 = a.shape[0]
-    phi, qd = np.zeros((n2, n2)), np.zeros((n2, n2))
-    for b in range(0, n2, 2):
+    phi, qd = np.zeros_like(a), np.zeros_like(a)
+    for b in range(0, a.shape[0], 2):
         blk = slice(b, b + 2)
         m = np.zeros((4, 4))
         m[:2, :2], m[:2, 2:], m[2:, 2:] = -a[blk, blk], gq[blk, blk], a[blk, blk].T
@@ -186,12 +169,10 @@ def _discretise(modes: ModeSet, h: float) -> tuple[NDArray[np.float64], NDArray[
     return phi, 0.5 * (qd + qd.T)
 
 
-def _filter_loop(phi, gain, c, y, x0, out):  # pragma: no cover - compiled by numba
-    """Steady-state Kalman filter, in place into ``out``; returns the count of skipped samples."""
+def _filter_loop(phi, gain, c, y, x0, out):  # pragma: no cover - run compiled by numba
+    """Steady-state Kalman filter into ``out``; non-finite ``y[k]`` are only predicted."""
     n = x0.shape[0]
-    x = x0.copy()
-    xp = np.empty(n)
-    skipped = 0
+    x, xp = x0.copy(), np.empty(n)
     for k in range(y.shape[0]):
         for i in range(n):
             acc = 0.0
@@ -202,21 +183,17 @@ def _filter_loop(phi, gain, c, y, x0, out):  # pragma: no cover - compiled by nu
         if np.isfinite(innov):
             for i in range(n):
                 innov -= c[i] * xp[i]
-            for i in range(n):
-                x[i] = xp[i] + gain[i] * innov
         else:
-            skipped += 1
-            for i in range(n):
-                x[i] = xp[i]
+            innov = 0.0
         for i in range(n):
+            x[i] = xp[i] + gain[i] * innov
             out[k, i] = x[i]
-    return skipped
 
 
-_compiled: list[Callable[..., int]] = []
+_compiled: list[Callable[..., None]] = []
 
 
-def _filter_kernel() -> Callable[..., int]:
+def _filter_kernel() -> Callable[..., None]:
     """:func:`_filter_loop` compiled by ``numba.njit(cache=True)`` on first use."""
     if not _compiled:
         import numba
@@ -230,6 +207,8 @@ def fit_modes(
     s: ArrayLike,
     n_modes: int = 10,
     band: tuple[float, float] | None = None,
+    *,
+    overlap: float = _OVERLAP,
 ) -> ModeSet:
     """Fit a :class:`ModeSet` to a one-sided spectrum by non-negative least squares.
 
@@ -242,26 +221,30 @@ def fit_modes(
     n_modes : int
         Number of modes [-], >= 1.
     band : (float, float) or None
-        Frequency band ``(lo, hi)`` [rad/s] the modes are placed in; default: from the
-        first to the last grid point where ``s >= 1 %`` of its peak.
+        Band ``(lo, hi)`` [rad/s] the modes are placed in; default: from the first to
+        the last grid point where ``s >= 1 %`` of its peak.
+    overlap : float
+        Half-power bandwidth of a mode in widths of its cell [-], > 0 (keyword only).
+        The default 1.5 gives a smooth sum (a faithful spectrum);
+        :meth:`ModalPredictor.from_series` uses 0.5, narrower modes that predict better.
 
     Returns
     -------
     ModeSet
-        Modes whose fitted intensity is 0 are dropped, so it may hold fewer than
-        ``n_modes``. ``misfit = ||S_model - s||_2 / ||s||_2`` over the whole grid.
+        Modes fitted with intensity 0 are dropped (it may hold fewer than ``n_modes``);
+        ``misfit = ||S_model - s||_2 / ||s||_2`` on the grid.
 
     Notes
     -----
-    The band is cut into ``n_modes`` cells of equal energy (equal shares of the
-    integral of ``s`` over the band; evenly spaced frequencies would leave a peaked
-    JONSWAP spectrum with two or three modes across its peak: misfit about 40 % for
-    ten modes against 8 % here). Mode ``i`` sits at the centre of cell ``i``, width
-    ``d_i`` (at least the grid spacing), with ``zeta_i = 1.5 d_i / (2 w_i)`` (at most
-    0.7): its half-power band ``2 zeta_i w_i`` is 1.5 cells wide, so neighbours
-    overlap and the sum has no ripple. The intensities solve ``min ||B q - s||_2``,
-    ``q >= 0`` (:func:`scipy.optimize.nnls`, columns scaled to unit norm), linear in
-    ``s``: the energetic band, which the forecast needs, dominates the fit.
+    The band is cut into ``n_modes`` cells of equal energy (equal shares of the integral
+    of ``s``); evenly spaced frequencies leave a JONSWAP peak (gamma 3.3) with two or
+    three modes and a misfit of about 40 % for ten modes, against 8 % here. Mode ``i``
+    sits at the centre of its cell, width ``d_i`` (at least the grid step), with
+    ``zeta_i = overlap d_i / (2 w_i)`` (at most 0.7): its half-power band ``2 zeta_i w_i``
+    is ``overlap`` cells wide. The intensities solve ``min ||B q - s||_2``, ``q >= 0``
+    (:func:`scipy.optimize.nnls`, columns scaled to unit norm), linear in ``s``, so the
+    energetic band dominates (a relative weighting lets the empty tails dominate and
+    predicted much worse).
     """
     from scipy.optimize import nnls
 
@@ -275,6 +258,7 @@ def fit_modes(
     if np.any(sv < 0.0) or not sv.max() > 0.0:
         raise HeavecompInputError("s must be >= 0 with a positive peak")
     n = _require_int("n_modes", n_modes, 1)
+    overlap = require_positive("overlap", overlap)
     if band is None:
         idx = np.flatnonzero(sv >= _BAND_LEVEL * sv.max())
         lo, hi = float(w[idx[0]]), float(w[idx[-1]])
@@ -283,29 +267,37 @@ def fit_modes(
         if hi <= lo:
             raise HeavecompInputError(f"band must be (lo, hi) with hi > lo, got {band!r}")
     step = float(np.median(np.diff(w)))
-    lo, hi = max(lo, step), max(hi, lo + step)  # a non-empty band of positive frequencies
-    # equal-energy cells: the edges are quantiles of the cumulative integral of s
+    lo = max(lo, step)
+    hi = max(hi, lo + step)
     grid = np.unique(np.concatenate([[lo, hi], w[(w > lo) & (w < hi)]]))
     g = np.interp(grid, w, sv) + 1e-12 * sv.max()  # the tiny floor keeps cum increasing
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (g[1:] + g[:-1]) * np.diff(grid))])
     edges = np.interp(np.linspace(0.0, 1.0, n + 1), cum / cum[-1], grid)
     centre = 0.5 * (edges[1:] + edges[:-1])
-    zeta = np.minimum(_OVERLAP * np.maximum(np.diff(edges), step) / (2.0 * centre), _ZETA_MAX)
+    zeta = np.minimum(overlap * np.maximum(np.diff(edges), step) / (2.0 * centre), _ZETA_MAX)
     basis = ModeSet(centre, zeta, np.ones(n))._unit_density(w)
     norm = np.linalg.norm(basis, axis=0)
     q = nnls(basis / norm, sv)[0] / norm
-    keep = q > 0.0
-    if not np.any(keep):  # pragma: no cover - s has a positive peak inside the band
+    if not np.any(q > 0.0):  # pragma: no cover - s has a positive peak inside the band
         raise HeavecompInputError("fit_modes found no mode with positive intensity")
     misfit = float(np.linalg.norm(basis @ q - sv) / np.linalg.norm(sv))
+    keep = q > 0.0
     return ModeSet(centre[keep], zeta[keep], q[keep], misfit)
 
 
 def _welch(
     x: ArrayLike, dt: float, segment: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-    """Welch PSD per rad/s (one-sided) and the median level above 2 Hz [m^2 s/rad]."""
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float, float]:
+    """Welch PSD per rad/s (one-sided), its white-noise floor [m^2 s/rad] and dof ``nu``.
+
+    The floor is the median PSD above 2 Hz over the median of ``chi2(nu) / nu``, the
+    law of a Welch average of ``K`` half-overlapping Hann segments,
+    ``nu = 2 K / (1 + 2 rho^2 (K - 1) / K)`` with the Hann overlap correlation
+    ``rho = 1/6`` (Percival & Walden 1993, eq. 292b); the median of one periodogram
+    (``nu = 2``) is only ``ln 2`` of its mean.
+    """
     from scipy.signal import welch
+    from scipy.stats import chi2
 
     arr = require_finite_array("x", x)
     dt, segment = require_positive("dt", dt), require_positive("segment", segment)
@@ -313,17 +305,41 @@ def _welch(
         raise HeavecompInputError(f"x must be 1-D with >= 8 samples, got shape {arr.shape}")
     nper = int(min(arr.size, max(8, round(segment / dt))))
     f, pxx = welch(arr, fs=1.0 / dt, window="hann", nperseg=nper, noverlap=nper // 2)
-    omega, s = 2.0 * math.pi * f, pxx / (2.0 * math.pi)  # [m^2/Hz] -> [m^2 s/rad]
+    k = 1 + (arr.size - nper) // (nper - nper // 2)
+    nu = 2.0 * k / (1.0 + (k - 1) / (18.0 * k))
     high = f > _FLOOR_FREQ
     if np.count_nonzero(high) < 4:  # Nyquist at or below 2 Hz: use the top quarter
-        high = f >= f[-1] * 0.75
-    return omega, s, float(np.median(s[high]))
+        high = f >= 0.75 * f[-1]
+    s = pxx / (2.0 * math.pi)  # [m^2/Hz] -> [m^2 s/rad]
+    return 2.0 * math.pi * f, s, float(np.median(s[high]) / (chi2.median(nu) / nu)), nu
+
+
+def _remove_floor(
+    omega: NDArray[np.float64], s: NDArray[np.float64], floor: float, nu: float
+) -> NDArray[np.float64]:
+    """``max(s - floor, 0)``, zero above the last frequency where the signal stands out.
+
+    Without the cut, the positive half of the noise scatter leaves about ``0.37 floor``
+    per bin of one periodogram up to the Nyquist frequency: as much energy as a small
+    sea has. The test is ``s`` averaged over 1 rad/s (``m`` bins) against ``T floor``, with
+    ``T`` the 1e-6 quantile of pure noise there (chi-square, ``nu m / 2`` dof, neighbours
+    counted as half-correlated), at least 2: no false cut-off in ~1e4 bins.
+    """
+    from scipy.stats import chi2
+
+    out = np.clip(s - floor, 0.0, None)
+    width = max(1, math.ceil(1.0 / (omega[1] - omega[0])))
+    dof = 0.5 * nu * width
+    level = max(2.0, chi2.isf(1e-6, dof) / dof) * floor
+    above = np.flatnonzero(np.convolve(s, np.ones(width) / width, "same") >= level)
+    out[(above[-1] + 1 if above.size else 0) :] = 0.0
+    return out
 
 
 def estimate_spectrum(
-    x: ArrayLike, dt: float, noise_std: float | None = None, segment: float = 32.0
+    x: ArrayLike, dt: float, noise_std: float | None = None, segment: float = _SEGMENT
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """One-sided spectrum of a measured motion, with the white-noise floor removed.
+    """One-sided spectrum of a measured motion with the white-noise floor removed.
 
     Parameters
     ----------
@@ -332,55 +348,47 @@ def estimate_spectrum(
     dt : float
         Sample period [s], > 0.
     noise_std : float or None
-        Standard deviation of the white measurement noise [m]. Its one-sided PSD is
-        ``2 noise_std^2 dt`` per Hz (variance spread evenly over ``[0, 1/(2 dt)]``),
-        i.e. ``2 noise_std^2 dt / (2 pi)`` per rad/s, which is subtracted. None: the
-        floor is estimated as the median PSD above 2 Hz (the top quarter of the band
-        if the Nyquist frequency is lower); the median of a chi-square average is
-        below its mean, by about 5 % with 3 segments, so a few % of the floor remain.
+        Measurement-noise standard deviation [m]. Its one-sided PSD is
+        ``2 noise_std^2 dt`` per Hz (the variance spread over ``[0, 1 / (2 dt)]``), i.e.
+        ``2 noise_std^2 dt / (2 pi)`` per rad/s, which is subtracted. None: the floor is
+        the median PSD above 2 Hz (the top quarter of the band if the Nyquist frequency
+        is lower), corrected for the bias of the median of a chi-square average.
     segment : float
-        Welch segment length [s] (capped at the series). The default 32 s gives
-        5 half-overlapping Hann segments in 100 s and a resolution of 0.2 rad/s:
-        a compromise between resolving a JONSWAP peak and the variance of the estimate.
+        Welch segment [s], capped at the record; 32 s gives 5 half-overlapping Hann
+        segments in 100 s and a resolution of 0.2 rad/s.
 
     Returns
     -------
-    omega : numpy.ndarray
-        Frequencies [rad/s], from 0 to the Nyquist frequency ``pi / dt``.
-    s : numpy.ndarray
-        Density [m^2 s/rad], clipped at 0 (``scipy.signal.welch``, Hann, 50 % overlap,
-        segment means removed, divided by 2 pi).
+    omega, s : numpy.ndarray
+        Frequencies [rad/s] from 0 to ``pi / dt``; ``scipy.signal.welch`` (Hann, 50 %
+        overlap, segment means removed) / (2 pi) [m^2 s/rad] minus the floor, clipped at 0,
+        and 0 above the last frequency where the PSD averaged over 1 rad/s clearly
+        exceeds the floor (2 times, and its 1e-6 noise quantile).
     """
-    omega, s, floor = _welch(x, dt, segment)
+    omega, s, floor, nu = _welch(x, dt, segment)
     if noise_std is not None:
         floor = 2.0 * require_nonnegative("noise_std", noise_std) ** 2 * dt / (2.0 * math.pi)
-    return omega, np.clip(s - floor, 0.0, None)
+    return omega, _remove_floor(omega, s, floor, nu)
 
 
 @dataclass(frozen=True, eq=False)
 class ModalPredictor:
-    """The steady-state Kalman filter and forecaster of a :class:`ModeSet` at period ``dt``.
+    """Steady-state Kalman filter and forecaster of a :class:`ModeSet` at period ``dt``.
 
-    Build it with :meth:`from_modes` or :meth:`from_series`. Filter form per sample:
+    Built by :meth:`from_modes` or :meth:`from_series`. Per sample:
     ``x- = phi x``, ``x = x- + gain (y - c x-)``, ``gain = P- c^T / (c P- c^T + r)``.
 
     Attributes
     ----------
     modes : ModeSet
-    dt : float
-        MRU sample period [s].
-    r : float
-        Measurement-noise variance [m^2] (with a floor of 1e-12 Var(z), see
-        :meth:`from_modes`).
+    dt, r : float
+        MRU sample period [s] and measurement-noise variance [m^2].
     phi, qd : numpy.ndarray, shape (2n, 2n)
-        Exact transition ``expm(A dt)`` and process-noise covariance over ``dt``
-        (Van Loan) [SI units of the state, m and m/s].
-    c : numpy.ndarray, shape (2n,)
-        Measurement row, ``c_pos`` of :meth:`ModeSet.state_space`.
-    gain : numpy.ndarray, shape (2n,)
-        Steady-state Kalman gain [1, 1/s].
+        Exact transition ``expm(A dt)`` and process-noise covariance over ``dt`` (Van Loan).
+    c, gain : numpy.ndarray, shape (2n,)
+        Measurement row (``c_pos``) and steady-state Kalman gain [-, 1/s per mode].
     p_post : numpy.ndarray, shape (2n, 2n)
-        Steady-state a-posteriori error covariance.
+        Steady-state a-posteriori error covariance [m^2, m^2/s, m^2/s^2].
     """
 
     modes: ModeSet
@@ -398,9 +406,9 @@ class ModalPredictor:
         object.__setattr__(self, "dt", require_positive("dt", self.dt))
         object.__setattr__(self, "r", require_positive("r", self.r))
         n2 = 2 * len(self.modes)
-        for name, shape in (("phi", (n2, n2)), ("qd", (n2, n2)), ("c", (n2,)),
-                            ("gain", (n2,)), ("p_post", (n2, n2))):  # fmt: skip
+        for name in ("phi", "qd", "c", "gain", "p_post"):
             arr = np.array(require_finite_array(name, getattr(self, name)), dtype=np.float64)
+            shape = (n2,) if name in ("c", "gain") else (n2, n2)
             if arr.shape != shape:
                 raise HeavecompInputError(f"{name} must have shape {shape}, got {arr.shape}")
             arr.flags.writeable = False
@@ -408,17 +416,10 @@ class ModalPredictor:
 
     @classmethod
     def from_modes(cls, modes: ModeSet, dt: float, noise_std: float) -> ModalPredictor:
-        """Discretise the modes exactly at ``dt`` and solve the discrete Riccati equation.
+        """Discretise ``modes`` exactly at ``dt`` and solve the discrete Riccati equation.
 
-        Parameters
-        ----------
-        modes : ModeSet
-        dt : float
-            MRU sample period [s], > 0.
-        noise_std : float
-            Measurement noise standard deviation [m], >= 0. ``r = noise_std^2``, but at
-            least ``1e-12 Var(z)`` (a relative noise of 1e-6), so that 0 is allowed and
-            the Riccati equation stays regular.
+        ``noise_std`` [m] >= 0 gives ``r = noise_std^2``, but at least ``1e-12 Var(z)``
+        (a relative noise of 1e-6), so that 0 is allowed and the Riccati equation regular.
         """
         from scipy.linalg import solve_discrete_are
 
@@ -428,10 +429,9 @@ class ModalPredictor:
         r = max(require_nonnegative("noise_std", noise_std) ** 2, _R_FLOOR * modes.variance())
         phi, qd = _discretise(modes, dt)
         c = modes.state_space()[2]
-        # filter Riccati equation = control DARE of the dual system (phi^T, c^T)
+        # the filter Riccati equation is the control DARE of the dual pair (phi^T, c^T)
         p_prior = solve_discrete_are(phi.T, c[:, None], qd, np.array([[r]]))
-        p_prior = 0.5 * (p_prior + p_prior.T)
-        pc = p_prior @ c
+        pc = 0.5 * (p_prior + p_prior.T) @ c
         gain = pc / (c @ pc + r)
         ikc = np.eye(c.size) - np.outer(gain, c)
         p_post = ikc @ p_prior @ ikc.T + r * np.outer(gain, gain)  # Joseph form
@@ -441,44 +441,45 @@ class ModalPredictor:
     def from_series(
         cls, x: ArrayLike, dt: float, noise_std: float | None = None, n_modes: int = 10
     ) -> ModalPredictor:
-        """Fit the modes to measured data and build the predictor.
+        """Fit the modes to measured data (e.g. 100 s of MRU samples) and build the predictor.
 
         Parameters
         ----------
         x : array_like, shape (N,)
-            Measured motion (e.g. 100 s of MRU data) [m], finite.
+            Measured motion [m], finite.
         dt : float
             Sample period [s], > 0.
         noise_std : float or None
-            Measurement noise standard deviation [m]; None: estimated from the PSD floor
-            (see :func:`estimate_spectrum`; a one-sided floor ``F`` per rad/s means
-            ``noise_std^2 = pi F / dt``).
+            Measurement-noise standard deviation [m]; None: from the PSD floor ``F`` per
+            rad/s of :func:`estimate_spectrum`, ``noise_std^2 = pi F / dt``.
         n_modes : int
-            Number of modes to fit, >= 1.
+            Number of modes, >= 1.
+
+        Notes
+        -----
+        :func:`estimate_spectrum` then :func:`fit_modes`, with two choices made for the
+        forecast rather than spectral fidelity: the Welch segment is the record up to
+        100 s (resolution 0.063 rad/s) and ``overlap = 0.5``. On simulated crane-tip
+        motion (AHC-Bench sea states, 100 s training, 500 s test) they add about 4 points
+        of 0.5 s accuracy to (32 s, 1.5): a broad mode assumes a short memory
+        ``1 / (zeta w)`` and much white acceleration, and extrapolates worse.
         """
-        omega, s, floor = _welch(x, dt, 32.0)
-        if noise_std is None:
-            noise_std = math.sqrt(math.pi * floor / dt)
-        noise_std = require_nonnegative("noise_std", noise_std)
-        s = np.clip(s - 2.0 * noise_std**2 * dt / (2.0 * math.pi), 0.0, None)
+        arr = require_finite_array("x", x)
+        dt = require_positive("dt", dt)
+        omega, s, floor, nu = _welch(arr, dt, min(_TRAIN_SEGMENT, arr.size * dt))
+        if noise_std is not None:
+            floor = 2.0 * require_nonnegative("noise_std", noise_std) ** 2 * dt / (2.0 * math.pi)
+        s = _remove_floor(omega, s, floor, nu)
         if not s.max() > 0.0:
             raise HeavecompInputError("x has no energy above its noise floor")
-        return cls.from_modes(fit_modes(omega, s, n_modes), dt, noise_std)
+        modes = fit_modes(omega, s, n_modes, overlap=_TRAIN_OVERLAP)
+        return cls.from_modes(modes, dt, math.sqrt(math.pi * floor / dt))
 
     def preview_rows(self, horizon: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Rows mapping the filtered state to the forecast ``horizon`` ahead.
+        """Rows ``(c_pos, c_vel) @ expm(A tau)`` for the forecast ``tau = horizon`` [s] >= 0 ahead.
 
-        Parameters
-        ----------
-        horizon : float
-            Forecast horizon ``tau`` [s], >= 0 (0 gives the filtered estimate).
-
-        Returns
-        -------
-        row_pos, row_vel : numpy.ndarray, shape (2n,)
-            ``z_hat(t + tau) = row_pos @ x_hat(t)`` [m] and
-            ``dz/dt_hat(t + tau) = row_vel @ x_hat(t)`` [m/s]:
-            ``c_pos @ expm(A tau)`` and ``c_vel @ expm(A tau)``.
+        ``z_hat(t + tau) = row_pos @ x_hat(t)`` [m], ``dz/dt_hat(t + tau) = row_vel @ x_hat(t)``
+        [m/s]; ``horizon = 0`` gives the filtered estimate.
         """
         phi = _discretise(self.modes, require_nonnegative("horizon", horizon))[0]
         _, _, c_pos, c_vel = self.modes.state_space()
@@ -488,38 +489,29 @@ class ModalPredictor:
         """Model steady-state variance of ``z(t + tau) - z_hat(t + tau)`` [m^2].
 
         ``row_pos P_post row_pos^T + c Q(tau) c^T``: the filtering error propagated
-        ``tau`` ahead plus the process noise over ``tau`` (exact, Van Loan).
+        ``tau = horizon`` [s] ahead plus the process noise over ``tau`` (exact).
         """
         phi, q_tau = _discretise(self.modes, require_nonnegative("horizon", horizon))
         row = self.c @ phi
         return float(row @ self.p_post @ row + self.c @ q_tau @ self.c)
 
     def filter(self, y: ArrayLike, x0: ArrayLike | None = None) -> NDArray[np.float64]:
-        """Filtered states ``x_hat(t_k)`` for the measurements ``y_k`` [m].
+        """Filtered states for the measurements ``y`` [m], shape (len(y), 2n) [m, m/s].
 
-        Parameters
-        ----------
-        y : array_like, shape (N,)
-            Measurements [m]; NaN or infinite samples are skipped (prediction only).
-        x0 : array_like, shape (2n,), optional
-            A-posteriori state one sample before ``y[0]`` (default 0, the mean).
-
-        Returns
-        -------
-        numpy.ndarray, shape (N, 2n)
-            Row ``k`` is the state after the update with ``y[k]`` ([m, m/s] per mode).
+        Row ``k`` is the state after the update with ``y[k]``; NaN or infinite samples
+        are only predicted (no update). ``x0`` is the state one sample before ``y[0]``
+        (default 0, the mean).
         """
         arr = np.ascontiguousarray(y, dtype=np.float64)
         if arr.ndim != 1:
             raise HeavecompInputError(f"y must be 1-D, got shape {arr.shape}")
-        x = _state(x0, self.c.size)
-        out = np.empty((arr.size, x.size))
-        _filter_kernel()(self.phi, self.gain, self.c, arr, x, out)
+        out = np.empty((arr.size, self.c.size))
+        _filter_kernel()(self.phi, self.gain, self.c, arr, _state(x0, self.c.size), out)
         return out
 
 
 def _state(x0: ArrayLike | None, n2: int) -> NDArray[np.float64]:
-    """A finite float64 state vector of length ``n2`` (zeros if ``x0`` is None)."""
+    """A finite float64 state of length ``n2`` (zeros if ``x0`` is None)."""
     if x0 is None:
         return np.zeros(n2)
     x = np.array(require_finite_array("x0", x0), dtype=np.float64)
@@ -531,15 +523,8 @@ def _state(x0: ArrayLike | None, n2: int) -> NDArray[np.float64]:
 class KalmanHeavePredictor:
     """Stateful steady-state Kalman heave predictor, one MRU sample at a time.
 
-    Parameters
-    ----------
-    predictor : ModalPredictor
-
-    Attributes
-    ----------
-    predictor : ModalPredictor
-    skipped : int
-        Number of NaN/inf samples not used (the state was only propagated).
+    ``predictor`` (a :class:`ModalPredictor`) is kept as an attribute; ``skipped``
+    counts the NaN/inf samples not used since the last :meth:`reset` (state only propagated).
     """
 
     __slots__ = ("predictor", "skipped", "_x", "_rows")
@@ -554,12 +539,12 @@ class KalmanHeavePredictor:
         self.reset()
 
     def reset(self, x0: ArrayLike | None = None) -> None:
-        """Set the state to ``x0`` (default 0) and the skipped count to 0."""
+        """Set the state to ``x0`` (default 0) [m, m/s] and ``skipped`` to 0."""
         self._x = _state(x0, self.predictor.c.size)
         self.skipped = 0
 
     def step(self, y: float) -> None:
-        """Absorb one MRU sample ``y`` [m]; a NaN or infinite sample only propagates."""
+        """Absorb one MRU sample ``y`` [m]; a NaN or infinite sample is only predicted."""
         try:
             value = float(y)
         except (TypeError, ValueError):
@@ -573,9 +558,9 @@ class KalmanHeavePredictor:
         self._x = x
 
     def predict(self, horizon: float) -> tuple[float, float]:
-        """Forecast ``(z, dz/dt)`` at ``t + horizon`` [m, m/s] from the current state.
+        """Forecast ``(z, dz/dt)`` [m, m/s] at ``t + horizon``, ``horizon`` [s] >= 0.
 
-        ``horizon`` [s] >= 0; the preview rows are computed once per distinct horizon.
+        The preview rows are computed once per distinct horizon and cached.
         """
         h = require_finite("horizon", horizon)
         rows = self._rows.get(h)
@@ -588,5 +573,5 @@ class KalmanHeavePredictor:
 
     @property
     def state(self) -> NDArray[np.float64]:
-        """Copy of the filtered state ``[x_1, v_1, ...]`` [m, m/s]."""
+        """Copy of the filtered state ``[x_1, v_1, x_2, v_2, ...]`` [m, m/s]."""
         return self._x.copy()

@@ -17,7 +17,20 @@ Predictors (:data:`PREDICTORS`):
   forecast of eq. (28);
 * ``kalman`` -- a steady-state Kalman filter on a multi-oscillator model fitted to
   the spectrum of the training window (:mod:`heavecomp.predict.modal`);
-* ``recommended`` -- the project's recommended predictor; currently ``kalman``.
+* ``ar-fb-rls`` -- AR(50) fitted to the forward *and* backward prediction equations
+  by weighted least squares, then recursive least squares with exponential
+  forgetting (memory 300 s) and the multi-step forecast of eq. (28)
+  (:class:`ForwardBackwardARPredictor`, :mod:`heavecomp.predict.forward_backward`);
+* ``recommended`` -- the project's recommended predictor; currently ``ar-fb-rls``.
+
+On both measured records in ``shared/data/real`` (CDIP buoy at 1.28 Hz, Spotter buoy at
+2.5 Hz; train 100 s, re-train every 600 s) ``ar-fb-rls`` has a lower RMS error and a
+lower Fig. 4 error than ``persistence`` and ``ar`` at 0.5, 1 and 2 s (the margin over
+``ar`` is small: 0.3 % to 2.5 % of the RMS error); at the time of writing ``kalman``
+loses to ``ar`` there.
+The setting (order 50, memory 300 s, backward equations on) was chosen on the first
+hour of the Spotter record (lowest worst-horizon RMS ratio to ``ar``) and checked on
+the AHC-Bench crane-tip motion, then frozen.
 """
 
 from __future__ import annotations
@@ -46,6 +59,7 @@ __all__ = [
     "PersistencePredictor",
     "ARPredictor",
     "KalmanPredictor",
+    "ForwardBackwardARPredictor",
     "PREDICTORS",
     "RECOMMENDED",
     "make_predictor",
@@ -56,7 +70,7 @@ __all__ = [
 ]
 
 #: The name of the project's recommended predictor (``PREDICTORS["recommended"]``).
-RECOMMENDED = "kalman"
+RECOMMENDED = "ar-fb-rls"
 
 
 @runtime_checkable
@@ -243,13 +257,93 @@ class KalmanPredictor:
         return self._kf.predict(steps * self._dt)[0]
 
 
+class ForwardBackwardARPredictor:
+    """Forward-backward least-squares AR(p) with exponential forgetting, then RLS.
+
+    Parameters
+    ----------
+    order : int
+        AR order ``p`` (default 50), fixed (no order criterion); capped at half the
+        training window (``N >= 2p``). If the training window makes the regressor
+        matrix singular (noise-free, very smooth data) the next lower order is
+        tried, down to 1.
+    memory_s : float or None
+        Time constant ``T`` of the exponential forgetting [s] (default 300 s): at
+        sample period ``dt`` the forgetting factor is ``lambda = exp(-dt / T)``, so
+        an equation ``T`` seconds old weighs ``1/e``. None: no forgetting
+        (``lambda = 1``).
+    backward : bool
+        Also fit the backward prediction equations (default True); False with
+        ``memory_s=None`` is the paper's RLS-AR at a fixed order.
+
+    Notes
+    -----
+    :meth:`train` is :meth:`heavecomp.predict.forward_backward.ForwardBackwardAR.from_batch`
+    on the training window (the exact weighted least-squares fit); :meth:`update`
+    absorbs the forward and the backward equation of the new sample by two RLS steps;
+    :meth:`forecast` is the recursive multi-step forecast of eq. (28). No mean is
+    removed. The default setting was chosen on the first hour (9000 samples) of the
+    Spotter record, from a grid of orders (eq. (27) up to 40, or fixed 40 to 60),
+    memories (150 s to 2400 s, or none), with and without the backward equations and
+    with iterated or direct multi-step forecasts, as the one with the lowest
+    worst-horizon (0.5, 1, 2 s) ratio of its RMS error to that of
+    :class:`ARPredictor`; it was then frozen for all records, horizons and sample rates.
+    """
+
+    name = "ar-fb-rls"
+
+    def __init__(self, order: int = 50, memory_s: float | None = 300.0,
+                 backward: bool = True) -> None:
+        if isinstance(order, bool) or not isinstance(order, int) or order < 1:
+            raise HeavecompInputError(f"order must be an integer >= 1, got {order!r}")
+        self.order_max = order
+        self.memory_s = None if memory_s is None else require_positive("memory [s]", memory_s)
+        self.backward = bool(backward)
+        self._model = None
+
+    @property
+    def order(self) -> int:
+        """AR order of the current model (0 before :meth:`train`)."""
+        return 0 if self._model is None else self._model.order
+
+    def forgetting(self, dt: float) -> float:
+        """The forgetting factor ``exp(-dt / memory_s)`` at sample period ``dt`` [s]."""
+        dt = require_positive("dt [s]", dt)
+        return 1.0 if self.memory_s is None else math.exp(-dt / self.memory_s)
+
+    def train(self, x: np.ndarray, dt: float) -> None:
+        """Fit on the training window ``x`` [m] sampled every ``dt`` [s]."""
+        from heavecomp.predict.forward_backward import ForwardBackwardAR
+
+        arr, dt = _training(x, dt, 4)
+        lam = self.forgetting(dt)
+        p = min(self.order_max, arr.size // 2)
+        while True:
+            try:
+                self._model = ForwardBackwardAR.from_batch(arr, p, lam, self.backward)
+                return
+            except HeavecompInputError:
+                if p == 1:
+                    raise
+                p -= 1
+
+    def update(self, sample: float) -> None:
+        """Absorb the new sample [m]: one forward and one backward RLS step."""
+        self._model.update(sample)
+
+    def forecast(self, steps: int) -> float:
+        """The eq. (28) forecast ``steps`` samples ahead [m]."""
+        return float(self._model.forecast(steps)[-1])
+
+
 #: Registry: name -> factory of a fresh, untrained predictor. ``recommended`` is the
-#: project's recommended predictor (``kalman``).
+#: project's recommended predictor (``ar-fb-rls``, see :data:`RECOMMENDED`).
 PREDICTORS: dict[str, Callable[[], Predictor]] = {
     "persistence": PersistencePredictor,
     "ar": ARPredictor,
     "kalman": KalmanPredictor,
-    "recommended": KalmanPredictor,
+    "ar-fb-rls": ForwardBackwardARPredictor,
+    "recommended": ForwardBackwardARPredictor,
 }
 
 

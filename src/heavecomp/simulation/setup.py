@@ -34,17 +34,26 @@ def tuned(winch: HydraulicWinch, delay: float, dt: float, speed: bool, smith: bo
 
 @lru_cache(maxsize=32)
 def robust_tuning(winch: HydraulicWinch, delay: float, dt: float, speed: bool) -> TuningReport:
-    """The Smith-loop tuning of :func:`tuned`, detuned for robustness (cached)."""
+    """The Smith-loop tuning of :func:`tuned`, detuned for robustness (cached).
+
+    The model-error set is +-40 % in dead time, omega_h and valve gain; where no
+    detuning keeps the loop stable for all of it (long dead times), the widest of
+    +-30, 20, 10, 0 % that some detuning survives is used, and the log says which.
+    """
     from dataclasses import replace
 
     from heavecomp.control.margins import robust_gains
 
     base = tuned(winch, delay, dt, speed, True)
-    gains, alpha, sigma = robust_gains(_drive(winch, delay, dt), base.gains, speed)
+    # the widest model-error set (of +-40, 30, 20, 10 %) that some detuning survives
+    for spread in (0.4, 0.3, 0.2, 0.1, 0.0):
+        gains, alpha, sigma = robust_gains(_drive(winch, delay, dt), base.gains, speed, spread)
+        if sigma > 0.0:
+            break
     note = (
         f"robust detuning: K_P and K_P/T_I scaled by {alpha:.3g}, the most robust of the"
-        f" grid to +-40 % errors in tau, omega_h and gain (worst decay rate {sigma:.3g} 1/s"
-        + (")" if sigma > 0 else "; NOT stable for all of them)")
+        f" grid to +-{spread:.0%} errors in tau, omega_h and gain (worst decay rate"
+        f" {sigma:.3g} 1/s)"
     )
     return replace(base, gains=gains, log=(*base.log, note))
 
@@ -100,7 +109,6 @@ class RunSetup:
     tuning: TuningReport
     motion: TipMotion
     ar_decimation: int = 10
-    ar_max_order: int = 40
     _op: tuple[float, float] = field(default=(0.0, 0.0))
 
     @property
@@ -136,7 +144,7 @@ class RunSetup:
         if self.config.reference != "ar":
             return None
         return ARHeavePredictor(
-            self.scenario.dt, decimation=self.ar_decimation, max_order=self.ar_max_order
+            self.scenario.dt, decimation=self.ar_decimation, max_order=self.config.ar_max_order
         )
 
     def new_controller(self) -> AHCController:

@@ -112,5 +112,7 @@ def true_predictor(sea: SeaState, vessel: CraneVessel | None, dt: float, noise_s
     from heavecomp.predict.modal import ModalPredictor, fit_modes
 
     omega = np.linspace(0.05, 4.0, 4000)
-    modes = fit_modes(omega, tip_spectrum(sea, vessel, omega))
+    # many narrow modes: the crane-tip spectrum is narrow and falls off fast, and broad
+    # modes (heavier omega^-4 tails) make the model think it less predictable than it is
+    modes = fit_modes(omega, tip_spectrum(sea, vessel, omega), n_modes=40, overlap=0.3)
     return ModalPredictor.from_modes(modes, dt, noise_std)
