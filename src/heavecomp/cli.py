@@ -20,8 +20,8 @@ from heavecomp._validation import HeavecompInputError
 __all__ = ["main"]
 
 CONTROLLERS = (
-    "pid", "pid-smith", "pid-smith-ar", "pid-smith-ar-ff", "kalman", "recommended", "optimal",
-    "oracle",
+    "pid", "pid-smith", "pid-smith-ar", "pid-smith-ar-ff", "ar-ff-robust", "kalman",
+    "recommended", "optimal", "oracle",
 )
 
 

@@ -222,8 +222,8 @@ def prediction_case(
 
 #: Every controller `compare` shows, weakest to strongest.
 COMPARE_CONTROLLERS = (
-    "pid", "pid-smith", "pid-smith-ar", "pid-smith-ar-ff", "kalman", "recommended", "optimal",
-    "oracle",
+    "pid", "pid-smith", "pid-smith-ar", "pid-smith-ar-ff", "ar-ff-robust", "kalman",
+    "recommended", "optimal", "oracle",
 )
 #: Dead times of the delay sweep [s].
 SWEEP_DELAYS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5)

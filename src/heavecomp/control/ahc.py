@@ -60,6 +60,9 @@ class ControllerConfig:
         (:func:`heavecomp.control.margins.robust_gains`).
     ar_max_order : int
         Largest AR order AIC may choose (eq. 27) for ``reference == "ar"``.
+    prefilter : bool
+        Feed the AR model the Kalman-filtered crane-tip motion (all 100 Hz MRU
+        samples, model fitted to the training data) instead of the raw MRU.
     """
 
     name: str
@@ -69,6 +72,12 @@ class ControllerConfig:
     description: str
     robust: bool = False
     ar_max_order: int = 40
+    prefilter: bool = False
+
+    @property
+    def uses_kalman(self) -> bool:
+        """Whether a Kalman filter runs on the MRU samples."""
+        return self.reference in ("kalman", "optimal") or self.prefilter
 
     def __post_init__(self) -> None:
         require_choice("reference", self.reference, REFERENCES)
@@ -93,12 +102,20 @@ CONTROLLERS: dict[str, ControllerConfig] = {
             robust=True,
         ),
         ControllerConfig(
-            "recommended", True, "ar", True,
+            "ar-ff-robust", True, "ar", True,
             "AR prediction (4.4, orders up to 50) + feedforward of the predicted speed +"
-            " Smith-PID detuned for robustness to +-40 % model errors (chosen by measurement"
-            " in `heavecomp compare`)",
+            " Smith-PID detuned for robustness to +-40 % model errors",
             robust=True,
             ar_max_order=50,
+        ),
+        ControllerConfig(
+            "recommended", True, "ar", True,
+            "AR prediction (orders up to 50) on the Kalman-filtered MRU signal + feedforward"
+            " + Smith-PID detuned for robustness to +-40 % model errors (chosen by"
+            " measurement in `heavecomp compare`)",
+            robust=True,
+            ar_max_order=50,
+            prefilter=True,
         ),
         ControllerConfig(
             "optimal", True, "optimal", True,
@@ -207,10 +224,8 @@ class AHCController:
         )
 
     def engage(self, t: float) -> None:
-        """Switch compensation on at ``t``: train the AR model, preset for no bump."""
-        if self.ar is not None and self.ar.model is None:
-            self.ar.train()
-        if self.config.reference in ("kalman", "optimal") and self.kalman is None:
+        """Switch compensation on at ``t``: train the predictors, preset for no bump."""
+        if self.config.uses_kalman and self.kalman is None:
             from heavecomp.predict.modal import KalmanHeavePredictor, ModalPredictor
 
             data = np.asarray(self._training)
@@ -218,7 +233,13 @@ class AHCController:
                 self.modal = ModalPredictor.from_series(data, self.model.dt)
             self.kalman = KalmanHeavePredictor(self.modal)
             if data.size:  # warm the filter up on the training data (compiled filter)
-                self.kalman.reset(self.modal.filter(data)[-1])
+                states = self.modal.filter(data)
+                self.kalman.reset(states[-1])
+                if self.config.prefilter and self.ar is not None:  # AR data: filtered
+                    for k, v in enumerate(states @ self.modal.c):
+                        self.ar.collect(k, float(v))
+        if self.ar is not None and self.ar.model is None:
+            self.ar.train()
         self.pid.reset(self.last_u)
         self.smith.reset(self.last_u)
         self.fade_from, self.fade_to, self.t_fade = self.fade(t), 1.0, t
@@ -244,13 +265,15 @@ class AHCController:
 
     def _measure(self, z_meas: float) -> float:
         v_est = self.differentiator.step(z_meas)
-        if self.ar is not None:
-            self.ar.collect(self.k, z_meas)
-        if self.config.reference in ("kalman", "optimal"):
+        ar_input = z_meas
+        if self.config.uses_kalman:
             if self.kalman is None:
                 self._training.append(float(z_meas))
             else:
                 self.kalman.step(float(z_meas))
+                ar_input = self.kalman.predict(0.0)[0]
+        if self.ar is not None and not (self.config.prefilter and self.kalman is None):
+            self.ar.collect(self.k, ar_input)
         return v_est
 
     def step(

@@ -140,6 +140,11 @@ class ARHeavePredictor:
         self.t_last = math.nan
 
     @property
+    def block_sum(self) -> float:
+        """Sum of the samples of the AR block in progress (block-mean mode) [m]."""
+        return self._acc
+
+    @property
     def order(self) -> int:
         """AR order in use (0 before training)."""
         return 0 if self.model is None else self.model.order

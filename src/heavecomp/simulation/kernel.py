@@ -67,7 +67,8 @@ def _loop(
     u_hold, u_min, u_max, stroke, margin, vgain, p_max, r_eff, ramp,
     kp, ti, td, nf,  # PID
     db, da,  # differentiator biquad
-    a, P, hist, lam, dec, k_blk0, t_last0, fc, horizon,  # AR (p = a.size; 0 if unused)
+    a, P, hist, lam, dec, k_blk0, acc0, t_last0, fc, horizon,  # AR (p = a.size; 0: none)
+    use_kf, prefilter,
     kf_phi, kf_gain, kf_c, kf_x, kf_rowp, kf_rowv,  # Kalman predictor (unused: size 1)
     y_out, v_out, u_out, p_out, lim_out,
 ):
@@ -88,7 +89,7 @@ def _loop(
     x2 = 0.0
     y1 = 0.0
     y2 = 0.0
-    acc = 0.0
+    acc = acc0
     t_last = t_last0
     p = a.shape[0]
     w_off = _smooth((k_off * dt - t_on) / ramp)
@@ -106,16 +107,7 @@ def _loop(
         x1 = zk
         y2 = y1
         y1 = v_est
-        if p > 0 and k >= k_blk0:
-            acc += zk
-            if k % dec == dec - 1:
-                value = acc / dec
-                acc = 0.0
-                t_last = (k - 0.5 * (dec - 1)) * dt
-                rls_update(a, P, hist, value, lam)
-                fc[0] = value
-                ar_forecast(a, hist, fc.shape[0] - 1, fc[1:])
-        if ref == 3 and k >= k_on:  # steady-state Kalman filter on every MRU sample
+        if use_kf and k >= k_on:  # steady-state Kalman filter on every MRU sample
             nk = kf_x.shape[0]
             kf_tmp = np.empty(nk)
             innov = zk
@@ -131,6 +123,21 @@ def _loop(
             else:
                 for i in range(nk):
                     kf_x[i] = kf_tmp[i]
+        if p > 0 and k >= k_blk0:
+            if prefilter:  # the AR sees the Kalman-filtered motion
+                zf = 0.0
+                for i in range(kf_x.shape[0]):
+                    zf += kf_c[i] * kf_x[i]
+                acc += zf
+            else:
+                acc += zk
+            if k % dec == dec - 1:
+                value = acc / dec
+                acc = 0.0
+                t_last = (k - 0.5 * (dec - 1)) * dt
+                rls_update(a, P, hist, value, lam)
+                fc[0] = value
+                ar_forecast(a, hist, fc.shape[0] - 1, fc[1:])
         if k < k_on:
             u_out[k] = u_plant
             continue
@@ -246,10 +253,21 @@ def run_fast(setup: RunSetup) -> Traces:
     a = np.zeros(0)
     P = np.zeros((0, 0))
     hist = np.zeros(0)
-    lam, dec, t_last0, k_blk0 = 1.0, 1, 0.0, 0
+    lam, dec, t_last0, k_blk0, acc0 = 1.0, 1, 0.0, 0, 0.0
     fc = np.zeros(2)
     order = 0
-    if cfg.reference == "ar":
+    if cfg.uses_kalman:
+        ctrl.preload(m.z_meas[:k_on])  # what the controller sees before compensation starts
+        ctrl.engage(k_on * sc.dt)  # fits (kalman), warms the filter up, trains the AR
+    if cfg.reference == "ar" and cfg.prefilter:
+        arp = ctrl.ar
+        rar = arp.model
+        order = rar.order
+        a, P, hist = rar.coefficients, rar.covariance, rar.history
+        lam, dec, t_last0 = arp.forgetting, arp.decimation, arp.t_last
+        k_blk0, acc0 = k_on, arp.block_sum  # the AR block in progress continues in the loop
+        fc = arp.forecasts.copy()
+    elif cfg.reference == "ar":
         arp = ctrl.ar
         d = arp.decimation
         k_blk0 = (k_on // d) * d
@@ -263,9 +281,7 @@ def run_fast(setup: RunSetup) -> Traces:
         fc = arp.forecasts.copy()
     one = np.zeros(1)
     kf = (np.zeros((1, 1)), one, one, one.copy(), one, one)
-    if cfg.reference in ("kalman", "optimal"):
-        ctrl.preload(m.z_meas[:k_on])  # what the controller sees before compensation starts
-        ctrl.engage(k_on * sc.dt)  # fits (kalman) and warms the filter up
+    if cfg.uses_kalman:
         kp_ = ctrl.kalman
         row_p, row_v = kp_.predictor.preview_rows(ctrl.horizon)
         pr = kp_.predictor
@@ -287,7 +303,8 @@ def run_fast(setup: RunSetup) -> Traces:
         drive.winch.supply_pressure, drive.winch.effective_radius, ctrl.ramp,
         g.kp, g.ti if math.isfinite(g.ti) else 1e301, g.td, g.n_filter,
         ctrl.differentiator.b, ctrl.differentiator.a,
-        a, P, hist, lam, dec, k_blk0, t_last0, fc, ctrl.horizon,
+        a, P, hist, lam, dec, k_blk0, acc0, t_last0, fc, ctrl.horizon,
+        cfg.uses_kalman, cfg.prefilter,
         *kf,
         tr.y, tr.v, tr.u, tr.p, lim,
     )
