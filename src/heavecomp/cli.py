@@ -262,10 +262,8 @@ def _predict_rolling(args: argparse.Namespace) -> int:
 
 
 # --- reproduce ------------------------------------------------------------
-def _reproduce(args: argparse.Namespace) -> int:
-    from rich.progress import Progress
-
-    from heavecomp import experiments, reporting
+def _output_and_seeds(args: argparse.Namespace) -> tuple[Path, tuple[int, ...]]:
+    """Validate --seeds and create --out: (output folder, AHC-Bench seeds to run)."""
     from heavecomp.scenarios import AHC_BENCH
 
     if not 1 <= args.seeds <= len(AHC_BENCH.seeds):
@@ -275,7 +273,15 @@ def _reproduce(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise HeavecompInputError(f"cannot create output folder {out}: {exc.strerror}") from None
-    seeds = AHC_BENCH.seeds[: args.seeds]
+    return out, AHC_BENCH.seeds[: args.seeds]
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from rich.progress import Progress
+
+    from heavecomp import experiments, reporting
+
+    out, seeds = _output_and_seeds(args)
     t0 = time.perf_counter()
     with Progress(transient=True) as bar:
         task = bar.add_task("AHC-Bench", total=None)
@@ -410,14 +416,7 @@ def _compare(args: argparse.Namespace) -> int:
     from heavecomp import experiments, reporting
     from heavecomp.scenarios import AHC_BENCH
 
-    if not 1 <= args.seeds <= len(AHC_BENCH.seeds):
-        raise HeavecompInputError(f"--seeds must be in 1..{len(AHC_BENCH.seeds)}, got {args.seeds}")
-    out: Path = args.out
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise HeavecompInputError(f"cannot create output folder {out}: {exc.strerror}") from None
-    seeds = AHC_BENCH.seeds[: args.seeds]
+    out, seeds = _output_and_seeds(args)
     ctrls = experiments.COMPARE_CONTROLLERS
     t0 = time.perf_counter()
     with Progress(transient=True) as bar:

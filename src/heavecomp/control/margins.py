@@ -196,16 +196,8 @@ def loop_margins(
     if r0 >= 1.0:
         return Margins(r0, 1.0, 1.0, 0.0)
 
-    def bisect(lo: float, hi: float) -> float:  # lo stable, hi unstable (or the cap)
-        if rho(hi) < 1.0:
-            return hi
-        for _ in range(12):  # log-bisection: 0.06 % resolution on [1, 10]
-            mid = math.sqrt(lo * hi)
-            lo, hi = (mid, hi) if rho(mid) < 1.0 else (lo, mid)
-        return lo
-
-    up = bisect(1.0, 10.0)
-    down = _bisect_down(rho)
+    up = _log_bisect(rho, 10.0)
+    down = _log_bisect(rho, 0.01)
     extra = 0
     max_extra = int(round(2.0 / plant.dt))
     step = 1
@@ -219,16 +211,19 @@ def loop_margins(
     return Margins(r0, up, down, extra * plant.dt)
 
 
-def _bisect_down(rho) -> float:
-    """Smallest gain factor in [0.01, 1] that keeps the loop stable."""
-    lo, hi = 1.0, 0.01  # lo stable, search downwards
-    if rho(hi) < 1.0:
-        return hi
-    for _ in range(12):  # log-bisection: 0.06 % resolution on [1, 10]
+def _log_bisect(rho, limit: float) -> float:
+    """Gain factor between 1 (stable) and ``limit`` where the loop turns unstable.
+
+    Returns ``limit`` if the loop is still stable there; 12 halvings of the log
+    interval give a resolution of 0.06 % on [1, 10].
+    """
+    if rho(limit) < 1.0:
+        return limit
+    lo, hi = 1.0, limit
+    for _ in range(12):
         mid = math.sqrt(lo * hi)
         lo, hi = (mid, hi) if rho(mid) < 1.0 else (lo, mid)
     return lo
-
 
 
 def model_errors(plant: DiscreteDrive, spread: float) -> dict[str, DiscreteDrive]:
