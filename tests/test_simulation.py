@@ -235,3 +235,18 @@ def test_switching_off_is_bumpless_and_both_engines_agree(tip_vessel, mode: str)
     # and 20 s after the fade ended the winch is back near its parked position
     k_done = int(round(90.0 / sc.dt))
     assert np.max(np.abs(fast.y[k_done:])) < 0.05
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize(
+    "ctrl", ["pid-smith-ar-ff", "ar-ff-robust", "kalman", "recommended", "optimal"]
+)
+def test_beyond_paper_controllers_engines_agree(tip_vessel, mode: str, ctrl: str) -> None:
+    # the Kalman filter, the prefiltered AR and the robust gains run in both engines alike
+    sc = bench_scenario(S2, mode, 0, t_on=30.0, t_metric=40.0, t_end=50.0)
+    fast = simulate(sc, ctrl, keep_traces=True).traces
+    ref = simulate(sc, ctrl, engine="reference", keep_traces=True).traces
+    np.testing.assert_allclose(fast.y, ref.y, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.u, ref.u, rtol=0, atol=1e-9)
+    lo, hi = WINCH.command_limits()
+    assert np.all(np.isfinite(fast.u)) and np.all((fast.u >= lo) & (fast.u <= hi))
