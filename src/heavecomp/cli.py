@@ -430,7 +430,7 @@ def _compare(args: argparse.Namespace) -> int:
         rows = experiments.run_bench(seeds=seeds, controllers=ctrls, cases=cases, progress=tick)
         summary = experiments.summarise(rows)
         cols = reporting.TABLE_COLUMNS
-        reporting.write_csv(out / "compare.csv", summary, ("mode", *cols[:-2]))
+        reporting.write_csv(out / "compare.csv", summary, ("mode", "case", *cols[:-2]))
         reporting.plot_compare_bars(summary, ctrls, out / "compare.png")
         sweep = experiments.delay_sweep(delays=delays, seeds=seeds, progress=tick)
         reporting.write_csv(out / "delay_sweep.csv", sweep, list(sweep[0]))
