@@ -34,6 +34,11 @@ if TYPE_CHECKING:
 
 __all__ = ["ControllerConfig", "CONTROLLERS", "AHCController", "controller_config"]
 
+GAIN_MEMORY = 30.0  # [s] memory of the online gain-ratio estimate
+GAIN_PRIOR = 7.5  # [m^2/s^2] prior weight on ratio 1: 30 s of data at 0.05 m/s rms, so that
+# small seas (weak excitation, noise-dominated) keep the model gain
+GAIN_BOUNDS = (0.5, 2.0)  # the ratio estimate is clipped to this range
+
 REFERENCES = ("measured", "ar", "kalman", "optimal", "oracle")
 
 
@@ -63,6 +68,11 @@ class ControllerConfig:
     prefilter : bool
         Feed the AR model the Kalman-filtered crane-tip motion (all 100 Hz MRU
         samples, model fitted to the training data) instead of the raw MRU.
+    adapt_gain : bool
+        Estimate online the ratio of the true drive's speed gain to the model's
+        (exponentially weighted least squares of the measured hook speed on the
+        delayed model's speed, 30 s memory, clipped to [0.5, 2]) and scale the
+        Smith correction and the feedforward with it.
     """
 
     name: str
@@ -73,6 +83,7 @@ class ControllerConfig:
     robust: bool = False
     ar_max_order: int = 40
     prefilter: bool = False
+    adapt_gain: bool = False
 
     @property
     def uses_kalman(self) -> bool:
@@ -116,6 +127,7 @@ CONTROLLERS: dict[str, ControllerConfig] = {
             robust=True,
             ar_max_order=50,
             prefilter=True,
+            adapt_gain=True,
         ),
         ControllerConfig(
             "optimal", True, "optimal", True,
@@ -207,6 +219,9 @@ class AHCController:
         self.t_fade = 0.0
         self.last_u = self.u_hold
         self.limited = False
+        self.gain_ratio = 1.0  # true drive gain / model gain, estimated online
+        self._g_num = self._g_den = 0.0  # exponentially weighted sums of phi v and phi^2
+        self._g_lam = math.exp(-model.dt / GAIN_MEMORY)
 
     @property
     def horizon(self) -> float:
@@ -223,8 +238,16 @@ class AHCController:
             (t - self.t_fade) / self.ramp
         )
 
-    def engage(self, t: float) -> None:
-        """Switch compensation on at ``t``: train the predictors, preset for no bump."""
+    def engage(self, t: float, u_now: float | None = None) -> None:
+        """Switch compensation on at ``t``: train the predictors, preset for no bump.
+
+        ``u_now`` is the spool command the valve holds at that moment (the drive's
+        load-holding command); the PID's integral and the Smith model's delay line
+        start from it, so that the first command equals it (bumpless transfer).
+        By default the model's holding spool is assumed.
+        """
+        if u_now is not None:
+            self.last_u = float(u_now)
         if self.config.uses_kalman and self.kalman is None:
             from heavecomp.predict.modal import KalmanHeavePredictor, ModalPredictor
 
@@ -319,6 +342,14 @@ class AHCController:
                 raise ValueError("the oracle needs the true future motion (preview)")
             r_pos, r_vel = preview
         w = self.fade(t)
+        if self.config.adapt_gain:  # EWLS of the hook speed on the delayed model's speed
+            phi = self.model.output(self.smith.x_slow, True)
+            self._g_num = self._g_lam * self._g_num + phi * v
+            self._g_den = self._g_lam * self._g_den + phi * phi
+            lo, hi = GAIN_BOUNDS
+            ratio = (self._g_num + GAIN_PRIOR) / (self._g_den + GAIN_PRIOR)  # prior: ratio 1
+            self.gain_ratio = min(max(ratio, lo), hi)
+        g = self.gain_ratio
         if self.speed:
             r = w * r_vel + operator_v
             f = v
@@ -326,10 +357,10 @@ class AHCController:
             r = w * r_pos + operator_y
             f = y
         if self.config.smith:
-            f += self.smith.correction
-        u_ff = w * r_vel / self.velocity_gain if self.config.feedforward else 0.0
+            f += g * self.smith.correction
+        u_ff = w * r_vel / (self.velocity_gain * g) if self.config.feedforward else 0.0
         u = self.pid.step(r - f, u_ff)
-        u = self._guard(u, y + self._stroke_prediction() - operator_y)
+        u = self._guard(u, y + g * self._stroke_prediction() - operator_y)
         if not math.isfinite(u):
             u = self.u_hold
         self.smith.update(u)

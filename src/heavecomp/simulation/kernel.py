@@ -13,6 +13,7 @@ import math
 import numba
 import numpy as np
 
+from heavecomp.control.ahc import GAIN_BOUNDS, GAIN_MEMORY, GAIN_PRIOR
 from heavecomp.hydraulics import GRAVITY
 from heavecomp.predict._kernels import ar_forecast, rls_update
 from heavecomp.simulation.setup import RunSetup, Traces
@@ -69,6 +70,7 @@ def _loop(
     db, da,  # differentiator biquad
     a, P, hist, lam, dec, k_blk0, acc0, t_last0, fc, horizon,  # AR (p = a.size; 0: none)
     use_kf, prefilter,
+    adapt, g_lam, g_prior, g_lo, g_hi,  # online gain-ratio estimate
     kf_phi, kf_gain, kf_c, kf_x, kf_rowp, kf_rowv,  # Kalman predictor (unused: size 1)
     y_out, v_out, u_out, p_out, lim_out,
 ):
@@ -78,10 +80,10 @@ def _loop(
     xs = xm_hold.copy()
     tmp = np.empty(4)
     lp = np.full(m_plant + 1, u_plant)  # plant delay ring, filled with the true hold spool
-    lm = np.full(m_model + 1, u_hold)  # model delay ring
+    lm = np.full(m_model + 1, u_plant)  # model delay ring: from the command in the valve
     ip = 0
     im = 0
-    integ = u_hold
+    integ = u_plant  # bumpless transfer: the PID starts from the command in the valve
     deriv = 0.0
     e_prev = 0.0
     have_prev = False
@@ -91,6 +93,9 @@ def _loop(
     y2 = 0.0
     acc = acc0
     t_last = t_last0
+    ratio = 1.0
+    g_num = 0.0
+    g_den = 0.0
     p = a.shape[0]
     w_off = _smooth((k_off * dt - t_on) / ramp)
     for k in range(n):
@@ -165,19 +170,24 @@ def _loop(
         w = _smooth((t - t_on) / ramp)
         if k >= k_off:  # fading out from the weight reached at t_off
             w = w_off * (1.0 - _smooth((t - k_off * dt) / ramp))
+        if adapt:  # EWLS gain ratio: measured hook speed on the delayed model's speed
+            phi = cm_vel[3] * xs[3]
+            g_num = g_lam * g_num + phi * v
+            g_den = g_lam * g_den + phi * phi
+            ratio = min(max((g_num + g_prior) / (g_den + g_prior), g_lo), g_hi)
         if speed:
             r = w * r_vel + op_speed
             f = v
         else:
             r = w * r_pos + op_y
             f = y
-        corr_pos = cm_pos[2] * (xf[2] - xs[2])
+        corr_pos = ratio * (cm_pos[2] * (xf[2] - xs[2]))
         if smith:
             if speed:
-                f += cm_vel[3] * (xf[3] - xs[3])
+                f += ratio * (cm_vel[3] * (xf[3] - xs[3]))
             else:
                 f += corr_pos
-        u_ff = w * r_vel / vgain if ff else 0.0
+        u_ff = w * r_vel / (vgain * ratio) if ff else 0.0
         e = r - f
         if td > 0.0 and have_prev:
             tf = td / nf
@@ -258,7 +268,7 @@ def run_fast(setup: RunSetup) -> Traces:
     order = 0
     if cfg.uses_kalman:
         ctrl.preload(m.z_meas[:k_on])  # what the controller sees before compensation starts
-        ctrl.engage(k_on * sc.dt)  # fits (kalman), warms the filter up, trains the AR
+        ctrl.engage(k_on * sc.dt, drive.winch.hold_spool)  # fits, warms up, trains the AR
     if cfg.reference == "ar" and cfg.prefilter:
         arp = ctrl.ar
         rar = arp.model
@@ -305,6 +315,7 @@ def run_fast(setup: RunSetup) -> Traces:
         ctrl.differentiator.b, ctrl.differentiator.a,
         a, P, hist, lam, dec, k_blk0, acc0, t_last0, fc, ctrl.horizon,
         cfg.uses_kalman, cfg.prefilter,
+        cfg.adapt_gain, math.exp(-sc.dt / GAIN_MEMORY), GAIN_PRIOR, *GAIN_BOUNDS,
         *kf,
         tr.y, tr.v, tr.u, tr.p, lim,
     )

@@ -45,7 +45,7 @@ def run_reference(setup: RunSetup) -> Traces:
             tr.u[k] = drive.winch.hold_spool
             continue
         if k == k_on:
-            ctrl.engage(t)
+            ctrl.engage(t, drive.winch.hold_spool)  # bumpless: from the command in the valve
         if k == setup.k_off:
             ctrl.disengage(t)
         op_y, op_v = setup.operator(t)
