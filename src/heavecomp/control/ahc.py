@@ -38,6 +38,9 @@ GAIN_MEMORY = 30.0  # [s] memory of the online gain-ratio estimate
 GAIN_PRIOR = 7.5  # [m^2/s^2] prior weight on ratio 1: 30 s of data at 0.05 m/s rms, so that
 # small seas (weak excitation, noise-dominated) keep the model gain
 GAIN_BOUNDS = (0.5, 2.0)  # the ratio estimate is clipped to this range
+GAIN_GATE = 0.05  # [m/s] only samples with |model speed| above this inform the estimate
+# (selecting on the regressor does not bias least squares; it keeps the noise-driven
+# motion of small seas out of the estimate)
 
 REFERENCES = ("measured", "ar", "kalman", "optimal", "oracle")
 
@@ -71,8 +74,9 @@ class ControllerConfig:
     adapt_gain : bool
         Estimate online the ratio of the true drive's speed gain to the model's
         (exponentially weighted least squares of the measured hook speed on the
-        delayed model's speed, 30 s memory, clipped to [0.5, 2]) and scale the
-        Smith correction and the feedforward with it.
+        delayed model's speed over the samples where that exceeds 0.05 m/s, 30 s
+        memory, clipped to [0.5, 2]) and scale the Smith correction and the
+        feedforward with it.
     """
 
     name: str
@@ -344,8 +348,9 @@ class AHCController:
         w = self.fade(t)
         if self.config.adapt_gain:  # EWLS of the hook speed on the delayed model's speed
             phi = self.model.output(self.smith.x_slow, True)
-            self._g_num = self._g_lam * self._g_num + phi * v
-            self._g_den = self._g_lam * self._g_den + phi * phi
+            if abs(phi) > GAIN_GATE:
+                self._g_num = self._g_lam * self._g_num + phi * v
+                self._g_den = self._g_lam * self._g_den + phi * phi
             lo, hi = GAIN_BOUNDS
             ratio = (self._g_num + GAIN_PRIOR) / (self._g_den + GAIN_PRIOR)  # prior: ratio 1
             self.gain_ratio = min(max(ratio, lo), hi)

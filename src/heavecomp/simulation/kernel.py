@@ -13,7 +13,7 @@ import math
 import numba
 import numpy as np
 
-from heavecomp.control.ahc import GAIN_BOUNDS, GAIN_MEMORY, GAIN_PRIOR
+from heavecomp.control.ahc import GAIN_BOUNDS, GAIN_GATE, GAIN_MEMORY, GAIN_PRIOR
 from heavecomp.hydraulics import GRAVITY
 from heavecomp.predict._kernels import ar_forecast, rls_update
 from heavecomp.simulation.setup import RunSetup, Traces
@@ -70,7 +70,7 @@ def _loop(
     db, da,  # differentiator biquad
     a, P, hist, lam, dec, k_blk0, acc0, t_last0, fc, horizon,  # AR (p = a.size; 0: none)
     use_kf, prefilter,
-    adapt, g_lam, g_prior, g_lo, g_hi,  # online gain-ratio estimate
+    adapt, g_lam, g_prior, g_gate, g_lo, g_hi,  # online gain-ratio estimate
     kf_phi, kf_gain, kf_c, kf_x, kf_rowp, kf_rowv,  # Kalman predictor (unused: size 1)
     y_out, v_out, u_out, p_out, lim_out,
 ):
@@ -172,8 +172,9 @@ def _loop(
             w = w_off * (1.0 - _smooth((t - k_off * dt) / ramp))
         if adapt:  # EWLS gain ratio: measured hook speed on the delayed model's speed
             phi = cm_vel[3] * xs[3]
-            g_num = g_lam * g_num + phi * v
-            g_den = g_lam * g_den + phi * phi
+            if abs(phi) > g_gate:
+                g_num = g_lam * g_num + phi * v
+                g_den = g_lam * g_den + phi * phi
             ratio = min(max((g_num + g_prior) / (g_den + g_prior), g_lo), g_hi)
         if speed:
             r = w * r_vel + op_speed
@@ -315,7 +316,7 @@ def run_fast(setup: RunSetup) -> Traces:
         ctrl.differentiator.b, ctrl.differentiator.a,
         a, P, hist, lam, dec, k_blk0, acc0, t_last0, fc, ctrl.horizon,
         cfg.uses_kalman, cfg.prefilter,
-        cfg.adapt_gain, math.exp(-sc.dt / GAIN_MEMORY), GAIN_PRIOR, *GAIN_BOUNDS,
+        cfg.adapt_gain, math.exp(-sc.dt / GAIN_MEMORY), GAIN_PRIOR, GAIN_GATE, *GAIN_BOUNDS,
         *kf,
         tr.y, tr.v, tr.u, tr.p, lim,
     )
