@@ -58,7 +58,8 @@ class ControllerConfig:
     reference : str
         "measured", "ar" (section 4.4), "kalman" (Kalman filter on a multi-mode
         model of the spectrum estimated from the training data), "optimal" (the
-        same on the true spectrum: a prediction bound) or "oracle" (true future).
+        Wiener predictor on the true spectrum, handed in by the simulation like the
+        oracle's preview: a prediction bound) or "oracle" (true future).
     feedforward : bool
         Add the reference speed divided by the drive's speed gain to the command.
     description : str
@@ -92,7 +93,7 @@ class ControllerConfig:
     @property
     def uses_kalman(self) -> bool:
         """Whether a Kalman filter runs on the MRU samples."""
-        return self.reference in ("kalman", "optimal") or self.prefilter
+        return self.reference == "kalman" or self.prefilter
 
     def __post_init__(self) -> None:
         require_choice("reference", self.reference, REFERENCES)
@@ -135,7 +136,8 @@ CONTROLLERS: dict[str, ControllerConfig] = {
         ),
         ControllerConfig(
             "optimal", True, "optimal", True,
-            "as recommended, with the true spectrum: the optimal linear predictor (a bound)",
+            "the optimal linear (Wiener) predictor from the noisy MRU samples, which knows the"
+            " true spectrum, + feedforward + robust Smith-PID: a prediction bound",
             robust=True,
         ),
         ControllerConfig(
@@ -178,8 +180,8 @@ class AHCController:
     ar : ARHeavePredictor or None
         Predictor for ``reference == "ar"`` (a default one is made if None).
     modal : ModalPredictor or None
-        The Kalman predictor's model: required for ``reference == "optimal"``;
-        for ``"kalman"`` it is fitted to the training data at :meth:`engage`.
+        The Kalman predictor's model; if None it is fitted to the training data
+        at :meth:`engage`.
     """
 
     def __init__(
@@ -211,8 +213,6 @@ class AHCController:
         self.ar = ar
         if config.reference == "ar" and self.ar is None:
             self.ar = ARHeavePredictor(model.dt)
-        if config.reference == "optimal" and modal is None:
-            raise ValueError("the optimal predictor needs the true model (modal=...)")
         self.modal = modal
         self.kalman: KalmanHeavePredictor | None = None
         self._training: list[float] = []
@@ -339,11 +339,11 @@ class AHCController:
             r_pos, r_vel = z_meas, v_est
         elif src == "ar":
             r_pos, r_vel = self.ar.predict(t, self.horizon)
-        elif src in ("kalman", "optimal"):
+        elif src == "kalman":
             r_pos, r_vel = self.kalman.predict(self.horizon)
-        else:
+        else:  # oracle (true future) or optimal (Wiener forecast), both handed in
             if preview is None:
-                raise ValueError("the oracle needs the true future motion (preview)")
+                raise ValueError(f"the {src} reference needs the preview (z, dz/dt) at t + tau")
             r_pos, r_vel = preview
         w = self.fade(t)
         if self.config.adapt_gain:  # EWLS of the hook speed on the delayed model's speed

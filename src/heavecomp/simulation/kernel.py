@@ -23,7 +23,7 @@ __all__ = ["run_fast"]
 REF_MEASURED, REF_AR, REF_ORACLE, REF_KALMAN = 0, 1, 2, 3
 _REF_CODE = {
     "measured": REF_MEASURED, "ar": REF_AR, "oracle": REF_ORACLE,
-    "kalman": REF_KALMAN, "optimal": REF_KALMAN,
+    "kalman": REF_KALMAN, "optimal": REF_ORACLE,  # optimal: Wiener forecasts as preview
 }
 
 

@@ -16,7 +16,7 @@ from heavecomp.hydraulics import HydraulicWinch
 from heavecomp.metrics import RunMetrics, compensation_accuracy, rms_efficiency
 from heavecomp.plant import DiscreteDrive
 from heavecomp.scenarios import Scenario
-from heavecomp.simulation.signals import TipMotion, tip_motion, true_predictor
+from heavecomp.simulation.signals import TipMotion, tip_motion, wiener_preview
 
 __all__ = ["RunSetup", "Traces", "prepare", "tuned", "robust_tuning", "metrics_of"]
 
@@ -149,13 +149,8 @@ class RunSetup:
 
     def new_controller(self) -> AHCController:
         """A fresh controller object for this run."""
-        modal = None
-        if self.config.reference == "optimal":
-            sc = self.scenario
-            modal = true_predictor(sc.sea, sc.vessel, sc.dt, sc.noise_std)
         return AHCController(
-            self.config, self.model, self.gains, self.scenario.speed_mode, ar=self.new_ar(),
-            modal=modal,
+            self.config, self.model, self.gains, self.scenario.speed_mode, ar=self.new_ar()
         )
 
 
@@ -182,6 +177,8 @@ def prepare(scenario: Scenario, controller: str, model: DiscreteDrive | None = N
     motion = tip_motion(
         scenario.sea, scenario.seed, scenario.dt, n, scenario.noise_std, preview, scenario.vessel
     )
+    if config.reference == "optimal":  # the Wiener forecasts take the oracle's place
+        motion = wiener_preview(scenario.sea, scenario.vessel, motion, scenario.noise_std)
     return RunSetup(scenario, config, drive, model, tuning, motion)
 
 

@@ -10,7 +10,7 @@ import numpy as np
 from heavecomp.sea import SeaState, synthesize, wave_components
 from heavecomp.vessel import CraneVessel
 
-__all__ = ["TipMotion", "tip_motion", "streams", "tip_spectrum", "true_predictor"]
+__all__ = ["TipMotion", "tip_motion", "streams", "tip_spectrum", "wiener_preview"]
 
 N_COMPONENTS = 300
 
@@ -101,18 +101,29 @@ def tip_spectrum(
     return np.abs(h) ** 2 * sea.density(omega)
 
 
-@lru_cache(maxsize=64)
-def true_predictor(sea: SeaState, vessel: CraneVessel | None, dt: float, noise_std: float):
-    """The Kalman predictor on the *true* crane-tip spectrum: the `optimal` bound.
+def wiener_preview(
+    sea: SeaState, vessel: CraneVessel | None, motion: TipMotion, noise_std: float
+) -> TipMotion:
+    """``motion`` with its preview replaced by the optimal linear (Wiener) forecasts.
 
-    It knows the sea state and the vessel exactly (no estimation), so it is the
-    optimal linear predictor from the noisy MRU samples up to the accuracy of
-    the multi-mode fit of the spectrum; a bound, not a product.
+    The forecasts of z and dz/dt at t_k + preview from the MRU samples up to t_k
+    (40 s of memory), by :class:`heavecomp.predict.wiener.WienerPredictor` on the
+    true crane-tip spectrum: the `optimal` controller's reference, a bound.
     """
-    from heavecomp.predict.modal import ModalPredictor, fit_modes
+    from dataclasses import replace
 
-    omega = np.linspace(0.05, 4.0, 4000)
-    # many narrow modes: the crane-tip spectrum is narrow and falls off fast, and broad
-    # modes (heavier omega^-4 tails) make the model think it less predictable than it is
-    modes = fit_modes(omega, tip_spectrum(sea, vessel, omega), n_modes=40, overlap=0.3)
-    return ModalPredictor.from_modes(modes, dt, noise_std)
+    pz, pv = _wiener(sea, vessel, motion.dt, noise_std, motion.preview).apply(motion.z_meas)
+    for a in (pz, pv):
+        a.flags.writeable = False
+    return replace(motion, preview_z=pz, preview_vz=pv)
+
+
+@lru_cache(maxsize=64)
+def _wiener(sea: SeaState, vessel: CraneVessel | None, dt: float, noise_std: float, horizon: float):
+    """The Wiener predictor's weights for this sea, vessel and horizon (cached)."""
+    from heavecomp.predict.wiener import WienerPredictor
+
+    omega = np.linspace(0.01, 6.0, 6000)
+    return WienerPredictor.from_spectrum(
+        omega, tip_spectrum(sea, vessel, omega), dt, noise_std, horizon
+    )

@@ -1,0 +1,131 @@
+"""The optimal linear predictor from noisy samples, for a known spectrum (Wiener-Kolmogorov).
+
+For a zero-mean stationary process z with one-sided spectrum S(omega), measured
+as y_k = z(t_k) + e_k with white noise of variance r, the best linear predictor
+of z(t_k + tau) from the last L samples, z_hat = sum_j w_j y_{k-j}, solves the
+normal (Wiener-Hopf) equations
+
+    sum_i (R(|i - j| dt) + r delta_ij) w_i = R(tau + j dt),   j = 0 .. L-1,
+
+with the autocovariance R(s) = int_0^inf S(omega) cos(omega s) domega. The
+matrix is symmetric Toeplitz, solved by Levinson recursion
+(:func:`scipy.linalg.solve_toeplitz`). The speed dz/dt(t + tau) uses the
+right-hand side R'(tau + j dt). The minimum error variance is
+R(0) - w . R(tau + j dt). Because it knows the true spectrum this is a bound
+on what any causal linear predictor with the same memory can do, not a product.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from heavecomp._validation import require_nonnegative, require_positive
+
+__all__ = ["WienerPredictor", "autocovariance"]
+
+
+def autocovariance(
+    omega: np.ndarray, s: np.ndarray, lags: np.ndarray, derivative: int = 0
+) -> np.ndarray:
+    """R(lag) (derivative 0) or dR/dlag (derivative 1) of a one-sided spectrum.
+
+    Parameters
+    ----------
+    omega : np.ndarray
+        Frequency grid [rad/s] (uniform or not; trapezoid weights).
+    s : np.ndarray
+        One-sided spectral density on ``omega`` [m^2 s/rad].
+    lags : np.ndarray
+        Time lags [s].
+    derivative : int
+        0 for R, 1 for R'.
+    """
+    w = np.gradient(omega)  # trapezoid-like weights on any grid
+    ws = s * w
+    out = np.empty(len(lags))
+    for i0 in range(0, len(lags), 512):  # blocks keep the lag x frequency product small
+        lag = lags[i0 : i0 + 512, None]
+        if derivative == 0:
+            out[i0 : i0 + 512] = np.cos(omega[None, :] * lag) @ ws
+        else:
+            out[i0 : i0 + 512] = -(np.sin(omega[None, :] * lag) * omega[None, :]) @ ws
+    return out
+
+
+@dataclass(frozen=True)
+class WienerPredictor:
+    """FIR weights of the optimal tau-ahead predictor of z and dz/dt.
+
+    Attributes
+    ----------
+    dt : float
+        Sample period [s].
+    horizon : float
+        tau [s].
+    w_pos, w_vel : np.ndarray
+        Weights on y_k, y_{k-1}, ... for z(t+tau) [-] and dz/dt(t+tau) [1/s].
+    error_variance : float
+        Minimum mean-square error of the z forecast [m^2].
+    variance : float
+        R(0), the variance of z [m^2].
+    """
+
+    dt: float
+    horizon: float
+    w_pos: np.ndarray
+    w_vel: np.ndarray
+    error_variance: float
+    variance: float
+
+    @classmethod
+    def from_spectrum(
+        cls,
+        omega: np.ndarray,
+        s: np.ndarray,
+        dt: float,
+        noise_std: float,
+        horizon: float,
+        memory: float = 40.0,
+    ) -> WienerPredictor:
+        """Solve the Wiener-Hopf equations for the spectrum ``s`` on ``omega``.
+
+        Parameters
+        ----------
+        omega, s : np.ndarray
+            One-sided spectrum [rad/s], [m^2 s/rad].
+        dt : float
+            Sample period [s].
+        noise_std : float
+            Standard deviation of the white measurement noise [m].
+        horizon : float
+            Forecast horizon tau [s].
+        memory : float
+            Length of the past used [s].
+        """
+        from scipy.linalg import solve_toeplitz
+
+        require_positive("dt [s]", dt)
+        require_nonnegative("noise_std [m]", noise_std)
+        require_nonnegative("horizon [s]", horizon)
+        n = int(round(require_positive("memory [s]", memory) / dt))
+        lags = np.arange(n) * dt
+        col = autocovariance(omega, s, lags)
+        r0 = float(col[0])
+        col = col.copy()
+        col[0] += max(noise_std**2, 1e-12 * r0)  # a tiny floor keeps noise-free cases regular
+        b_pos = autocovariance(omega, s, horizon + lags)
+        b_vel = autocovariance(omega, s, horizon + lags, derivative=1)
+        w_pos = solve_toeplitz(col, b_pos)
+        w_vel = solve_toeplitz(col, b_vel)
+        err = r0 - float(w_pos @ b_pos)
+        return cls(dt, horizon, w_pos, w_vel, err, r0)
+
+    def apply(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Causal forecasts (z(t_k + tau), dz/dt(t_k + tau)) from samples y_0..y_k, for every k."""
+        from scipy.signal import fftconvolve
+
+        y = np.asarray(y, dtype=float)
+        n = len(y)
+        return fftconvolve(y, self.w_pos)[:n], fftconvolve(y, self.w_vel)[:n]

@@ -1,0 +1,62 @@
+"""The optimal linear (Wiener) predictor, heavecomp.predict.wiener."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from heavecomp.predict.modal import ModalPredictor, ModeSet
+from heavecomp.predict.wiener import WienerPredictor, autocovariance
+
+
+def test_autocovariance_of_a_single_mode_closed_form() -> None:
+    # damped oscillator: R(s) = Var e^{-zeta w0 s} (cos(wd s) + zeta w0 / wd sin(wd s))
+    w0, zeta = 0.8, 0.1
+    modes = ModeSet(np.array([w0]), np.array([zeta]), np.array([1.0]))
+    omega = np.linspace(1e-4, 40.0, 400_000)
+    lags = np.linspace(0.0, 30.0, 61)
+    r = autocovariance(omega, modes.density(omega), lags)
+    wd = w0 * np.sqrt(1 - zeta**2)
+    closed = modes.variance() * np.exp(-zeta * w0 * lags) * (
+        np.cos(wd * lags) + zeta * w0 / wd * np.sin(wd * lags)
+    )
+    # the omega^-4 tail beyond 40 rad/s and the grid carry < 1e-4 of the variance
+    np.testing.assert_allclose(r, closed, rtol=0, atol=2e-4 * modes.variance())
+
+
+@pytest.mark.parametrize("horizon", [0.5, 1.0])
+def test_wiener_equals_the_kalman_bound_for_a_single_mode(horizon: float) -> None:
+    # two independent routes to the same optimum for a Gauss-Markov process: the
+    # Wiener-Hopf equations (Toeplitz, 60 s memory >> 1/(zeta w0) = 12.5 s) and the
+    # Kalman filter's steady-state prediction error (Riccati, infinite memory)
+    w0, zeta, dt, noise = 0.8, 0.1, 0.05, 0.05
+    modes = ModeSet(np.array([w0]), np.array([zeta]), np.array([4 * zeta * w0**3 * 0.25]))
+    omega = np.linspace(1e-4, 40.0, 200_000)
+    wp = WienerPredictor.from_spectrum(omega, modes.density(omega), dt, noise, horizon, 60.0)
+    kf = ModalPredictor.from_modes(modes, dt, noise).prediction_error_variance(horizon)
+    assert wp.variance == pytest.approx(modes.variance(), rel=1e-3)
+    # memory truncation e^{-zeta w0 60 s} ~ 1e-2 of the correlation, grid 1e-4: 2 %
+    assert wp.error_variance == pytest.approx(kf, rel=0.02)
+    assert wp.error_variance < 0.5 * wp.variance  # and it does predict
+
+
+def test_wiener_error_is_what_it_promises_on_a_synthetic_crane_tip(tip_vessel) -> None:
+    from heavecomp.scenarios import AHC_BENCH, bench_scenario
+    from heavecomp.simulation.setup import prepare
+    from heavecomp.simulation.signals import tip_spectrum
+
+    sc = bench_scenario(AHC_BENCH.cases[3], "displacement", 0)
+    motion = prepare(sc, "pid-smith").motion
+    omega = np.linspace(0.01, 6.0, 6000)
+    wp = WienerPredictor.from_spectrum(
+        omega, tip_spectrum(sc.sea, sc.vessel, omega), sc.dt, sc.noise_std, 0.5
+    )
+    pz, pv = wp.apply(motion.z_meas)
+    k = slice(12000, 69000)
+    err = pz[k] - motion.z[k.start + 50 : k.stop + 50]
+    # 570 s of a motion with ~5 s correlation time: ~110 independent samples, so the
+    # sample std scatters by ~7 % (1 sigma); 15 % is two sigma
+    assert np.std(err) == pytest.approx(np.sqrt(wp.error_variance), rel=0.15)
+    # and it beats persistence by far
+    persist = motion.z_meas[k] - motion.z[k.start + 50 : k.stop + 50]
+    assert np.std(err) < 0.2 * np.std(persist)
