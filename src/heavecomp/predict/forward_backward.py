@@ -40,7 +40,7 @@ from heavecomp._validation import (
     require_finite,
     require_range,
 )
-from heavecomp.predict.ar import _kernels, _owned, _require_int, _series
+from heavecomp.predict.ar import RecursiveAR, _kernels, _require_int, _series
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike, NDArray
@@ -95,8 +95,12 @@ def fb_design(
     return np.ascontiguousarray(phi), target.copy(), weight
 
 
-class ForwardBackwardAR:
+class ForwardBackwardAR(RecursiveAR):
     """Forward-backward recursive least-squares AR(p) predictor with forgetting.
+
+    A :class:`~heavecomp.predict.RecursiveAR` (same state, properties and
+    multi-step forecast) whose batch fit and updates also absorb the backward
+    prediction equations.
 
     Parameters
     ----------
@@ -119,7 +123,7 @@ class ForwardBackwardAR:
     state, which the numba kernels of :mod:`heavecomp.predict._kernels` update in place.
     """
 
-    __slots__ = ("_a", "_P", "_history", "_lam", "_backward", "_n", "_scratch")
+    __slots__ = ("_backward", "_scratch")
 
     def __init__(
         self,
@@ -130,15 +134,9 @@ class ForwardBackwardAR:
         backward: bool = True,
         n_samples: int | None = None,
     ) -> None:
-        p = np.size(coefficients)
-        self._a = _owned("coefficients", coefficients, (max(p, 1),))
-        cov = _owned("covariance", covariance, (p, p))
-        self._history = _owned("history", history, (p,))
-        self._lam = require_range("forgetting", forgetting, 0.0, 1.0, lo_open=True)
+        super().__init__(coefficients, covariance, history, forgetting, n_samples)
         self._backward = bool(backward)
-        self._n = 2 * p if n_samples is None else _require_int("n_samples", n_samples, p)
-        self._P = np.ascontiguousarray(0.5 * (cov + cov.T))
-        self._scratch = np.empty(p)
+        self._scratch = np.empty(self.order)
 
     @classmethod
     def from_batch(
@@ -188,39 +186,9 @@ class ForwardBackwardAR:
                    backward=backward, n_samples=arr.size)
 
     @property
-    def coefficients(self) -> NDArray[np.float64]:
-        """Copy of the current ``a_1..a_p`` (dimensionless)."""
-        return self._a.copy()
-
-    @property
-    def covariance(self) -> NDArray[np.float64]:
-        """Copy of the current ``P`` (1/(signal unit)^2)."""
-        return self._P.copy()
-
-    @property
-    def history(self) -> NDArray[np.float64]:
-        """Copy of the last ``p`` samples, most recent first (signal units)."""
-        return self._history.copy()
-
-    @property
-    def order(self) -> int:
-        """Model order ``p``."""
-        return int(self._a.size)
-
-    @property
-    def forgetting(self) -> float:
-        """Forgetting factor ``lambda`` in (0, 1]."""
-        return self._lam
-
-    @property
     def backward(self) -> bool:
         """Whether the backward equations are absorbed."""
         return self._backward
-
-    @property
-    def n_samples(self) -> int:
-        """Number of samples absorbed so far (batch plus updates)."""
-        return self._n
 
     def update(self, sample: float) -> float:
         """Absorb the new measurement ``x(n)``: its forward and backward equations.
@@ -252,30 +220,6 @@ class ForwardBackwardAR:
             k.rls_update(self._a, self._P, self._scratch, oldest, 1.0)
         self._n += 1
         return float(err)
-
-    def forecast(self, steps: int) -> NDArray[np.float64]:
-        """The 1..``steps``-ahead forecasts from the current history, eq. (28).
-
-        Parameters
-        ----------
-        steps : int
-            Forecast horizon in samples, ``>= 1``.
-
-        Returns
-        -------
-        ndarray, shape (steps,)
-            ``[x_hat(n+1), .., x_hat(n+steps)]`` (signal units), earlier forecasts
-            substituted for samples not yet measured.
-
-        Raises
-        ------
-        HeavecompInputError
-            If ``steps`` is not an integer >= 1.
-        """
-        n = _require_int("steps", steps, 1)
-        out = np.empty(n)
-        _kernels().ar_forecast(self._a, self._history, n, out)
-        return out
 
     def copy(self) -> ForwardBackwardAR:
         """Independent deep copy of this predictor."""
