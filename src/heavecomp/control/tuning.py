@@ -27,11 +27,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from heavecomp.control.pid import PID, PIDGains
 from heavecomp.delay import DeadTime, DelayLine
+from heavecomp.hydraulics import HydraulicWinch
 from heavecomp.plant import DiscreteDrive
 
 __all__ = ["TuningReport", "step_response", "decay_ratio", "tune_pid"]
@@ -136,17 +138,14 @@ def step_response(
     return y
 
 
-_DELAY_FREE: dict[int, DiscreteDrive] = {}
-
-
 def _delay_free(drive: DiscreteDrive) -> DiscreteDrive:
-    """``drive`` without its dead time (memoised per drive object)."""
-    key = id(drive)
-    hit = _DELAY_FREE.get(key)
-    if hit is None or hit.winch is not drive.winch:
-        hit = DiscreteDrive.build(drive.winch, DeadTime(0.0, drive.dt))
-        _DELAY_FREE[key] = hit
-    return hit
+    """``drive`` without its dead time."""
+    return _delay_free_build(drive.winch, drive.dt)
+
+
+@lru_cache(maxsize=32)
+def _delay_free_build(winch: HydraulicWinch, dt: float) -> DiscreteDrive:
+    return DiscreteDrive.build(winch, DeadTime(0.0, dt))
 
 
 def _smoothed(y: np.ndarray, smooth: int) -> np.ndarray:
