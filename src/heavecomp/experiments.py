@@ -273,9 +273,11 @@ def robustness(
     (:func:`heavecomp.control.margins.loop_margins`).
     """
     from heavecomp.control.margins import loop_margins, model_errors
+    from heavecomp.simulation.setup import _drive as drive_of
     from heavecomp.simulation.setup import prepare
 
-    nominal = prepare(bench_scenario(AHC_BENCH.cases[0], mode, 0), "pid-smith").drive
+    base = bench_scenario(AHC_BENCH.cases[0], mode, 0)
+    nominal = drive_of(base.winch, base.delay, base.dt)  # no sea needed for the models
     variants: list[tuple[str, object, float]] = [("nominal", None, 1.0)]
     variants += [(k, m, 1.0) for k, m in model_errors(nominal, spread).items()]
     variants.append(("noise x2", None, 2.0))

@@ -127,8 +127,8 @@ CONTROLLERS: dict[str, ControllerConfig] = {
         ControllerConfig(
             "recommended", True, "ar", True,
             "AR prediction (orders up to 50) on the Kalman-filtered MRU signal + feedforward"
-            " + Smith-PID detuned for robustness to +-40 % model errors (chosen by"
-            " measurement in `heavecomp compare`)",
+            " + Smith-PID detuned for robustness to +-40 % model errors + online valve-gain"
+            " estimate (chosen by measurement in `heavecomp compare`)",
             robust=True,
             ar_max_order=50,
             prefilter=True,
