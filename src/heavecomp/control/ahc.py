@@ -226,6 +226,7 @@ class AHCController:
         self.gain_ratio = 1.0  # true drive gain / model gain, estimated online
         self._g_num = self._g_den = 0.0  # exponentially weighted sums of phi v and phi^2
         self._g_lam = math.exp(-model.dt / GAIN_MEMORY)
+        self._z_last = 0.0  # last good MRU sample [m]
 
     @property
     def horizon(self) -> float:
@@ -291,6 +292,9 @@ class AHCController:
         self.k += 1
 
     def _measure(self, z_meas: float) -> float:
+        if not math.isfinite(z_meas):  # a lost or corrupt sample: hold the last good one
+            z_meas = self._z_last
+        self._z_last = z_meas
         v_est = self.differentiator.step(z_meas)
         ar_input = z_meas
         if self.config.uses_kalman:
@@ -320,9 +324,11 @@ class AHCController:
         t : float
             Time [s].
         z_meas : float
-            MRU crane-tip vertical displacement (noisy) [m].
+            MRU crane-tip vertical displacement (noisy) [m]; NaN (a lost sample)
+            holds the last good one.
         y, v : float
-            Winch compensation displacement [m] and speed [m/s] (encoders).
+            Winch compensation displacement [m] and speed [m/s] (encoders); NaN
+            (no encoder) sends the holding spool for this period.
         operator_y, operator_v : float
             Operator's commanded hook travel [m] and speed [m/s] (0: none).
         preview : tuple of float or None
@@ -334,6 +340,14 @@ class AHCController:
             Spool command within the drive's command limits [-].
         """
         v_est = self._measure(z_meas)
+        z_meas = self._z_last
+        if not (math.isfinite(y) and math.isfinite(v)):  # no encoder: hold the load
+            u = self.u_hold
+            self.limited = True
+            self.smith.update(u)
+            self.last_u = u
+            self.k += 1
+            return u
         src = self.config.reference
         if src == "measured":
             r_pos, r_vel = z_meas, v_est

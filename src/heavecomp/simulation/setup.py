@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,6 +18,9 @@ from heavecomp.metrics import RunMetrics, compensation_accuracy, rms_efficiency
 from heavecomp.plant import DiscreteDrive
 from heavecomp.scenarios import Scenario
 from heavecomp.simulation.signals import TipMotion, tip_motion, wiener_preview
+
+if TYPE_CHECKING:
+    from heavecomp.control.compiled import CompiledController
 
 __all__ = ["RunSetup", "Traces", "prepare", "tuned", "robust_tuning", "metrics_of"]
 
@@ -152,6 +156,12 @@ class RunSetup:
         return AHCController(
             self.config, self.model, self.gains, self.scenario.speed_mode, ar=self.new_ar()
         )
+
+    def new_compiled_controller(self) -> CompiledController:
+        """A fresh compiled controller (:mod:`heavecomp.control.compiled`) for this run."""
+        from heavecomp.control.compiled import CompiledController
+
+        return CompiledController.from_controller(self.new_controller())
 
 
 def prepare(scenario: Scenario, controller: str, model: DiscreteDrive | None = None) -> RunSetup:

@@ -1,0 +1,573 @@
+"""The AHC controller compiled: one numba call per period, for simulation and real time.
+
+:class:`CompiledController` is :class:`heavecomp.control.ahc.AHCController`
+with its state flattened into float arrays (:class:`ControllerArrays`) and its
+period split into two compiled functions:
+
+* :func:`measure` (every MRU sample, engaged or not): the speed estimate
+  (filtered differentiator), the steady-state Kalman filter on the MRU samples,
+  the AR data acquisition (block means) with its recursive least-squares
+  update (eq. 24-25) and forecast (eq. 28);
+* :func:`command` (every period while engaged): the reference (measured, AR
+  forecast tau ahead, Kalman forecast or a handed-in preview), the online
+  valve-gain estimate, the Smith correction (eq. 11-14), the PID of eq.
+  (9)-(10) with anti-windup, the feedforward, the speed and stroke guard, and
+  the update of the Smith predictor's two model copies.
+
+The simulation engine (:mod:`heavecomp.simulation.kernel`) calls the same two
+functions inside its compiled loop, so the controller that is simulated is the
+controller that runs a winch; a test checks both against the readable
+:class:`AHCController` sample by sample. Training (AIC order selection, the
+Kalman model fit) happens once, in Python, at :meth:`CompiledController.engage`.
+
+The arrays are owned by the controller; the compiled functions do no input
+checking. :meth:`CompiledController.step` never returns NaN or a command outside
+the drive's command limits: a non-finite MRU sample is replaced by the last good
+one, and non-finite encoder readings make the controller send the holding spool
+for that period (its PID and estimates are left untouched).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from heavecomp.control.ahc import (
+    GAIN_BOUNDS,
+    GAIN_GATE,
+    GAIN_MEMORY,
+    GAIN_PRIOR,
+    AHCController,
+    ControllerConfig,
+)
+from heavecomp.control.pid import PIDGains
+from heavecomp.hydraulics import GRAVITY
+from heavecomp.plant import DiscreteDrive
+from heavecomp.predict._kernels import ar_forecast, rls_update
+
+__all__ = ["ControllerArrays", "CompiledController", "measure", "command", "REF_CODE"]
+
+# reference codes
+REF_MEASURED, REF_AR, REF_PREVIEW, REF_KALMAN = 0, 1, 2, 3
+REF_CODE = {
+    "measured": REF_MEASURED, "ar": REF_AR, "oracle": REF_PREVIEW,
+    "kalman": REF_KALMAN, "optimal": REF_PREVIEW,  # optimal: Wiener forecasts as preview
+}
+
+# parameter vector ``p`` (floats; flags are 0/1, counts are whole numbers)
+(P_DT, P_SPEED, P_SMITH, P_REF, P_FF, P_T_ON, P_U_HOLD, P_U_MIN, P_U_MAX, P_STROKE,
+ P_MARGIN, P_VGAIN, P_RAMP, P_KP, P_TI, P_TD, P_NF, P_DB0, P_DB1, P_DB2, P_DA1, P_DA2,
+ P_LAM, P_DEC, P_HORIZON, P_USE_KF, P_PREFILTER, P_ADAPT, P_G_LAM, P_G_PRIOR, P_G_GATE,
+ P_G_LO, P_G_HI, P_K_ON, P_K_OFF, P_K_BLK0, P_M_MODEL, P_W_OFF) = range(38)
+N_PARAMS = 38
+# state vector ``s``
+(S_INTEG, S_DERIV, S_E_PREV, S_HAVE_PREV, S_X1, S_X2, S_Y1, S_Y2, S_ACC, S_T_LAST,
+ S_RATIO, S_G_NUM, S_G_DEN, S_IM, S_LAST_U, S_LIMITED, S_Z_LAST) = range(17)
+N_STATE = 17
+NEVER = 1e18  # k_off while compensation has not been switched off
+
+
+class ControllerArrays(NamedTuple):
+    """Everything :func:`measure` and :func:`command` read and write (float64 arrays).
+
+    ``p`` are the parameters and ``s`` the scalar state (indices ``P_*`` and
+    ``S_*`` of this module); ``model`` and ``fast`` the Smith model's split ZOH
+    matrices (stacks of phi_a, gam_a, phi_b, gam_b, the ``gam`` padded to 4
+    columns) for the delayed and the delay-free copy, ``xf``/``xs`` their states
+    and ``ring`` the model's dead-time delay line; ``a, P, hist, fc`` the AR
+    model (size 0: none) and its forecasts; ``kf_*`` the steady-state Kalman
+    filter (size 1, unused, when the controller has none).
+    """
+
+    p: np.ndarray
+    s: np.ndarray
+    model: np.ndarray
+    fast: np.ndarray
+    cm_pos: np.ndarray
+    cm_vel: np.ndarray
+    xf: np.ndarray
+    xs: np.ndarray
+    ring: np.ndarray
+    tmp: np.ndarray
+    a: np.ndarray
+    P: np.ndarray
+    hist: np.ndarray
+    fc: np.ndarray
+    kf_phi: np.ndarray
+    kf_gain: np.ndarray
+    kf_c: np.ndarray
+    kf_x: np.ndarray
+    kf_rowp: np.ndarray
+    kf_rowv: np.ndarray
+
+
+@numba.njit(cache=True)
+def mat_step(phi, gam, x, u, d, out):
+    """out = phi @ x + gam @ [u, d] for 4 states."""
+    for i in range(4):
+        acc = gam[i, 0] * u + gam[i, 1] * d
+        for j in range(4):
+            acc += phi[i, j] * x[j]
+        out[i] = acc
+
+
+@numba.njit(cache=True)
+def split_step(stack, x, u1, u2, d, tmp):
+    """Split zero-order-hold step, in place: u1 over the first part of the period, u2 after."""
+    mat_step(stack[0], stack[1], x, u1, d, tmp)
+    mat_step(stack[2], stack[3], tmp, u2, d, x)
+
+
+@numba.njit(cache=True)
+def smooth(s):
+    """Smoothstep 3 s^2 - 2 s^3 on [0, 1], clamped outside."""
+    s = min(max(s, 0.0), 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
+@numba.njit(cache=True)
+def _interp(f, h):
+    h = min(max(h, 0.0), f.shape[0] - 1.000001)
+    j = int(h)
+    w = h - j
+    return (1.0 - w) * f[j] + w * f[j + 1]
+
+
+@numba.njit(cache=True)
+def measure(c, k, zk):
+    """Take MRU sample ``zk`` [m] at sample index ``k``; returns the speed estimate [m/s]."""
+    p = c.p
+    s = c.s
+    if not math.isfinite(zk):  # a lost or corrupt sample: hold the last good one
+        zk = s[S_Z_LAST]
+    s[S_Z_LAST] = zk
+    v_est = p[P_DB0] * zk + p[P_DB1] * s[S_X1] + p[P_DB2] * s[S_X2] - p[P_DA1] * s[S_Y1] \
+        - p[P_DA2] * s[S_Y2]
+    s[S_X2] = s[S_X1]
+    s[S_X1] = zk
+    s[S_Y2] = s[S_Y1]
+    s[S_Y1] = v_est
+    kf_x = c.kf_x
+    nk = kf_x.shape[0]
+    if p[P_USE_KF] != 0.0 and k >= p[P_K_ON]:  # steady-state Kalman filter, every sample
+        innov = zk
+        tmp = np.empty(nk)
+        for i in range(nk):
+            acc_i = 0.0
+            for j in range(nk):
+                acc_i += c.kf_phi[i, j] * kf_x[j]
+            tmp[i] = acc_i
+            innov -= c.kf_c[i] * acc_i
+        for i in range(nk):
+            kf_x[i] = tmp[i] + c.kf_gain[i] * innov
+    if c.a.shape[0] > 0 and k >= p[P_K_BLK0]:  # AR data acquisition: block means
+        if p[P_PREFILTER] != 0.0:  # the AR sees the Kalman-filtered motion
+            zf = 0.0
+            for i in range(nk):
+                zf += c.kf_c[i] * kf_x[i]
+            s[S_ACC] += zf
+        else:
+            s[S_ACC] += zk
+        dec = int(p[P_DEC])
+        if k % dec == dec - 1:
+            value = s[S_ACC] / dec
+            s[S_ACC] = 0.0
+            s[S_T_LAST] = (k - 0.5 * (dec - 1)) * p[P_DT]
+            rls_update(c.a, c.P, c.hist, value, p[P_LAM])  # eq. (24)-(25)
+            c.fc[0] = value
+            ar_forecast(c.a, c.hist, c.fc.shape[0] - 1, c.fc[1:])  # eq. (28)
+    return v_est
+
+
+@numba.njit(cache=True)
+def command(c, k, zk, v_est, y, v, op_y, op_v, pz, pv):
+    """One engaged period at sample ``k``: the spool command [-] (also in ``s[S_LAST_U]``).
+
+    ``zk`` and ``v_est`` come from :func:`measure` of the same sample; ``y, v`` are
+    the winch displacement [m] and speed [m/s]; ``op_y, op_v`` the operator's
+    hoisting travel [m] and speed [m/s]; ``pz, pv`` the preview (z, dz/dt) at
+    t + tau for the oracle/optimal references [m, m/s] (ignored otherwise).
+    """
+    p = c.p
+    s = c.s
+    dt = p[P_DT]
+    t = k * dt
+    u_hold = p[P_U_HOLD]
+    if not (math.isfinite(y) and math.isfinite(v)):
+        u = u_hold  # no encoder: hold the load, leave the loop's state alone
+        s[S_LIMITED] = 1.0
+    else:
+        zk = s[S_Z_LAST] if not math.isfinite(zk) else zk
+        ref = int(p[P_REF])
+        if ref == REF_MEASURED:
+            r_pos = zk
+            r_vel = v_est
+        elif ref == REF_AR:
+            dec = p[P_DEC]
+            hh = (t + p[P_HORIZON] - s[S_T_LAST]) / (dt * dec)
+            r_pos = _interp(c.fc, hh)
+            r_vel = (_interp(c.fc, hh + 0.5) - _interp(c.fc, hh - 0.5)) / (dt * dec)
+        elif ref == REF_KALMAN:
+            r_pos = 0.0
+            r_vel = 0.0
+            for i in range(c.kf_x.shape[0]):
+                r_pos += c.kf_rowp[i] * c.kf_x[i]
+                r_vel += c.kf_rowv[i] * c.kf_x[i]
+        else:
+            r_pos = pz
+            r_vel = pv
+        w = smooth((t - p[P_T_ON]) / p[P_RAMP])
+        if k >= p[P_K_OFF]:  # fading out from the weight reached at k_off
+            w = p[P_W_OFF] * (1.0 - smooth((t - p[P_K_OFF] * dt) / p[P_RAMP]))
+        if p[P_ADAPT] != 0.0:  # EWLS gain ratio: hook speed on the delayed model's speed
+            phi = c.cm_vel[3] * c.xs[3]
+            if abs(phi) > p[P_G_GATE]:
+                s[S_G_NUM] = p[P_G_LAM] * s[S_G_NUM] + phi * v
+                s[S_G_DEN] = p[P_G_LAM] * s[S_G_DEN] + phi * phi
+            ratio = (s[S_G_NUM] + p[P_G_PRIOR]) / (s[S_G_DEN] + p[P_G_PRIOR])
+            s[S_RATIO] = min(max(ratio, p[P_G_LO]), p[P_G_HI])
+        ratio = s[S_RATIO]
+        xf = c.xf
+        xs = c.xs
+        if p[P_SPEED] != 0.0:
+            r = w * r_vel + op_v
+            f = v
+        else:
+            r = w * r_pos + op_y
+            f = y
+        corr_pos = ratio * (c.cm_pos[2] * (xf[2] - xs[2]))
+        if p[P_SMITH] != 0.0:  # eq. (11)-(14)
+            if p[P_SPEED] != 0.0:
+                f += ratio * (c.cm_vel[3] * (xf[3] - xs[3]))
+            else:
+                f += corr_pos
+        u_ff = w * r_vel / (p[P_VGAIN] * ratio) if p[P_FF] != 0.0 else 0.0
+        # PID, eq. (9)-(10): filtered derivative, conditional-integration anti-windup
+        e = r - f
+        kp = p[P_KP]
+        td = p[P_TD]
+        u_min = p[P_U_MIN]
+        u_max = p[P_U_MAX]
+        if td > 0.0 and s[S_HAVE_PREV] != 0.0:
+            tf = td / p[P_NF]
+            s[S_DERIV] = (tf * s[S_DERIV] + td * (e - s[S_E_PREV])) / (tf + dt)
+        s[S_E_PREV] = e
+        s[S_HAVE_PREV] = 1.0
+        integ = s[S_INTEG]
+        integ_new = integ
+        if p[P_TI] < 1e300:
+            integ_new += kp * dt / p[P_TI] * e
+        deriv = s[S_DERIV]
+        u = kp * (e + deriv) + integ_new + u_ff
+        if (u > u_max and e > 0.0) or (u < u_min and e < 0.0):
+            u = kp * (e + deriv) + integ + u_ff
+        else:
+            s[S_INTEG] = integ_new
+        u = min(max(u, u_min), u_max)
+        # speed and stroke guard on the model-predicted displacement
+        y_pred = y + corr_pos - op_y
+        margin = p[P_MARGIN]
+        stroke = p[P_STROKE]
+        room_out = min(max((stroke - y_pred) / margin, 0.0), 1.0)
+        room_in = min(max((stroke + y_pred) / margin, 0.0), 1.0)
+        hi = u_hold + (u_max - u_hold) * room_out
+        lo = u_hold - (u_hold - u_min) * room_in
+        s[S_LIMITED] = 1.0 if (u >= hi or u <= lo) else 0.0
+        u = min(max(u, lo), hi)
+        if not math.isfinite(u):
+            u = u_hold
+    # Smith model copies: undelayed, and delayed by the model's dead time
+    mat_step(c.fast[0], c.fast[1], c.xf, u, GRAVITY, c.tmp)
+    c.xf[:] = c.tmp
+    ring = c.ring
+    im = int(s[S_IM])
+    u1 = ring[im]  # ring holds u[k-m-1] .. u[k-1]; im points at the oldest
+    ring[im] = u
+    im = (im + 1) % ring.shape[0]
+    s[S_IM] = im
+    split_step(c.model, c.xs, u1, ring[im], GRAVITY, c.tmp)
+    s[S_LAST_U] = u
+    return u
+
+
+@numba.njit(cache=True)
+def step(c, k, zk, y, v, op_y, op_v):
+    """:func:`measure` then :func:`command` for one period without preview."""
+    v_est = measure(c, k, zk)
+    return command(c, k, zk, v_est, y, v, op_y, op_v, 0.0, 0.0)
+
+
+@numba.njit(cache=True)
+def replay(c, z):
+    """:func:`measure` for samples ``z`` at k = 0, 1, ... (the data before engaging)."""
+    for k in range(z.shape[0]):
+        measure(c, k, z[k])
+
+
+def stack(drive_phi_a, gam_a, phi_b, gam_b) -> np.ndarray:
+    """(4, 4, 4) array: phi_a, gam_a (padded to 4 columns), phi_b, gam_b (padded)."""
+    out = np.zeros((4, 4, 4))
+    out[0] = drive_phi_a
+    out[1][:, :2] = gam_a
+    out[2] = phi_b
+    out[3][:, :2] = gam_b
+    return out
+
+
+def drive_stack(drive: DiscreteDrive) -> np.ndarray:
+    """:func:`stack` of a drive's split ZOH matrices."""
+    return stack(drive.phi_a, drive.gam_a, drive.phi_b, drive.gam_b)
+
+
+def pack(
+    ctrl: AHCController, k_on: int, t_on: float, u_now: float, k_blk0: int
+) -> ControllerArrays:
+    """Flatten an engaged :class:`AHCController` (trained predictors) into arrays.
+
+    Parameters
+    ----------
+    ctrl : AHCController
+        Engaged at sample ``k_on`` (time ``t_on``): AR trained, Kalman model fitted.
+    k_on : int
+        Sample index of engagement [-].
+    t_on : float
+        Time of engagement [s] (the fade-in starts there).
+    u_now : float
+        Spool command in the valve at engagement (PID and Smith delay line start there) [-].
+    k_blk0 : int
+        First sample index the compiled AR acquisition takes [-].
+    """
+    cfg, model, g = ctrl.config, ctrl.model, ctrl.pid.gains
+    dt = model.dt
+    fast = np.zeros((4, 4, 4))
+    fast[0] = model.phi_b @ model.phi_a
+    fast[1][:, :2] = model.phi_b @ model.gam_a + model.gam_b
+    a = np.zeros(0)
+    P = np.zeros((0, 0))
+    hist = np.zeros(0)
+    lam, dec, t_last, acc = 1.0, 1, 0.0, 0.0
+    fc = np.zeros(2)
+    if ctrl.ar is not None:
+        arp = ctrl.ar
+        rar = arp.model
+        a, P, hist = (np.array(v, dtype=float) for v in (rar.coefficients, rar.covariance,
+                                                          rar.history))
+        lam, dec, t_last = arp.forgetting, arp.decimation, arp.t_last
+        acc = arp.block_sum if cfg.prefilter else 0.0
+        fc = arp.forecasts.copy()
+    one = np.zeros(1)
+    kf = (np.zeros((1, 1)), one, one, one, one, one)
+    if cfg.uses_kalman:
+        kal = ctrl.kalman
+        row_p, row_v = kal.predictor.preview_rows(ctrl.horizon)
+        pr = kal.predictor
+        kf = (pr.phi, pr.gain, pr.c, kal.state, row_p, row_v)
+    kf = tuple(np.array(v, dtype=float, order="C") for v in kf)
+    d = ctrl.differentiator
+    params = np.zeros(N_PARAMS)
+    params[[P_DT, P_SPEED, P_SMITH, P_REF, P_FF, P_T_ON]] = (
+        dt, ctrl.speed, cfg.smith, REF_CODE[cfg.reference], cfg.feedforward, t_on)
+    params[[P_U_HOLD, P_U_MIN, P_U_MAX, P_STROKE, P_MARGIN, P_VGAIN, P_RAMP]] = (
+        ctrl.u_hold, ctrl.u_min, ctrl.u_max, ctrl.stroke, ctrl.stroke_margin,
+        ctrl.velocity_gain, ctrl.ramp)
+    params[[P_KP, P_TI, P_TD, P_NF]] = (
+        g.kp, g.ti if math.isfinite(g.ti) else 1e301, g.td, g.n_filter)
+    params[[P_DB0, P_DB1, P_DB2, P_DA1, P_DA2]] = (d.b[0], d.b[1], d.b[2], d.a[1], d.a[2])
+    params[[P_LAM, P_DEC, P_HORIZON, P_USE_KF, P_PREFILTER]] = (
+        lam, dec, ctrl.horizon, cfg.uses_kalman, cfg.prefilter)
+    params[[P_ADAPT, P_G_LAM, P_G_PRIOR, P_G_GATE, P_G_LO, P_G_HI]] = (
+        cfg.adapt_gain, math.exp(-dt / GAIN_MEMORY), GAIN_PRIOR, GAIN_GATE, *GAIN_BOUNDS)
+    params[[P_K_ON, P_K_OFF, P_K_BLK0, P_M_MODEL, P_W_OFF]] = (
+        k_on, NEVER, k_blk0, model.dead_time.whole, 0.0)
+    state = np.zeros(N_STATE)
+    state[S_INTEG] = u_now  # bumpless transfer: the PID starts from the command in the valve
+    state[S_ACC] = acc
+    state[S_T_LAST] = t_last
+    state[S_RATIO] = 1.0
+    state[S_LAST_U] = u_now
+    return ControllerArrays(
+        params, state, drive_stack(model), fast, model.c_pos.astype(float),
+        model.c_vel.astype(float), model.x_hold.astype(float), model.x_hold.astype(float),
+        np.full(model.dead_time.whole + 1, float(u_now)), np.zeros(4), a, P, hist, fc, *kf,
+    )
+
+
+class CompiledController:
+    """The AHC controller with a compiled ``step()`` for a real winch (fixed period).
+
+    Same parameters as :class:`heavecomp.control.ahc.AHCController` (keywords such
+    as ``ramp``, ``ar``, ``modal`` are passed on), which it uses
+    to train its predictors at :meth:`engage`. The controller is a fixed-rate
+    sampler: call :meth:`observe` (before engaging) or :meth:`step` once per
+    period ``model.dt``; sample k is taken as time k * dt.
+
+    Examples
+    --------
+    >>> from heavecomp.scenarios import bench_scenario
+    >>> from heavecomp.simulation.setup import prepare
+    >>> setup = prepare(bench_scenario(4, speed_mode=False, seed=0), "recommended")
+    >>> ctrl = setup.new_compiled_controller()
+    >>> for z in setup.motion.z_meas[:setup.k_on]:
+    ...     ctrl.observe(z)
+    >>> ctrl.engage()
+    >>> u = ctrl.step(setup.motion.z_meas[setup.k_on], 0.0, 0.0)
+    >>> ctrl.u_min <= u <= ctrl.u_max
+    True
+    """
+
+    def __init__(
+        self,
+        config: ControllerConfig,
+        model: DiscreteDrive,
+        gains: PIDGains,
+        speed: bool,
+        *,
+        simulation: bool = False,
+        **kwargs,
+    ) -> None:
+        if config.reference in ("oracle", "optimal") and not simulation:
+            from heavecomp._validation import HeavecompInputError
+
+            raise HeavecompInputError(
+                f"controller {config.name!r} needs the true future (a simulation bound);"
+                " it cannot run a winch: choose e.g. 'recommended'"
+            )
+        self._py = AHCController(config, model, gains, speed, **kwargs)
+        self.config = config
+        self.model = model
+        self.dt = model.dt
+        self.u_hold = self._py.u_hold
+        self.u_min, self.u_max = self._py.u_min, self._py.u_max
+        self._samples: list[float] = []
+        self.arrays: ControllerArrays | None = None
+        self.k = 0
+        self.engaged = False
+
+    @classmethod
+    def from_controller(cls, ctrl: AHCController, simulation: bool = False) -> CompiledController:
+        """A compiled twin of a fresh (not yet engaged) :class:`AHCController`.
+
+        ``simulation=True`` admits the references that need the true future
+        (oracle, optimal), which the simulation engine hands in as a preview.
+        """
+        return cls(ctrl.config, ctrl.model, ctrl.pid.gains, ctrl.speed, simulation=simulation,
+                   ramp=ctrl.ramp, stroke_margin=ctrl.stroke_margin, ar=ctrl.ar,
+                   modal=ctrl.modal)
+
+    @property
+    def last_u(self) -> float:
+        """The last command sent (the holding spool before engaging) [-]."""
+        return self.u_hold if self.arrays is None else float(self.arrays.s[S_LAST_U])
+
+    @property
+    def limited(self) -> bool:
+        """Whether the last command was clipped by a speed or stroke limit."""
+        return self.arrays is not None and bool(self.arrays.s[S_LIMITED])
+
+    @property
+    def gain_ratio(self) -> float:
+        """Online estimate of true / model drive gain (1 without adaptation) [-]."""
+        return 1.0 if self.arrays is None else float(self.arrays.s[S_RATIO])
+
+    def observe(self, z_meas: float) -> None:
+        """Take one MRU sample [m] while compensation is off (training data)."""
+        if self.engaged:
+            raise RuntimeError("observe() is for the samples before engage(); use step()")
+        self._samples.append(float(z_meas))
+        self.k += 1
+
+    def observe_many(self, z_meas: np.ndarray) -> None:
+        """:meth:`observe` for each sample of ``z_meas`` [m]."""
+        if self.engaged:
+            raise RuntimeError("observe() is for the samples before engage(); use step()")
+        self._samples.extend(np.asarray(z_meas, dtype=float).tolist())
+        self.k += len(z_meas)
+
+    def engage(self, t: float | None = None, u_now: float | None = None) -> None:
+        """Train on the observed samples and switch compensation on (bumpless).
+
+        Parameters
+        ----------
+        t : float or None
+            Time of engagement [s] (default: the current sample, k dt).
+        u_now : float or None
+            Spool command the valve holds now [-] (default: the model's holding spool).
+        """
+        if self.engaged:
+            return
+        py, cfg = self._py, self.config
+        k_on = self.k
+        t_on = k_on * self.dt if t is None else float(t)
+        u_now = self.u_hold if u_now is None else float(u_now)
+        z = np.array(self._samples, dtype=float)
+        z = np.where(np.isfinite(z), z, np.nan)
+        good = np.isfinite(z)
+        if good.any() and not good.all():  # hold the last good sample over lost ones
+            idx = np.where(good, np.arange(z.size), 0)
+            np.maximum.accumulate(idx, out=idx)
+            z = z[idx]
+        k_blk0 = k_on
+        if cfg.uses_kalman:
+            py.preload(z)
+            py.engage(t_on, u_now)  # fits the Kalman model, warms it up, trains the AR
+        elif py.ar is not None:
+            d = py.ar.decimation
+            k_blk0 = (k_on // d) * d
+            for k in range(k_blk0):  # the AR data acquisition before engaging
+                py.ar.collect(k, float(z[k]))
+            py.ar.train()
+            py.engage(t_on, u_now)
+        else:
+            py.engage(t_on, u_now)
+        self.arrays = pack(py, k_on, t_on, u_now, k_blk0)
+        if z.size:
+            self.arrays.s[S_Z_LAST] = z[-1]
+            replay(self.arrays, z)  # differentiator (and the AR's partial block)
+        self._samples = []
+        self.engaged = True
+
+    def disengage(self, t: float | None = None) -> None:
+        """Start fading compensation out now (the winch follows the fade to rest)."""
+        if self.arrays is None:
+            return
+        p = self.arrays.p
+        k = self.k
+        p[P_K_OFF] = k
+        p[P_W_OFF] = _smooth_py((k * self.dt - p[P_T_ON]) / p[P_RAMP])
+
+    def step(
+        self,
+        t: float,
+        z_meas: float,
+        y: float,
+        v: float,
+        operator_y: float = 0.0,
+        operator_v: float = 0.0,
+    ) -> float:
+        """One controller period while compensating: the spool command [-].
+
+        Parameters
+        ----------
+        t : float
+            Caller's time [s]; informative only (the controller counts periods).
+        z_meas : float
+            MRU crane-tip vertical displacement [m] (NaN: lost sample, the last one is held).
+        y, v : float
+            Winch compensation displacement [m] and speed [m/s] (NaN: no encoder,
+            the holding spool is sent).
+        operator_y, operator_v : float
+            Operator's commanded hook travel [m] and speed [m/s].
+        """
+        if not self.engaged:
+            self.engage()
+        u = step(self.arrays, self.k, z_meas, y, v, operator_y, operator_v)
+        self.k += 1
+        return u
+
+
+def _smooth_py(s: float) -> float:
+    s = min(max(s, 0.0), 1.0)
+    return s * s * (3.0 - 2.0 * s)
