@@ -406,14 +406,15 @@ class CompiledController:
 
     Examples
     --------
-    >>> from heavecomp.scenarios import bench_scenario
+    >>> from heavecomp.scenarios import AHC_BENCH, bench_scenario
     >>> from heavecomp.simulation.setup import prepare
-    >>> setup = prepare(bench_scenario(4, speed_mode=False, seed=0), "recommended")
+    >>> sc = bench_scenario(AHC_BENCH.cases[3], "displacement", 0)
+    >>> setup = prepare(sc, "recommended")
     >>> ctrl = setup.new_compiled_controller()
     >>> for z in setup.motion.z_meas[:setup.k_on]:
     ...     ctrl.observe(z)
     >>> ctrl.engage()
-    >>> u = ctrl.step(setup.motion.z_meas[setup.k_on], 0.0, 0.0)
+    >>> u = ctrl.step(sc.t_on, setup.motion.z_meas[setup.k_on], 0.0, 0.0)
     >>> ctrl.u_min <= u <= ctrl.u_max
     True
     """

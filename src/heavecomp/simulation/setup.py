@@ -111,7 +111,7 @@ class RunSetup:
     drive: DiscreteDrive
     model: DiscreteDrive
     tuning: TuningReport
-    motion: TipMotion
+    motion: TipMotion | None
     ar_decimation: int = 10
     _op: tuple[float, float] = field(default=(0.0, 0.0))
 
@@ -123,7 +123,7 @@ class RunSetup:
     @property
     def n(self) -> int:
         """Number of controller samples, t = 0 .. t_end [-]."""
-        return len(self.motion.z)
+        return int(round(self.scenario.t_end / self.scenario.dt)) + 1
 
     @property
     def k_off(self) -> int:
@@ -164,7 +164,13 @@ class RunSetup:
         return CompiledController.from_controller(self.new_controller())
 
 
-def prepare(scenario: Scenario, controller: str, model: DiscreteDrive | None = None) -> RunSetup:
+def prepare(
+    scenario: Scenario,
+    controller: str,
+    model: DiscreteDrive | None = None,
+    *,
+    with_motion: bool = True,
+) -> RunSetup:
     """Build the :class:`RunSetup` for ``controller`` on ``scenario``.
 
     Parameters
@@ -175,6 +181,9 @@ def prepare(scenario: Scenario, controller: str, model: DiscreteDrive | None = N
         A name from :data:`heavecomp.control.ahc.CONTROLLERS`.
     model : DiscreteDrive or None
         The controller's internal model; default: the true drive (perfect model).
+    with_motion : bool
+        Synthesise the whole crane-tip motion (False: ``motion`` is None, for runs
+        fed piece by piece, :func:`heavecomp.simulation.stream.simulate_long`).
     """
     config = controller_config(controller)
     drive = _drive(scenario.winch, scenario.delay, scenario.dt)
@@ -184,6 +193,8 @@ def prepare(scenario: Scenario, controller: str, model: DiscreteDrive | None = N
         tuning = robust_tuning(scenario.winch, scenario.delay, scenario.dt, scenario.speed_mode)
     n = int(round(scenario.t_end / scenario.dt)) + 1
     preview = model.dead_time.delay  # the oracle's look-ahead, AHCController.horizon
+    if not with_motion:
+        return RunSetup(scenario, config, drive, model, tuning, None)
     motion = tip_motion(
         scenario.sea, scenario.seed, scenario.dt, n, scenario.noise_std, preview, scenario.vessel
     )

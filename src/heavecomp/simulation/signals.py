@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -10,7 +11,10 @@ import numpy as np
 from heavecomp.sea import SeaState, synthesize, wave_components
 from heavecomp.vessel import CraneVessel
 
-__all__ = ["TipMotion", "tip_motion", "streams", "tip_spectrum", "wiener_preview"]
+__all__ = [
+    "TipMotion", "tip_motion", "tip_motion_chunks", "tip_components", "streams",
+    "tip_spectrum", "wiener_preview",
+]
 
 N_COMPONENTS = 300
 
@@ -78,18 +82,63 @@ def tip_motion(
     vessel : CraneVessel or None
         Vessel (default: :meth:`CraneVessel.default`).
     """
+    omega, c, noise_rng = tip_components(sea, seed, vessel)
+    out = _motion(omega, c, noise_rng, 0, dt, n, noise_std, preview)
+    for a in (out.z, out.vz, out.az, out.z_meas, out.preview_z, out.preview_vz):
+        a.flags.writeable = False
+    return out
+
+
+def tip_components(
+    sea: SeaState, seed: int, vessel: CraneVessel | None = None
+) -> tuple[np.ndarray, np.ndarray, np.random.Generator]:
+    """The crane-tip motion's frequencies [rad/s], complex amplitudes [m] and noise stream."""
     vessel = CraneVessel.default() if vessel is None else vessel
     sea_rng, noise_rng = streams(seed)
     comp = wave_components(sea, sea_rng, n_components=N_COMPONENTS)
     c = comp.complex_amplitude() * vessel.tip_transfer(comp.omega, sea.heading)
-    arrays = [synthesize(comp.omega, c, 0.0, dt, n, derivative=d) for d in (0, 1, 2)]
+    return comp.omega, c, noise_rng
+
+
+def _motion(omega, c, noise_rng, k0, dt, n, noise_std, preview, with_preview=True) -> TipMotion:
+    t0 = k0 * dt
+    arrays = [synthesize(omega, c, t0, dt, n, derivative=d) for d in (0, 1, 2)]
     z_meas = arrays[0] + noise_std * noise_rng.standard_normal(n)
-    pz = synthesize(comp.omega, c, preview, dt, n, derivative=0)
-    pv = synthesize(comp.omega, c, preview, dt, n, derivative=1)
-    out = TipMotion(dt, *arrays, z_meas, pz, pv, preview)
-    for a in (out.z, out.vz, out.az, out.z_meas, out.preview_z, out.preview_vz):
-        a.flags.writeable = False
-    return out
+    if with_preview:
+        pz = synthesize(omega, c, t0 + preview, dt, n, derivative=0)
+        pv = synthesize(omega, c, t0 + preview, dt, n, derivative=1)
+    else:
+        pz = pv = np.zeros(n)
+    return TipMotion(dt, *arrays, z_meas, pz, pv, preview)
+
+
+def tip_motion_chunks(
+    sea: SeaState,
+    seed: int,
+    dt: float,
+    n: int,
+    noise_std: float,
+    preview: float,
+    vessel: CraneVessel | None = None,
+    chunk: int = 60000,
+    with_preview: bool = True,
+) -> Iterator[tuple[int, TipMotion, float]]:
+    """:func:`tip_motion` in pieces of ``chunk`` samples, for runs too long to hold.
+
+    Yields ``(k0, motion, az_next)``: the first sample index, the motion of
+    samples k0 .. k0 + len - 1 (the same numbers as :func:`tip_motion` up to
+    rounding of the phases, about 1e-12 relative; the same noise exactly), and
+    the true acceleration of the sample after the piece [m/s^2] (NaN after the
+    last), which the plant step at the piece's end needs. ``with_preview=False``
+    leaves the oracle's preview arrays zero (saves two fifths of the synthesis).
+    """
+    omega, c, noise_rng = tip_components(sea, seed, vessel)
+    for k0 in range(0, n, chunk):
+        m = min(chunk, n - k0)
+        piece = _motion(omega, c, noise_rng, k0, dt, m, noise_std, preview, with_preview)
+        after = synthesize(omega, c, (k0 + m) * dt, dt, 1, derivative=2)[0] if k0 + m < n \
+            else float("nan")
+        yield k0, piece, float(after)
 
 
 def tip_spectrum(
