@@ -292,7 +292,9 @@ def _reproduce(args: argparse.Namespace) -> int:
         def tick(done: int, total: int, label: str) -> None:
             bar.update(task, completed=done, total=total, description=label)
 
-        rows = experiments.run_bench(seeds=seeds, controllers=REPRODUCE, progress=tick)
+        rows = experiments.run_bench(
+            seeds=seeds, controllers=REPRODUCE, progress=tick, workers=None
+        )
     wall = time.perf_counter() - t0
     summary = experiments.summarise(rows)
     cols = reporting.TABLE_COLUMNS
@@ -430,7 +432,9 @@ def _compare(args: argparse.Namespace) -> int:
 
         cases = AHC_BENCH.cases[1:4:2] if args.quick else AHC_BENCH.cases
         delays = (0.0, 0.5, 1.0) if args.quick else experiments.SWEEP_DELAYS
-        rows = experiments.run_bench(seeds=seeds, controllers=ctrls, cases=cases, progress=tick)
+        rows = experiments.run_bench(
+            seeds=seeds, controllers=ctrls, cases=cases, progress=tick, workers=None
+        )
         summary = experiments.summarise(rows)
         cols = reporting.TABLE_COLUMNS
         reporting.write_csv(out / "compare.csv", summary, ("mode", "case", *cols[:-2]))

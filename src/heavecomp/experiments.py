@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
 
 from heavecomp._validation import HeavecompInputError, require_finite_array, require_positive
+from heavecomp.control.ahc import controller_config
 from heavecomp.predict import fit_selected
 from heavecomp.scenarios import AHC_BENCH, MODES, BenchCase, bench_scenario
 from heavecomp.sea import SeaState
@@ -44,6 +46,7 @@ def run_bench(
     modes: Iterable[str] = MODES,
     cases: Iterable[BenchCase] = AHC_BENCH.cases,
     progress: Callable[[int, int, str], None] | None = None,
+    workers: int | None = 1,
 ) -> list[BenchRow]:
     """Run AHC-Bench: every case x mode x controller x seed.
 
@@ -53,21 +56,48 @@ def run_bench(
         Which part of the benchmark to run (default: all of it).
     progress : callable or None
         Called as ``progress(done, total, label)`` after each run.
+    workers : int or None
+        Worker processes (None: one per CPU core; 1: in this process). The runs
+        of one (case, mode, seed) stay together, so each worker synthesises a sea
+        once; the rows come back in the same order and with the same numbers
+        whatever the number of workers.
     """
-    jobs = [
-        (c, m, k, s)
-        for c in cases
-        for m in modes
-        for s in seeds
-        for k in controllers
-    ]
+    controllers = tuple(controllers)
+    for name in controllers:
+        controller_config(name)  # one clear error before anything runs
+    groups = [(c, m, s) for c in cases for m in modes for s in seeds]
+    total = len(groups) * len(controllers)
+    n_workers = (os.cpu_count() or 1) if workers is None else int(workers)
+    n_workers = max(1, min(n_workers, len(groups)))
     rows: list[BenchRow] = []
-    for i, (case, mode, ctrl, seed) in enumerate(jobs):
-        res = simulate(bench_scenario(case, mode, seed), ctrl)
-        rows.append(BenchRow(case, mode, ctrl, seed, res))
-        if progress is not None:
-            progress(i + 1, len(jobs), f"{case.case} {mode} {ctrl} seed {seed}")
+
+    def collect(group_rows: list[BenchRow]) -> None:
+        for row in group_rows:
+            rows.append(row)
+            if progress is not None:
+                progress(len(rows), total,
+                         f"{row.case.case} {row.mode} {row.controller} seed {row.seed}")
+
+    if n_workers == 1:
+        for case, mode, seed in groups:
+            collect(_bench_group(case, mode, seed, controllers))
+        return rows
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    with ProcessPoolExecutor(n_workers, mp_context=multiprocessing.get_context(method)) as ex:
+        futures = [ex.submit(_bench_group, c, m, s, controllers) for c, m, s in groups]
+        for fut in futures:  # in submission order: deterministic row order
+            collect(fut.result())
     return rows
+
+
+def _bench_group(case: BenchCase, mode: str, seed: int, controllers: tuple[str, ...]
+                 ) -> list[BenchRow]:
+    """Every controller on one (case, mode, seed): one sea synthesis (cached)."""
+    return [BenchRow(case, mode, k, seed, simulate(bench_scenario(case, mode, seed), k))
+            for k in controllers]
 
 
 def summarise(rows: list[BenchRow]) -> list[dict[str, object]]:

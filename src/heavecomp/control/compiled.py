@@ -48,7 +48,10 @@ from heavecomp.hydraulics import GRAVITY
 from heavecomp.plant import DiscreteDrive
 from heavecomp.predict._kernels import ar_forecast, rls_update
 
-__all__ = ["ControllerArrays", "CompiledController", "measure", "command", "REF_CODE"]
+__all__ = [
+    "ControllerArrays", "CompiledController", "measure", "command", "measure_", "command_",
+    "step", "REF_CODE",
+]
 
 # reference codes
 REF_MEASURED, REF_AR, REF_PREVIEW, REF_KALMAN = 0, 1, 2, 3
@@ -102,6 +105,7 @@ class ControllerArrays(NamedTuple):
     kf_x: np.ndarray
     kf_rowp: np.ndarray
     kf_rowv: np.ndarray
+    kf_tmp: np.ndarray
 
 
 @numba.njit(cache=True)
@@ -136,11 +140,9 @@ def _interp(f, h):
     return (1.0 - w) * f[j] + w * f[j + 1]
 
 
-@numba.njit(cache=True)
-def measure(c, k, zk):
-    """Take MRU sample ``zk`` [m] at sample index ``k``; returns the speed estimate [m/s]."""
-    p = c.p
-    s = c.s
+@numba.njit(cache=True, inline="always")
+def measure_(p, s, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk):
+    """:func:`measure` on the unpacked arrays (inlined into the loops that call it)."""
     if not math.isfinite(zk):  # a lost or corrupt sample: hold the last good one
         zk = s[S_Z_LAST]
     s[S_Z_LAST] = zk
@@ -150,24 +152,23 @@ def measure(c, k, zk):
     s[S_X1] = zk
     s[S_Y2] = s[S_Y1]
     s[S_Y1] = v_est
-    kf_x = c.kf_x
     nk = kf_x.shape[0]
     if p[P_USE_KF] != 0.0 and k >= p[P_K_ON]:  # steady-state Kalman filter, every sample
         innov = zk
-        tmp = np.empty(nk)
+        tmp = kf_tmp
         for i in range(nk):
             acc_i = 0.0
             for j in range(nk):
-                acc_i += c.kf_phi[i, j] * kf_x[j]
+                acc_i += kf_phi[i, j] * kf_x[j]
             tmp[i] = acc_i
-            innov -= c.kf_c[i] * acc_i
+            innov -= kf_c[i] * acc_i
         for i in range(nk):
-            kf_x[i] = tmp[i] + c.kf_gain[i] * innov
-    if c.a.shape[0] > 0 and k >= p[P_K_BLK0]:  # AR data acquisition: block means
+            kf_x[i] = tmp[i] + kf_gain[i] * innov
+    if a.shape[0] > 0 and k >= p[P_K_BLK0]:  # AR data acquisition: block means
         if p[P_PREFILTER] != 0.0:  # the AR sees the Kalman-filtered motion
             zf = 0.0
             for i in range(nk):
-                zf += c.kf_c[i] * kf_x[i]
+                zf += kf_c[i] * kf_x[i]
             s[S_ACC] += zf
         else:
             s[S_ACC] += zk
@@ -176,14 +177,22 @@ def measure(c, k, zk):
             value = s[S_ACC] / dec
             s[S_ACC] = 0.0
             s[S_T_LAST] = (k - 0.5 * (dec - 1)) * p[P_DT]
-            rls_update(c.a, c.P, c.hist, value, p[P_LAM])  # eq. (24)-(25)
-            c.fc[0] = value
-            ar_forecast(c.a, c.hist, c.fc.shape[0] - 1, c.fc[1:])  # eq. (28)
+            rls_update(a, P, hist, value, p[P_LAM])  # eq. (24)-(25)
+            fc[0] = value
+            ar_forecast(a, hist, fc.shape[0] - 1, fc[1:])  # eq. (28)
     return v_est
 
 
 @numba.njit(cache=True)
-def command(c, k, zk, v_est, y, v, op_y, op_v, pz, pv):
+def measure(c, k, zk):
+    """Take MRU sample ``zk`` [m] at sample index ``k``; returns the speed estimate [m/s]."""
+    return measure_(c.p, c.s, c.a, c.P, c.hist, c.fc, c.kf_phi, c.kf_gain, c.kf_c, c.kf_x,
+                    c.kf_tmp, k, zk)
+
+
+@numba.njit(cache=True, inline="always")
+def command_(p, s, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x, kf_rowp, kf_rowv,
+             k, zk, v_est, y, v, op_y, op_v, pz, pv):
     """One engaged period at sample ``k``: the spool command [-] (also in ``s[S_LAST_U]``).
 
     ``zk`` and ``v_est`` come from :func:`measure` of the same sample; ``y, v`` are
@@ -191,8 +200,6 @@ def command(c, k, zk, v_est, y, v, op_y, op_v, pz, pv):
     hoisting travel [m] and speed [m/s]; ``pz, pv`` the preview (z, dz/dt) at
     t + tau for the oracle/optimal references [m, m/s] (ignored otherwise).
     """
-    p = c.p
-    s = c.s
     dt = p[P_DT]
     t = k * dt
     u_hold = p[P_U_HOLD]
@@ -208,14 +215,14 @@ def command(c, k, zk, v_est, y, v, op_y, op_v, pz, pv):
         elif ref == REF_AR:
             dec = p[P_DEC]
             hh = (t + p[P_HORIZON] - s[S_T_LAST]) / (dt * dec)
-            r_pos = _interp(c.fc, hh)
-            r_vel = (_interp(c.fc, hh + 0.5) - _interp(c.fc, hh - 0.5)) / (dt * dec)
+            r_pos = _interp(fc, hh)
+            r_vel = (_interp(fc, hh + 0.5) - _interp(fc, hh - 0.5)) / (dt * dec)
         elif ref == REF_KALMAN:
             r_pos = 0.0
             r_vel = 0.0
-            for i in range(c.kf_x.shape[0]):
-                r_pos += c.kf_rowp[i] * c.kf_x[i]
-                r_vel += c.kf_rowv[i] * c.kf_x[i]
+            for i in range(kf_x.shape[0]):
+                r_pos += kf_rowp[i] * kf_x[i]
+                r_vel += kf_rowv[i] * kf_x[i]
         else:
             r_pos = pz
             r_vel = pv
@@ -223,25 +230,23 @@ def command(c, k, zk, v_est, y, v, op_y, op_v, pz, pv):
         if k >= p[P_K_OFF]:  # fading out from the weight reached at k_off
             w = p[P_W_OFF] * (1.0 - smooth((t - p[P_K_OFF] * dt) / p[P_RAMP]))
         if p[P_ADAPT] != 0.0:  # EWLS gain ratio: hook speed on the delayed model's speed
-            phi = c.cm_vel[3] * c.xs[3]
+            phi = cm_vel[3] * xs[3]
             if abs(phi) > p[P_G_GATE]:
                 s[S_G_NUM] = p[P_G_LAM] * s[S_G_NUM] + phi * v
                 s[S_G_DEN] = p[P_G_LAM] * s[S_G_DEN] + phi * phi
             ratio = (s[S_G_NUM] + p[P_G_PRIOR]) / (s[S_G_DEN] + p[P_G_PRIOR])
             s[S_RATIO] = min(max(ratio, p[P_G_LO]), p[P_G_HI])
         ratio = s[S_RATIO]
-        xf = c.xf
-        xs = c.xs
         if p[P_SPEED] != 0.0:
             r = w * r_vel + op_v
             f = v
         else:
             r = w * r_pos + op_y
             f = y
-        corr_pos = ratio * (c.cm_pos[2] * (xf[2] - xs[2]))
+        corr_pos = ratio * (cm_pos[2] * (xf[2] - xs[2]))
         if p[P_SMITH] != 0.0:  # eq. (11)-(14)
             if p[P_SPEED] != 0.0:
-                f += ratio * (c.cm_vel[3] * (xf[3] - xs[3]))
+                f += ratio * (cm_vel[3] * (xf[3] - xs[3]))
             else:
                 f += corr_pos
         u_ff = w * r_vel / (p[P_VGAIN] * ratio) if p[P_FF] != 0.0 else 0.0
@@ -280,31 +285,48 @@ def command(c, k, zk, v_est, y, v, op_y, op_v, pz, pv):
         if not math.isfinite(u):
             u = u_hold
     # Smith model copies: undelayed, and delayed by the model's dead time
-    mat_step(c.fast[0], c.fast[1], c.xf, u, GRAVITY, c.tmp)
-    c.xf[:] = c.tmp
-    ring = c.ring
+    mat_step(fast[0], fast[1], xf, u, GRAVITY, tmp)
+    xf[:] = tmp
     im = int(s[S_IM])
     u1 = ring[im]  # ring holds u[k-m-1] .. u[k-1]; im points at the oldest
     ring[im] = u
     im = (im + 1) % ring.shape[0]
     s[S_IM] = im
-    split_step(c.model, c.xs, u1, ring[im], GRAVITY, c.tmp)
+    split_step(model, xs, u1, ring[im], GRAVITY, tmp)
     s[S_LAST_U] = u
     return u
 
 
 @numba.njit(cache=True)
+def command(c, k, zk, v_est, y, v, op_y, op_v, pz, pv):
+    """One engaged period at sample ``k``: the spool command [-] (also in ``s[S_LAST_U]``).
+
+    ``zk`` and ``v_est`` come from :func:`measure` of the same sample; ``y, v`` are
+    the winch displacement [m] and speed [m/s]; ``op_y, op_v`` the operator's
+    hoisting travel [m] and speed [m/s]; ``pz, pv`` the preview (z, dz/dt) at
+    t + tau for the oracle/optimal references [m, m/s] (ignored otherwise).
+    """
+    return command_(c.p, c.s, c.model, c.fast, c.cm_pos, c.cm_vel, c.xf, c.xs, c.ring, c.tmp,
+                    c.fc, c.kf_x, c.kf_rowp, c.kf_rowv, k, zk, v_est, y, v, op_y, op_v, pz, pv)
+
+
+@numba.njit(cache=True)
 def step(c, k, zk, y, v, op_y, op_v):
     """:func:`measure` then :func:`command` for one period without preview."""
-    v_est = measure(c, k, zk)
-    return command(c, k, zk, v_est, y, v, op_y, op_v, 0.0, 0.0)
+    v_est = measure_(c.p, c.s, c.a, c.P, c.hist, c.fc, c.kf_phi, c.kf_gain, c.kf_c, c.kf_x,
+                     c.kf_tmp, k, zk)
+    return command_(c.p, c.s, c.model, c.fast, c.cm_pos, c.cm_vel, c.xf, c.xs, c.ring, c.tmp,
+                    c.fc, c.kf_x, c.kf_rowp, c.kf_rowv, k, zk, v_est, y, v, op_y, op_v, 0.0,
+                    0.0)
 
 
 @numba.njit(cache=True)
 def replay(c, z):
     """:func:`measure` for samples ``z`` at k = 0, 1, ... (the data before engaging)."""
+    p, s_, a, P, hist, fc = c.p, c.s, c.a, c.P, c.hist, c.fc
+    kf_phi, kf_gain, kf_c, kf_x, kf_tmp = c.kf_phi, c.kf_gain, c.kf_c, c.kf_x, c.kf_tmp
     for k in range(z.shape[0]):
-        measure(c, k, z[k])
+        measure_(p, s_, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, z[k])
 
 
 def stack(drive_phi_a, gam_a, phi_b, gam_b) -> np.ndarray:
@@ -392,6 +414,7 @@ def pack(
         params, state, drive_stack(model), fast, model.c_pos.astype(float),
         model.c_vel.astype(float), model.x_hold.astype(float), model.x_hold.astype(float),
         np.full(model.dead_time.whole + 1, float(u_now)), np.zeros(4), a, P, hist, fc, *kf,
+        np.zeros(kf[3].shape[0]),
     )
 
 

@@ -24,9 +24,9 @@ from heavecomp.control.compiled import (
     S_LIMITED,
     CompiledController,
     ControllerArrays,
-    command,
+    command_,
     drive_stack,
-    measure,
+    measure_,
     split_step,
 )
 from heavecomp.hydraulics import GRAVITY
@@ -79,20 +79,31 @@ def run_chunk(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out)
     r_eff = q[Q_R_EFF]
     stroke = q[Q_STROKE]
     ring = pl.ring
+    stack = pl.stack
+    c_pos = pl.c_pos
+    c_vel = pl.c_vel
+    tmp = pl.tmp
+    # the controller's arrays, unpacked once (member access inside the loop costs refcounts)
+    cp, cs, ca, cP, chist, cfc = c.p, c.s, c.a, c.P, c.hist, c.fc
+    kf_phi, kf_gain, kf_c, kf_x, kf_tmp = c.kf_phi, c.kf_gain, c.kf_c, c.kf_x, c.kf_tmp
+    model, fast, cm_pos, cm_vel, xf, xs, cring, ctmp = (
+        c.model, c.fast, c.cm_pos, c.cm_vel, c.xf, c.xs, c.ring, c.tmp)
+    kf_rowp, kf_rowv = c.kf_rowp, c.kf_rowv
     for j in range(zm.shape[0]):
         k = k0 + j
         t = k * dt
-        y = pl.c_pos[2] * x[2]
-        v = pl.c_vel[3] * x[3]
+        y = c_pos[2] * x[2]
+        v = c_vel[3] * x[3]
         y_out[j] = y
         v_out[j] = v
         p_out[j] = x[1]
         zk = zm[j]
-        v_est = measure(c, k, zk)
+        v_est = measure_(cp, cs, ca, cP, chist, cfc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk)
         op_y = op_speed * (t - t_on) if op_speed != 0.0 else 0.0
-        u = command(c, k, zk, v_est, y, v, op_y, op_speed, pz[j], pv[j])
+        u = command_(cp, cs, model, fast, cm_pos, cm_vel, xf, xs, cring, ctmp, cfc, kf_x,
+                     kf_rowp, kf_rowv, k, zk, v_est, y, v, op_y, op_speed, pz[j], pv[j])
         u_out[j] = u
-        lim_out[j] = c.s[S_LIMITED] != 0.0
+        lim_out[j] = cs[S_LIMITED] != 0.0
         if k == n - 1:
             break
         # plant with the loop dead time
@@ -101,7 +112,7 @@ def run_chunk(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out)
         ring[ip] = u
         ip = (ip + 1) % ring.shape[0]
         q[Q_IP] = ip
-        split_step(pl.stack, x, u1, ring[ip], GRAVITY + 0.5 * (az[j] + az[j + 1]), pl.tmp)
+        split_step(stack, x, u1, ring[ip], GRAVITY + 0.5 * (az[j] + az[j + 1]), tmp)
         x[1] = min(max(x[1], -p_max), p_max)  # relief valves
         # end stop; the operator's travel as delivered: his command reaches the winch tau later
         op_next = op_speed * max(t + dt - t_on - tau, 0.0) if op_speed != 0.0 else 0.0
