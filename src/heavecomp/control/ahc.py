@@ -69,6 +69,8 @@ class ControllerConfig:
         (:func:`heavecomp.control.margins.robust_gains`).
     ar_max_order : int
         Largest AR order AIC may choose (eq. 27) for ``reference == "ar"``.
+    ar_decimation : int
+        MRU samples per AR sample (block means): 10 is 10 Hz at the 100 Hz MRU rate.
     prefilter : bool
         Feed the AR model the Kalman-filtered crane-tip motion (all 100 Hz MRU
         samples, model fitted to the training data) instead of the raw MRU.
@@ -87,6 +89,7 @@ class ControllerConfig:
     description: str
     robust: bool = False
     ar_max_order: int = 40
+    ar_decimation: int = 10
     prefilter: bool = False
     adapt_gain: bool = False
 
@@ -126,11 +129,13 @@ CONTROLLERS: dict[str, ControllerConfig] = {
         ),
         ControllerConfig(
             "recommended", True, "ar", True,
-            "AR prediction (orders up to 50) on the Kalman-filtered MRU signal + feedforward"
+            "AR prediction (4 Hz, orders up to 100) on the Kalman-filtered MRU signal +"
+            " feedforward"
             " + Smith-PID detuned for robustness to +-40 % model errors + online valve-gain"
             " estimate (chosen by measurement in `heavecomp compare`)",
             robust=True,
-            ar_max_order=50,
+            ar_max_order=100,
+            ar_decimation=25,
             prefilter=True,
             adapt_gain=True,
         ),

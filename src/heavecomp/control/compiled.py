@@ -109,20 +109,20 @@ class ControllerArrays(NamedTuple):
 
 
 @numba.njit(cache=True)
-def mat_step(phi, gam, x, u, d, out):
-    """out = phi @ x + gam @ [u, d] for 4 states."""
+def mat_step(stack, i_phi, x, u, d, out):
+    """out = phi @ x + gam @ [u, d] for 4 states; phi = stack[i_phi], gam = stack[i_phi + 1]."""
     for i in range(4):
-        acc = gam[i, 0] * u + gam[i, 1] * d
+        acc = stack[i_phi + 1, i, 0] * u + stack[i_phi + 1, i, 1] * d
         for j in range(4):
-            acc += phi[i, j] * x[j]
+            acc += stack[i_phi, i, j] * x[j]
         out[i] = acc
 
 
 @numba.njit(cache=True)
 def split_step(stack, x, u1, u2, d, tmp):
     """Split zero-order-hold step, in place: u1 over the first part of the period, u2 after."""
-    mat_step(stack[0], stack[1], x, u1, d, tmp)
-    mat_step(stack[2], stack[3], tmp, u2, d, x)
+    mat_step(stack, 0, x, u1, d, tmp)
+    mat_step(stack, 2, tmp, u2, d, x)
 
 
 @numba.njit(cache=True)
@@ -140,7 +140,20 @@ def _interp(f, h):
     return (1.0 - w) * f[j] + w * f[j + 1]
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
+def params_tuple(p):
+    """The parameter vector as a tuple (see :data:`N_PARAMS`).
+
+    Loop-invariant values the compiler can keep in registers: an array element
+    must be re-read after every store to any array, which may alias it.
+    """
+    return (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12],
+            p[13], p[14], p[15], p[16], p[17], p[18], p[19], p[20], p[21], p[22], p[23], p[24],
+            p[25], p[26], p[27], p[28], p[29], p[30], p[31], p[32], p[33], p[34], p[35], p[36],
+            p[37])
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def measure_(p, s, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk):
     """:func:`measure` on the unpacked arrays (inlined into the loops that call it)."""
     if not math.isfinite(zk):  # a lost or corrupt sample: hold the last good one
@@ -186,11 +199,11 @@ def measure_(p, s, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk):
 @numba.njit(cache=True)
 def measure(c, k, zk):
     """Take MRU sample ``zk`` [m] at sample index ``k``; returns the speed estimate [m/s]."""
-    return measure_(c.p, c.s, c.a, c.P, c.hist, c.fc, c.kf_phi, c.kf_gain, c.kf_c, c.kf_x,
-                    c.kf_tmp, k, zk)
+    return measure_(params_tuple(c.p), c.s, c.a, c.P, c.hist, c.fc, c.kf_phi, c.kf_gain,
+                    c.kf_c, c.kf_x, c.kf_tmp, k, zk)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def command_(p, s, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x, kf_rowp, kf_rowv,
              k, zk, v_est, y, v, op_y, op_v, pz, pv):
     """One engaged period at sample ``k``: the spool command [-] (also in ``s[S_LAST_U]``).
@@ -285,8 +298,9 @@ def command_(p, s, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x, kf_
         if not math.isfinite(u):
             u = u_hold
     # Smith model copies: undelayed, and delayed by the model's dead time
-    mat_step(fast[0], fast[1], xf, u, GRAVITY, tmp)
-    xf[:] = tmp
+    mat_step(fast, 0, xf, u, GRAVITY, tmp)
+    for i in range(4):
+        xf[i] = tmp[i]
     im = int(s[S_IM])
     u1 = ring[im]  # ring holds u[k-m-1] .. u[k-1]; im points at the oldest
     ring[im] = u
@@ -306,24 +320,25 @@ def command(c, k, zk, v_est, y, v, op_y, op_v, pz, pv):
     hoisting travel [m] and speed [m/s]; ``pz, pv`` the preview (z, dz/dt) at
     t + tau for the oracle/optimal references [m, m/s] (ignored otherwise).
     """
-    return command_(c.p, c.s, c.model, c.fast, c.cm_pos, c.cm_vel, c.xf, c.xs, c.ring, c.tmp,
-                    c.fc, c.kf_x, c.kf_rowp, c.kf_rowv, k, zk, v_est, y, v, op_y, op_v, pz, pv)
+    return command_(params_tuple(c.p), c.s, c.model, c.fast, c.cm_pos, c.cm_vel, c.xf, c.xs,
+                    c.ring, c.tmp, c.fc, c.kf_x, c.kf_rowp, c.kf_rowv, k, zk, v_est, y, v, op_y,
+                    op_v, pz, pv)
 
 
 @numba.njit(cache=True)
 def step(c, k, zk, y, v, op_y, op_v):
     """:func:`measure` then :func:`command` for one period without preview."""
-    v_est = measure_(c.p, c.s, c.a, c.P, c.hist, c.fc, c.kf_phi, c.kf_gain, c.kf_c, c.kf_x,
+    p = params_tuple(c.p)
+    v_est = measure_(p, c.s, c.a, c.P, c.hist, c.fc, c.kf_phi, c.kf_gain, c.kf_c, c.kf_x,
                      c.kf_tmp, k, zk)
-    return command_(c.p, c.s, c.model, c.fast, c.cm_pos, c.cm_vel, c.xf, c.xs, c.ring, c.tmp,
-                    c.fc, c.kf_x, c.kf_rowp, c.kf_rowv, k, zk, v_est, y, v, op_y, op_v, 0.0,
-                    0.0)
+    return command_(p, c.s, c.model, c.fast, c.cm_pos, c.cm_vel, c.xf, c.xs, c.ring, c.tmp,
+                    c.fc, c.kf_x, c.kf_rowp, c.kf_rowv, k, zk, v_est, y, v, op_y, op_v, 0.0, 0.0)
 
 
 @numba.njit(cache=True)
 def replay(c, z):
     """:func:`measure` for samples ``z`` at k = 0, 1, ... (the data before engaging)."""
-    p, s_, a, P, hist, fc = c.p, c.s, c.a, c.P, c.hist, c.fc
+    p, s_, a, P, hist, fc = params_tuple(c.p), c.s, c.a, c.P, c.hist, c.fc
     kf_phi, kf_gain, kf_c, kf_x, kf_tmp = c.kf_phi, c.kf_gain, c.kf_c, c.kf_x, c.kf_tmp
     for k in range(z.shape[0]):
         measure_(p, s_, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, z[k])

@@ -13,6 +13,7 @@ The controller sees only the MRU's noisy crane-tip displacement (AHC-Bench:
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -41,11 +42,17 @@ def differentiator_coefficients(
     b, a : np.ndarray
         Numerator and denominator (a[0] = 1), length 3 each.
     """
+    b, a = _biquad(float(cutoff), float(damping), float(dt))
+    return np.array(b), np.array(a)
+
+
+@lru_cache(maxsize=64)
+def _biquad(cutoff: float, damping: float, dt: float) -> tuple[tuple[float, ...], ...]:
     from scipy.signal import bilinear
 
     b, a = bilinear([cutoff**2, 0.0], [1.0, 2.0 * damping * cutoff, cutoff**2], fs=1.0 / dt)
     b = np.concatenate([np.zeros(3 - len(b)), b])
-    return b / a[0], a / a[0]
+    return tuple((b / a[0]).tolist()), tuple((a / a[0]).tolist())
 
 
 class FilteredDifferentiator:

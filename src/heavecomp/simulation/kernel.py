@@ -27,6 +27,7 @@ from heavecomp.control.compiled import (
     command_,
     drive_stack,
     measure_,
+    params_tuple,
     split_step,
 )
 from heavecomp.hydraulics import GRAVITY
@@ -62,7 +63,7 @@ def plant_arrays(setup: RunSetup) -> PlantArrays:
     )
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def run_chunk(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out):
     """Engaged samples k0 .. k0 + len(zm) - 1 of an n-sample run, in place.
 
@@ -84,7 +85,7 @@ def run_chunk(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out)
     c_vel = pl.c_vel
     tmp = pl.tmp
     # the controller's arrays, unpacked once (member access inside the loop costs refcounts)
-    cp, cs, ca, cP, chist, cfc = c.p, c.s, c.a, c.P, c.hist, c.fc
+    cp, cs, ca, cP, chist, cfc = params_tuple(c.p), c.s, c.a, c.P, c.hist, c.fc
     kf_phi, kf_gain, kf_c, kf_x, kf_tmp = c.kf_phi, c.kf_gain, c.kf_c, c.kf_x, c.kf_tmp
     model, fast, cm_pos, cm_vel, xf, xs, cring, ctmp = (
         c.model, c.fast, c.cm_pos, c.cm_vel, c.xf, c.xs, c.ring, c.tmp)

@@ -112,7 +112,6 @@ class RunSetup:
     model: DiscreteDrive
     tuning: TuningReport
     motion: TipMotion | None
-    ar_decimation: int = 10
     _op: tuple[float, float] = field(default=(0.0, 0.0))
 
     @property
@@ -148,7 +147,8 @@ class RunSetup:
         if self.config.reference != "ar":
             return None
         return ARHeavePredictor(
-            self.scenario.dt, decimation=self.ar_decimation, max_order=self.config.ar_max_order
+            self.scenario.dt, decimation=self.config.ar_decimation,
+            max_order=self.config.ar_max_order,
         )
 
     def new_controller(self) -> AHCController:
