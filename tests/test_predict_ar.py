@@ -12,9 +12,9 @@ from scipy.signal import lfilter
 from statsmodels.tsa.ar_model import AutoReg, ar_select_order
 
 from heavecomp._validation import HeavecompInputError
-from heavecomp.predict import RecursiveAR, aic, fit_ar, select_order
+from heavecomp.predict import RecursiveAR, aic, fit_ar, fit_selected, select_order
 from heavecomp.predict import _kernels as kernels
-from heavecomp.predict.ar import _aic_path
+from heavecomp.predict.ar import _aic_path, _statsmodels_aic_path
 
 # AR(4) with poles 0.95 e^{+-0.3i}, 0.9 e^{+-1.0i}: strong, stable coefficients.
 _AR4_POLY = np.real(np.poly([0.95 * np.exp(0.3j), 0.95 * np.exp(-0.3j),
@@ -306,3 +306,112 @@ def test_bad_input_raises(call, match: str) -> None:
     with pytest.raises(HeavecompInputError, match=match) as info:
         call(x)
     assert "\n" not in str(info.value)
+
+
+# --------------------------------------------------------------------------- criterion
+
+
+def _statsmodels_order(x: np.ndarray, maxlag: int):
+    res = ar_select_order(x, maxlag=maxlag, ic="aic", trend="n")
+    return (0 if res.ar_lags is None else len(res.ar_lags)), res
+
+
+def _statsmodels_aics(res, maxlag: int) -> np.ndarray:
+    keys = [tuple(range(1, k + 1)) if k else 0 for k in range(maxlag + 1)]
+    return np.array([float(np.squeeze(res.aic[key])) for key in keys])
+
+
+def _arma11(n: int, seed: int) -> np.ndarray:
+    """ARMA(1,1): an infinite AR, so that AIC's choice is a trade-off, not the true order."""
+    e = np.random.default_rng(seed).standard_normal(n + 500)
+    return lfilter([1.0, 0.7], [1.0, -0.6], e)[500:]
+
+
+_CRITERION_SERIES = {
+    "ar3": lambda seed: _simulate_ar(_AR3, 800, seed=200 + seed),
+    "ar4": lambda seed: lfilter(
+        [1.0], _AR4_POLY, np.random.default_rng(210 + seed).standard_normal(1300))[500:],
+    "arma11": lambda seed: _arma11(800, 220 + seed),
+    "sinusoids": lambda seed: _sinusoids(800, seed=230 + seed, noise=0.3),
+}
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("kind", sorted(_CRITERION_SERIES))
+def test_statsmodels_criterion_reproduces_ar_select_order(kind: str, seed: int) -> None:
+    x = _CRITERION_SERIES[kind](seed)
+    maxlag = 20
+    theirs, res = _statsmodels_order(x, maxlag)
+    assert select_order(x, maxlag, criterion="statsmodels") == theirs
+    # AIC values of order 1e3, from sums of ~800 squares: they agree to rounding
+    np.testing.assert_allclose(
+        _statsmodels_aic_path(x, maxlag), _statsmodels_aics(res, maxlag), rtol=1e-11, atol=0
+    )
+    # both fit the N - p equations of eq. (16) by least squares (LAPACK SVD solve vs
+    # statsmodels' pinv): they differ by ~cond(Phi) * eps; 1e-8 as the AutoReg tests above
+    model = fit_selected(x, maxlag, criterion="statsmodels")
+    assert model.order == max(theirs, 1)
+    ref = AutoReg(x, lags=theirs, trend="n").fit().params
+    np.testing.assert_allclose(model.coefficients, ref, rtol=0, atol=1e-8)
+
+
+def test_statsmodels_criterion_at_max_order_40_on_noisy_heave_like_data() -> None:
+    # narrow-band and smooth, like the 10 Hz heave the loop's AR sees: a high order
+    t = 0.1 * np.arange(1000)
+    rng = np.random.default_rng(240)
+    w = rng.uniform(0.7, 1.3, 30)  # [rad/s]
+    x = np.sum(rng.rayleigh(0.1, 30)[:, None]
+               * np.cos(w[:, None] * t + rng.uniform(0, 2 * np.pi, 30)[:, None]), axis=0)
+    x += 0.006 * rng.standard_normal(t.size)
+    theirs, res = _statsmodels_order(x, 40)
+    ours = select_order(x, 40, criterion="statsmodels")
+    assert ours == theirs
+    assert 2 < ours <= 40
+    np.testing.assert_allclose(_statsmodels_aic_path(x, 40), _statsmodels_aics(res, 40),
+                               rtol=1e-11, atol=0)
+    np.testing.assert_allclose(fit_ar(x, ours), AutoReg(x, lags=ours, trend="n").fit().params,
+                               rtol=0, atol=1e-8)
+
+
+def test_statsmodels_criterion_equals_common_sample_fits_written_out() -> None:
+    # independent of statsmodels: each order fitted by lstsq on the common rows k = q+1..N
+    x = _sinusoids(60, seed=250, noise=0.2)
+    q, n = 10, 60
+    rows = n - q
+    big_x = x[q:]
+    direct = []
+    for p in range(q + 1):
+        phi = np.column_stack([x[q - j : n - j] for j in range(1, p + 1)]) if p else None
+        resid = big_x - phi @ np.linalg.lstsq(phi, big_x, rcond=None)[0] if p else big_x
+        sigma2 = float(resid @ resid) / rows
+        direct.append(rows * (np.log(2 * np.pi * sigma2) + 1.0) + 2.0 * (p + 1))
+    np.testing.assert_allclose(_statsmodels_aic_path(x, q), direct, rtol=1e-12, atol=0)
+
+
+def test_statsmodels_criterion_chooses_order_0_on_white_noise_as_statsmodels() -> None:
+    x = np.random.default_rng(0).standard_normal(500)  # statsmodels: ar_lags None
+    assert _statsmodels_order(x, 10)[0] == 0
+    assert select_order(x, 10, criterion="statsmodels") == 0
+    assert fit_selected(x, 10, criterion="statsmodels").order == 1  # a predictor needs one
+
+
+def test_default_criterion_is_the_papers_and_unchanged() -> None:
+    for x in (_simulate_ar(_AR3, 1000, seed=260), _sinusoids(1000, seed=261), _arma11(900, 262)):
+        direct = int(np.argmin([aic(x, p) for p in range(1, 41)])) + 1
+        assert select_order(x, 40) == select_order(x, 40, criterion="paper") == direct
+        model = fit_selected(x, 40)
+        assert model.order == direct
+        batch = RecursiveAR.from_batch(x, direct)
+        np.testing.assert_array_equal(model.coefficients, batch.coefficients)
+        np.testing.assert_array_equal(
+            fit_selected(x, 40, criterion="paper").coefficients, model.coefficients
+        )
+
+
+def test_unknown_criterion_raises_one_line() -> None:
+    x = _simulate_ar(_AR3, 100, seed=270)
+    for call in (lambda: select_order(x, 5, criterion="bic"),
+                 lambda: fit_selected(x, 5, criterion="Paper")):
+        with pytest.raises(HeavecompInputError, match="criterion") as info:
+            call()
+        assert "\n" not in str(info.value)

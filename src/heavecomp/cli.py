@@ -64,6 +64,13 @@ def _build_parser() -> argparse.ArgumentParser:
     c.add_argument("--quick", action="store_true",
                    help="a smoke run: S2 and S4 only, tau in {0, 0.5, 1} s")
 
+    b = sub.add_parser("bench", help="speed, latency and memory figures, side by side with"
+                       " python-control and statsmodels (needs the bench extra)")
+    b.add_argument("--json", action="store_true", help="print one JSON object")
+    b.add_argument("--out", type=Path, help="also write bench.json into this folder")
+    b.add_argument("--quick", action="store_true",
+                   help="a smoke run with small sizes (figures NOT comparable to the targets)")
+
     q = sub.add_parser("predict", help="the Fig. 4 AR prediction experiment, or a rolling"
                        " forecast of a measured record (--rolling)")
     q.add_argument("--hs", type=float, help="significant wave height [m] (synthetic sea)")
@@ -99,6 +106,8 @@ def main(argv: list[str] | None = None) -> int:
             return _simulate(args)
         if args.command == "compare":
             return _compare(args)
+        if args.command == "bench":
+            return _bench(args)
         return _predict(args)
     except HeavecompInputError as exc:
         print(f"heavecomp: error: {exc}", file=sys.stderr)
@@ -469,6 +478,38 @@ def _compare(args: argparse.Namespace) -> int:
                       f"{sel[0]['delay_margin_s']:.2f}")
     con.print(t)
     print(f"compare: {len(rows)} bench runs + sweep + robustness in {wall:.1f} s; files in {out}/")
+    return 0
+
+
+# --- bench ----------------------------------------------------------------
+def _bench(args: argparse.Namespace) -> int:
+    import json
+
+    from heavecomp.bench.suite import headline, run_suite
+
+    def say(name: str) -> None:
+        if not args.json:
+            print(f"bench: {name} ...", file=sys.stderr, flush=True)
+
+    result = run_suite(quick=args.quick, progress=say)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "bench.json").write_text(json.dumps(result, indent=2, default=str))
+    if args.json:
+        print(json.dumps(result, default=str))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    t = Table(title="heavecomp bench" + (" (--quick: NOT the target figures)" if args.quick
+                                         else ""))
+    for col in ("figure", "value", "target", "met"):
+        t.add_column(col, justify="left" if col == "figure" else "right")
+    for row in headline(result):
+        t.add_row(*row)
+    Console(width=120).print(t)
+    print(f"bench: all figures in {result['suite_wall_s']:.0f} s; BLAS threads:"
+          f" {result['blas_threads']}")
     return 0
 
 

@@ -22,6 +22,14 @@ Notes on the printed equations
   exactly as printed.
 * Eq. (28) has an off-by-one index and omits the substitution of earlier forecasts
   for not-yet-measured samples; see :func:`heavecomp.predict._kernels.ar_forecast`.
+
+Order criteria
+--------------
+:func:`select_order` and :func:`fit_selected` take ``criterion="paper"`` (default,
+eq. (27) as printed) or ``criterion="statsmodels"``: the AIC of statsmodels'
+``ar_select_order(x, maxlag=max_order, ic="aic", trend="n")`` (every order fitted on
+the common ``N - max_order`` rows, orders 0..max_order), reproduced exactly, so that
+the order can be checked against statsmodels and the usual penalty is available.
 """
 
 from __future__ import annotations
@@ -34,6 +42,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from heavecomp._validation import (
     HeavecompInputError,
+    require_choice,
     require_finite,
     require_finite_array,
     require_range,
@@ -44,7 +53,10 @@ if TYPE_CHECKING:
 
     from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["fit_ar", "aic", "select_order", "RecursiveAR", "fit_selected"]
+__all__ = ["fit_ar", "aic", "select_order", "RecursiveAR", "fit_selected", "CRITERIA"]
+
+CRITERIA = ("paper", "statsmodels")
+"""Order criteria of :func:`select_order`: eq. (27) as printed, or statsmodels' AIC."""
 
 
 def _require_int(name: str, value: object, lo: int) -> int:
@@ -201,8 +213,39 @@ def _aic_path(x: NDArray[np.float64], max_order: int) -> NDArray[np.float64]:
     return _criterion(rss, n, np.arange(1, q + 1))
 
 
-def select_order(x: ArrayLike, max_order: int) -> int:
-    """The order ``p`` in ``1..max_order`` minimising :func:`aic`, eq. (27).
+def _statsmodels_aic_path(x: NDArray[np.float64], max_order: int) -> NDArray[np.float64]:
+    """statsmodels' AIC of the AR(p) fits, ``p = 0..max_order``, on the common sample.
+
+    What ``ar_select_order(x, maxlag=q, ic="aic", trend="n")`` computes (statsmodels
+    0.14-0.15, ``hold_back = q``): every order is fitted on the same ``n = N - q``
+    equations ``k = q+1..N`` (eq. (16) with the first ``q`` samples held back), with
+    ``sigma2_p = S_p / n`` and the Gaussian log-likelihood
+    ``llf_p = -n/2 (ln(2 pi sigma2_p) + 1)``, and ``AIC(p) = -2 llf_p + 2 (p + 1)``
+    (statsmodels counts the noise variance as a parameter; order 0 is the empty model).
+
+    One Householder QR of the augmented design ``[Phi_q | X_q]`` (columns lag 1..q,
+    then X) gives all orders at once: the columns are nested, so the residual sum of
+    squares of X on the first ``p`` lags is ``S_p = sum_{i >= p} R[i, q]^2``. Cost
+    ``O(N q^2)``. statsmodels fits ``q + 1`` separate least-squares problems instead.
+    """
+    n_all = x.size
+    q = max_order
+    rows = n_all - q
+    aug = np.zeros((max(rows, q + 1), q + 1))  # zero rows (if N = 2q) do not change LS
+    for j in range(1, q + 1):
+        aug[:rows, j - 1] = x[q - j : n_all - j]  # column lag j: x(k-j), k = q+1..N
+    aug[:rows, q] = x[q:]
+    r = np.linalg.qr(aug, mode="r")
+    tail = r[: q + 1, q] ** 2
+    rss = np.cumsum(tail[::-1])[::-1]  # rss[p] = sum_{i >= p} R[i, q]^2, p = 0..q
+    orders = np.arange(q + 1)
+    with np.errstate(divide="ignore"):
+        llf = -0.5 * rows * (np.log(2.0 * np.pi * (rss / rows)) + 1.0)
+    return -2.0 * llf + 2.0 * (orders + 1)
+
+
+def select_order(x: ArrayLike, max_order: int, criterion: str = "paper") -> int:
+    """The order ``p`` minimising the AIC, eq. (27) (default) or statsmodels'.
 
     Parameters
     ----------
@@ -211,27 +254,42 @@ def select_order(x: ArrayLike, max_order: int) -> int:
     max_order : int
         Largest order tried, ``>= 1``; requires ``N >= 2 * max_order`` (eq. (16) for
         every candidate order).
+    criterion : {"paper", "statsmodels"}
+        "paper": :func:`aic`, eq. (27) exactly as printed, ``p`` in ``1..max_order``,
+        each order on its own ``N - p`` equations. "statsmodels": the AIC of
+        ``statsmodels.tsa.ar_model.ar_select_order(x, maxlag=max_order, ic="aic",
+        trend="n")``, ``p`` in ``0..max_order``, all orders on the common
+        ``N - max_order`` equations (see :func:`_statsmodels_aic_path`).
 
     Returns
     -------
     int
-        ``argmin_p I(p)``; the smallest such ``p`` on a tie.
+        ``argmin_p`` of the criterion; the smallest such ``p`` on a tie (as
+        statsmodels' stable sort). With "statsmodels" it is 0 if no AR term lowers the
+        AIC (white data).
 
     Raises
     ------
     HeavecompInputError
-        If ``max_order < 1``, ``N < 2 * max_order``, or ``x`` is not 1-D or not finite.
+        If ``max_order < 1``, ``N < 2 * max_order``, ``x`` is not 1-D or not finite, or
+        ``criterion`` is unknown.
 
     Notes
     -----
-    Each order uses its own ``N - p`` equations, exactly as eq. (26)-(27) (statsmodels'
-    ``ar_select_order`` instead uses the common ``N - max_order`` rows, so it may pick a
-    different order). The values agree with :func:`aic` to rounding; they are computed
-    by QR updating in ``O(N q^2 + q^4)`` rather than ``q`` separate fits. See
-    :func:`aic` for the weak over-fitting penalty of eq. (27) as printed.
+    The two criteria pick different orders on the same data: eq. (27) as printed
+    divides the ``N - p`` residuals by ``N`` and hardly penalises over-fitting (see
+    :func:`aic`), and the sample differs. "paper" values agree with :func:`aic` to
+    rounding; they are computed by QR updating in ``O(N q^2 + q^4)`` rather than ``q``
+    separate fits. "statsmodels" values agree with statsmodels' to rounding (one QR,
+    ``O(N q^2)``), except for rank-deficient designs (noise-free sums of few
+    sinusoids), where statsmodels counts the design's numerical rank instead of ``p``.
     """
     q = _require_int("max_order", max_order, 1)
-    crit = _aic_path(_series(x, q, "max_order"), q)
+    require_choice("criterion", criterion, CRITERIA)
+    arr = _series(x, q, "max_order")
+    if criterion == "statsmodels":
+        return int(np.argmin(_statsmodels_aic_path(arr, q)))
+    crit = _aic_path(arr, q)
     return int(np.argmin(crit)) + 1
 
 
@@ -414,7 +472,9 @@ class RecursiveAR:
         return f"RecursiveAR(order={self.order}, forgetting={self._lam:g}, n_samples={self._n})"
 
 
-def fit_selected(x: ArrayLike, max_order: int, forgetting: float = 1.0) -> RecursiveAR:
+def fit_selected(
+    x: ArrayLike, max_order: int, forgetting: float = 1.0, criterion: str = "paper"
+) -> RecursiveAR:
     """Choose the order by AIC (eq. 26-27), fit by least squares (eq. 23), ready for RLS.
 
     If the AIC order makes the regressor matrix singular (noise-free, very smooth
@@ -429,13 +489,19 @@ def fit_selected(x: ArrayLike, max_order: int, forgetting: float = 1.0) -> Recur
         Largest order AIC may choose; capped at N // 2 (the paper's N >= 2p).
     forgetting : float
         RLS forgetting factor in (0, 1].
+    criterion : {"paper", "statsmodels"}
+        Order criterion of :func:`select_order`. With "statsmodels" the coefficients
+        are those of ``AutoReg(x, lags=p, trend="n").fit()`` for the order ``p`` of
+        ``ar_select_order`` (both fit on the ``N - p`` equations of eq. (16)); an
+        order 0 (white data) is fitted as order 1, the least a predictor needs.
 
     Returns
     -------
     RecursiveAR
     """
     arr = np.asarray(x, dtype=float)
-    p = select_order(arr, max(1, min(_require_int("max_order", max_order, 1), arr.size // 2)))
+    cap = max(1, min(_require_int("max_order", max_order, 1), arr.size // 2))
+    p = max(select_order(arr, cap, criterion), 1)
     while True:
         try:
             return RecursiveAR.from_batch(arr, p, forgetting=forgetting)

@@ -1,0 +1,134 @@
+"""``heavecomp bench``: every figure of issue 4, measured side by side in one run.
+
+:func:`run_suite` runs, in this order, with the BLAS libraries held to one
+thread (``threadpoolctl``, when installed: on a shared 2-core machine several
+BLAS threads per process make every timing of small matrix work erratic, for
+heavecomp and for the references alike):
+
+1. the whole AHC-Bench, 300 runs, on all cores (:func:`heavecomp.bench.engine.bench_ahc`);
+2. the ``pid-smith`` loop against python-control
+   (:func:`heavecomp.bench.vs_python_control.compare_python_control`);
+3. AIC order selection and fit against statsmodels
+   (:func:`heavecomp.bench.vs_statsmodels.compare_statsmodels`);
+4. the real-time controller's ``step()`` latency (:func:`heavecomp.bench.engine.bench_step`);
+5. a 24 h run's peak memory (:func:`heavecomp.bench.engine.bench_long`).
+
+and compares each figure with its target (:data:`TARGETS`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from collections.abc import Callable
+from typing import Any
+
+__all__ = ["TARGETS", "run_suite", "headline"]
+
+#: (key, comparison, target, unit, what): the targets of issue 4.
+TARGETS = (
+    ("bench_wall_s", "<", 10.0, "s", "AHC-Bench ({runs} runs), wall time"),
+    ("ratio_vs_python_control", ">=", 100.0, "x", "faster than python-control, same loop"),
+    ("ratio_vs_statsmodels", ">=", 10.0, "x", "faster than statsmodels, AIC order selection"),
+    ("same_order_as_statsmodels", "==", True, "", "same AR order as statsmodels"),
+    ("step_median_us", "<", 20.0, "us", "controller step(), median"),
+    ("step_p99_us", "<", 100.0, "us", "controller step(), 99th percentile"),
+    ("peak_memory_mb_24h", "<", 500.0, "MB", "24 h simulated run, peak memory"),
+)
+
+
+def _met(value: Any, op: str, target: Any) -> bool:
+    if value is None:
+        return False
+    return {"<": value < target, ">=": value >= target, "==": value == target}[op]
+
+
+def _one_blas_thread():
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - the bench extra brings it
+        return contextlib.nullcontext(), "not limited (threadpoolctl not installed)"
+    return threadpool_limits(limits=1, user_api="blas"), "1 (threadpoolctl)"
+
+
+def run_suite(
+    quick: bool = False, progress: Callable[[str], None] | None = None
+) -> dict[str, Any]:
+    """Run every benchmark; return one flat dict of headline figures plus the details.
+
+    Parameters
+    ----------
+    quick : bool
+        A small version for tests (1 seed, 60 s loops, 20 000 steps, a 0.1 h long
+        run): the figures are then NOT the targets' figures.
+    progress : callable or None
+        Called with the name of each benchmark as it starts.
+    """
+    from heavecomp.bench import compare_python_control, compare_statsmodels
+    from heavecomp.bench.engine import bench_ahc, bench_long, bench_step
+
+    say = progress or (lambda _name: None)
+    limiter, blas = _one_blas_thread()
+    t0 = time.perf_counter()
+    with limiter:
+        say("AHC-Bench")
+        ahc = bench_ahc(seeds=(0,) if quick else (0, 1, 2, 3, 4))
+        say("python-control")
+        pc = compare_python_control(seconds=60.0 if quick else 700.0, repeats=1 if quick else 3,
+                                    io_response=not quick)
+        say("statsmodels")
+        sm = compare_statsmodels(repeats=2 if quick else 5)
+        say("step() latency")
+        st = bench_step(20_000 if quick else 100_000)
+        say("24 h run")
+        lg = bench_long(0.1 if quick else 24.0)
+    out: dict[str, Any] = {
+        "quick": quick,
+        "bench_wall_s": ahc["bench_wall_s"],
+        "bench_runs": ahc["runs"],
+        "sim_s_per_wall_s_per_core": ahc["sim_s_per_wall_s_per_core"],
+        "ratio_vs_python_control": pc["ratio_vs_python_control"],
+        "max_abs_diff_vs_python_control": pc["max_abs_diff_vs_python_control"],
+        "ratio_vs_statsmodels": sm["ratio_vs_statsmodels"],
+        "same_order_as_statsmodels": sm["same_order_as_statsmodels"],
+        "step_median_us": st["step_median_us"],
+        "step_p99_us": st["step_p99_us"],
+        "peak_memory_mb_24h": lg["peak_memory_mb"],
+        "long_run_hours": lg["hours"],
+        "blas_threads": blas,
+        "suite_wall_s": time.perf_counter() - t0,
+        "details": {"ahc_bench": ahc, "python_control": pc, "statsmodels": sm, "step": st,
+                    "long_run": lg},
+    }
+    out["targets"] = [
+        {"key": k, "value": out[k], "target": f"{op} {tgt:g} {unit}".rstrip()
+         if not isinstance(tgt, bool) else f"{op} {tgt}", "what": what.format(runs=ahc["runs"]),
+         "met": _met(out[k], op, tgt)}
+        for k, op, tgt, unit, what in TARGETS
+    ]
+    return out
+
+
+def headline(result: dict[str, Any]) -> list[tuple[str, str, str, str]]:
+    """(what, value, target, met) rows for the report table."""
+    rows = []
+    for t in result["targets"]:
+        v = t["value"]
+        shown = f"{v:.4g}" if isinstance(v, float) else str(v)
+        rows.append((t["what"], shown, t["target"], "yes" if t["met"] else "NO"))
+    d = result["details"]
+    pc, st, lg, ahc = d["python_control"], d["step"], d["long_run"], d["ahc_bench"]
+    rows += [
+        ("simulated s per wall s per core (AHC-Bench)",
+         f"{result['sim_s_per_wall_s_per_core']:.0f}", "", ""),
+        ("max |y| difference vs python-control (m)",
+         f"{result['max_abs_diff_vs_python_control']:.2g}", "", ""),
+        ("heavecomp engine / python-control forced_response (ms)",
+         f"{1e3 * pc['heavecomp_s']:.1f} / {1e3 * pc['python_control_forced_response_s']:.0f}",
+         "", ""),
+        ("step() p99.9 / max (us)", f"{st['step_p999_us']:.1f} / {st['step_max_us']:.0f}", "", ""),
+        (f"{lg['hours']:g} h run: wall (s), x real time",
+         f"{lg['wall_s']:.1f}, {lg['sim_s_per_wall_s']:.0f}", "", ""),
+        ("AHC-Bench workers", str(ahc["workers"]), "", ""),
+    ]
+    return rows
