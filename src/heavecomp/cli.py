@@ -458,7 +458,7 @@ def _compare(args: argparse.Namespace) -> int:
         reporting.print_table(summary, mode, f"All controllers, {mode} mode, {title}", ctrls)
     con = Console(width=160)
     t = Table(title="Delay sweep (mean Pc [%] at S4 over seeds)")
-    t.add_column("tau [s]", justify="right")
+    t.add_column("tau (s)", justify="right")
     for c in ctrls:
         t.add_column(c, justify="right")
     for d in delays:
@@ -467,7 +467,7 @@ def _compare(args: argparse.Namespace) -> int:
     con.print(t)
     t = Table(title="Robustness: displacement Pc [%] (mean over sea states), loop stability")
     for col in ("variant", "controller", "mean Pc [%]", "worst Pc [%]", "stable",
-                "gain margin x", "delay margin [s]"):
+                "gain margin x", "delay margin (s)"):
         t.add_column(col, justify="right")
     for v in dict.fromkeys(r["variant"] for r in robust):
         for c in dict.fromkeys(r["controller"] for r in robust):
