@@ -41,6 +41,9 @@ def test_help_is_fast_and_light() -> None:
         (("predict", "--input", "no/such/file.csv"), "not found"),
         (("predict",), "--hs"),
         (("reproduce", "--seeds", "0"), "--seeds"),
+        (("simulate", "--mode", "speed", "--hs", "1", "--hours", "-1"), "--hours"),
+        (("simulate", "--mode", "speed", "--hs", "1", "--hours", "1", "--controller",
+          "optimal"), "optimal"),
     ],
 )
 def test_bad_input_one_line_exit_2(args: tuple[str, ...], needle: str) -> None:
@@ -75,6 +78,15 @@ def test_simulate_json() -> None:
     assert out["mode"] == "displacement" and out["controller"] == "oracle"
     assert 50.0 < out["accuracy_pct"] <= 100.0
     assert out["max_speed_m_per_min"] > 0.0
+
+
+def test_simulate_hours_streams_a_long_run() -> None:
+    r = run("simulate", "--mode", "displacement", "--hs", "2.0", "--controller", "recommended",
+            "--hours", "0.25", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["t_end_s"] == pytest.approx(100.0 + 900.0)
+    assert 90.0 < out["accuracy_pct"] <= 100.0
 
 
 def test_predict_synthetic_and_csv_agree_on_format(tmp_path: Path) -> None:

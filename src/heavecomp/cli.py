@@ -56,6 +56,9 @@ def _build_parser() -> argparse.ArgumentParser:
                    help="operator's lowering (+) / lifting (-) speed [m/min]")
     s.add_argument("--rao-csv", type=Path,
                    help="your own RAO table (format of heavecomp/data/default_vessel_raos.csv)")
+    s.add_argument("--hours", type=float,
+                   help="compensate this many hours after the 100 s of training (a long run"
+                   " in flat memory; default: the AHC-Bench timeline, 700 s)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
 
     c = sub.add_parser("compare", help="every controller on AHC-Bench, delay sweep, robustness")
@@ -141,13 +144,22 @@ def _simulate(args: argparse.Namespace) -> int:
 
         vessel = replace(CraneVessel.default(), name=str(args.rao_csv),
                          raos=load_rao_csv(args.rao_csv))
+    timeline = {}
+    if args.hours is not None:
+        hours = require_positive("--hours", args.hours)
+        timeline = {"t_end": AHC_BENCH.t_on + 3600.0 * hours}
     sc = Scenario(sea=sea, mode=args.mode, seed=args.seed, delay=args.delay,
-                  operator_speed=args.operator_speed / 60.0, vessel=vessel)
-    res = simulate(sc, args.controller)
+                  operator_speed=args.operator_speed / 60.0, vessel=vessel, **timeline)
+    if args.hours is not None:  # long run: piecewise, metrics streamed, flat memory
+        from heavecomp.simulation.stream import simulate_long
+
+        res = simulate_long(sc, args.controller)
+    else:
+        res = simulate(sc, args.controller)
     m = res.metrics
     out = {
         "mode": sc.mode, "hs_m": hs, "tp_s": tp, "delay_s": sc.delay,
-        "controller": args.controller, "seed": sc.seed,
+        "controller": args.controller, "seed": sc.seed, "t_end_s": sc.t_end,
         "accuracy_pct": 100 * m.accuracy, "rms_efficiency_pct": 100 * m.rms_efficiency,
         "peak_residual_m": m.peak_residual, "max_stroke_m": m.max_stroke,
         "max_speed_m_per_min": 60 * m.max_speed, "limit_fraction": m.limit_fraction,
