@@ -1,4 +1,4 @@
-"""Command line: ``heavecomp reproduce | simulate | predict``.
+"""Command line of heavecomp: reproduce, simulate, compare, predict, bench, live.
 
 The parser is built and heavy modules are imported inside :func:`main`, so that
 ``heavecomp --help`` stays fast. Bad input gives one line on stderr and exit
@@ -16,6 +16,7 @@ from pathlib import Path
 
 from heavecomp import __version__
 from heavecomp._validation import HeavecompInputError
+from heavecomp.live import cli as live_cli  # standard library only: --help stays fast
 
 __all__ = ["main"]
 
@@ -74,6 +75,8 @@ def _build_parser() -> argparse.ArgumentParser:
     b.add_argument("--quick", action="store_true",
                    help="a smoke run with small sizes (figures NOT comparable to the targets)")
 
+    live_cli.add_parser(sub)
+
     q = sub.add_parser("predict", help="the Fig. 4 AR prediction experiment, or a rolling"
                        " forecast of a measured record (--rolling)")
     q.add_argument("--hs", type=float, help="significant wave height [m] (synthetic sea)")
@@ -103,6 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``heavecomp`` console script."""
     args = _build_parser().parse_args(argv)
     try:
+        if args.command == "live":
+            return live_cli.run(args)
         if args.command == "reproduce":
             return _reproduce(args)
         if args.command == "simulate":

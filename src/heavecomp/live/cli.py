@@ -1,0 +1,282 @@
+"""The ``live`` subcommand: run the AHC controller in real time over UDP.
+
+``add_parser(subparsers)`` registers it on the ``heavecomp`` parser and
+``run(args)`` runs it; :func:`main` is the same as a stand-alone program
+(``python -m heavecomp.live``). Only the standard library is imported here, so
+that building the parser stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+
+__all__ = ["add_parser", "run", "main"]
+
+DEFAULT_PORTS = (5601, 5602, 5603)  # MRU, winch feedback, commands
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register ``live`` on ``subparsers`` (the ``heavecomp`` parser's) and return it."""
+    p = subparsers.add_parser(
+        "live", help="run the controller in real time over UDP (--simulate: with a simulated"
+        " vessel and winch on the same machine)",
+        description="Run the AHC controller in real time: MRU samples and winch feedback in"
+        " over UDP, spool commands out; see docs/live.md.",
+    )
+    p.add_argument("--simulate", action="store_true",
+                   help="run a simulated vessel + winch on the other side (another process)")
+    p.add_argument("--duration", type=float,
+                   help="stop after S seconds [s] (default: run until Ctrl-C)")
+    p.add_argument("--controller", default="recommended",
+                   help="controller (default recommended; oracle and optimal cannot run live)")
+    p.add_argument("--mode", choices=("displacement", "speed"), default="displacement")
+    p.add_argument("--delay", type=float, default=0.5,
+                   help="loop dead time the controller is designed for (and simulated) [s]")
+    p.add_argument("--train", type=float, default=20.0,
+                   help="MRU training time before compensation engages [s] (default 20)")
+    p.add_argument("--host", default="127.0.0.1", help="address to bind and send to")
+    p.add_argument("--mru-port", type=int, default=DEFAULT_PORTS[0],
+                   help=f"UDP port the MRU datagrams arrive on (default {DEFAULT_PORTS[0]})")
+    p.add_argument("--winch-port", type=int, default=DEFAULT_PORTS[1],
+                   help=f"UDP port the winch feedback arrives on (default {DEFAULT_PORTS[1]})")
+    p.add_argument("--command-port", type=int, default=DEFAULT_PORTS[2],
+                   help=f"UDP port of the winch the commands go to (default {DEFAULT_PORTS[2]})")
+    p.add_argument("--format", dest="fmt", choices=("heavecomp", "tss1"), default="heavecomp",
+                   help="MRU datagram format (default heavecomp)")
+    p.add_argument("--tss1-ok-status", default="UGHF",
+                   help="TSS1 status codes whose data are used (default UGHF; NovAtel: F)")
+    p.add_argument("--hold-time", type=float, default=0.2,
+                   help="inputs lost: hold the last command this long [s] (default 0.2)")
+    p.add_argument("--ramp-time", type=float, default=2.0,
+                   help="then ramp to the holding spool over this time [s] (default 2)")
+    p.add_argument("--retrain", type=float,
+                   help="after a loss longer than --hold-time: train a fresh controller on"
+                   " this much fresh MRU data before compensating again [s] (default: --train)")
+    sim = p.add_argument_group("simulated sea and faults (with --simulate)")
+    sim.add_argument("--sea", default=None,
+                     help="AHC-Bench sea state S1..S6 (default S4 unless --hs is given)")
+    sim.add_argument("--hs", type=float, help="significant wave height [m]")
+    sim.add_argument("--tp", type=float, help="peak period [s] (default: AHC-Bench Tp for Hs)")
+    sim.add_argument("--seed", type=int, default=0, help="sea, noise and fault seed")
+    sim.add_argument("--drop", type=float, default=0.0, help="MRU datagrams dropped [-]")
+    sim.add_argument("--duplicate", type=float, default=0.0, help="MRU datagrams sent twice [-]")
+    sim.add_argument("--malformed", type=float, default=0.0,
+                     help="MRU datagrams corrupted [-]")
+    sim.add_argument("--reorder", type=float, default=0.0,
+                     help="MRU datagrams delayed by one period [-]")
+    sim.add_argument("--late", type=float, default=0.0,
+                     help="MRU datagrams delayed by 0.1 s [-]")
+    sim.add_argument("--bad-status", type=float, default=0.0,
+                     help="MRU datagrams flagged not valid [-]")
+    sim.add_argument("--outage", type=float, nargs=2, metavar=("START", "LENGTH"),
+                     help="no MRU datagrams from START for LENGTH seconds [s]")
+    p.add_argument("--realtime", action="store_true",
+                   help="run the loop(s) under SCHED_FIFO (Linux, needs root or CAP_SYS_NICE)")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--verbose", action="store_true", help="log every state change (stderr)")
+    return p
+
+
+def _scenario(args: argparse.Namespace):
+    """The simulated scenario of ``--sea`` / ``--hs --tp``, ``--mode``, ``--seed``, ``--delay``."""
+    from heavecomp._validation import HeavecompInputError, require_positive
+    from heavecomp.scenarios import AHC_BENCH, Scenario, bench_scenario, bench_tp
+    from heavecomp.sea import SeaState
+
+    if args.seed < 0:
+        raise HeavecompInputError(f"--seed must be >= 0, got {args.seed}")
+    if args.sea is not None and (args.hs is not None or args.tp is not None):
+        raise HeavecompInputError("give either --sea S1..S6 or --hs/--tp, not both")
+    if args.hs is None and args.tp is not None:
+        raise HeavecompInputError("--tp needs --hs")
+    if args.hs is not None:
+        hs = require_positive("--hs [m]", args.hs)
+        tp = bench_tp(hs) if args.tp is None else require_positive("--tp [s]", args.tp)
+        sea = SeaState(hs=hs, tp=tp, heading=AHC_BENCH.heading)
+        return Scenario(sea=sea, mode=args.mode, seed=args.seed, delay=args.delay)
+    cases = {c.case: c for c in AHC_BENCH.cases}
+    name = (args.sea or "S4").upper()
+    if name not in cases:
+        raise HeavecompInputError(f"unknown --sea {args.sea!r}; choose one of: {', '.join(cases)}")
+    return bench_scenario(cases[name], args.mode, args.seed, delay=args.delay)
+
+
+def _configs(args: argparse.Namespace):
+    from heavecomp._validation import HeavecompInputError, require_choice, require_range
+    from heavecomp.live.runtime import LIVE_CONTROLLERS, LiveConfig, min_training
+    from heavecomp.live.simulator import FaultConfig, SimConfig
+    from heavecomp.live.sockets import check_port
+
+    require_choice("controller", args.controller, LIVE_CONTROLLERS)
+    require_range("--delay [s]", args.delay, 0.0, 5.0)
+    ports = {}
+    for name in ("mru_port", "winch_port", "command_port"):
+        ports[name] = check_port("--" + name.replace("_", "-"), getattr(args, name))
+    nonzero = [p for p in ports.values() if p]
+    if len(set(nonzero)) != len(nonzero):
+        raise HeavecompInputError(f"--mru-port, --winch-port and --command-port must differ,"
+                                  f" got {ports['mru_port']}, {ports['winch_port']},"
+                                  f" {ports['command_port']}")
+    for opt, value in (("--train", args.train), ("--retrain", args.retrain)):
+        if value is not None and value < min_training(args.controller):
+            raise HeavecompInputError(
+                f"{opt} must be >= {min_training(args.controller):g} s for {args.controller}"
+                f" (its predictor needs the data), got {value:g}")
+    faulty = any((args.drop, args.duplicate, args.malformed, args.reorder, args.late,
+                  args.bad_status, args.outage))
+    if not args.simulate and (faulty or args.sea or args.hs is not None):
+        raise HeavecompInputError("--sea, --hs/--tp and the fault options need --simulate")
+    live = LiveConfig(
+        mode=args.mode, fmt=args.fmt, train=args.train, duration=args.duration,
+        hold_time=args.hold_time, ramp_time=args.ramp_time, retrain=args.retrain,
+        stop_ramp=args.ramp_time, tss1_ok_status=args.tss1_ok_status, realtime=args.realtime,
+    )
+    sim = None
+    if args.simulate:
+        faults = FaultConfig(
+            drop=args.drop, malformed=args.malformed, late=args.late, reorder=args.reorder,
+            duplicate=args.duplicate, bad_status=args.bad_status,
+            outage=None if args.outage is None else tuple(args.outage),
+        )
+        sim = SimConfig(_scenario(args), fmt=args.fmt, faults=faults, realtime=args.realtime)
+    return live, sim, ports
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``heavecomp live``; bad input raises HeavecompInputError (one line, exit 2)."""
+    from heavecomp.live.session import run_session
+
+    live, sim, ports = _configs(args)
+    logger = logging.getLogger("heavecomp.live")
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("heavecomp live: %(levelname)s %(message)s"))
+    logger.addHandler(handler)
+    old_level = logger.level
+    logger.setLevel(logging.INFO if args.verbose else logging.WARNING)
+    logger.propagate = False
+    try:
+        def banner(socks) -> None:
+            if args.json:
+                return
+            until = f"for {args.duration:g} s" if args.duration else "until Ctrl-C"
+            print(f"heavecomp live: {args.controller}, {args.mode} mode, {args.fmt} MRU format;"
+                  f" MRU on {socks.mru_addr[0]}:{socks.mru_addr[1]}, winch feedback on port"
+                  f" {socks.winch_addr[1]}, commands to port {socks.command_addr[1]};"
+                  f" training {args.train:g} s, running {until}"
+                  + (" with a simulated vessel and winch" if sim else ""), file=sys.stderr)
+
+        settings = {"seed": args.seed} if sim else {}
+        if sim is not None:
+            settings.update({"hs_m": sim.scenario.sea.hs, "tp_s": sim.scenario.sea.tp})
+        res = run_session(args.controller, live, sim, host=args.host, delay=args.delay,
+                          settings=settings, on_start=banner, **ports)
+    finally:
+        logger.removeHandler(handler)
+        logger.setLevel(old_level)
+        logger.propagate = True
+    out = res.live.summary.as_dict()
+    if res.simulator is not None:
+        out["simulator"] = res.simulator
+    if args.json:
+        print(json.dumps(out, default=float))
+    else:
+        _print_summary(out)
+    return 0
+
+
+def _fmt_stats(d: dict, unit: str) -> str:
+    if not d.get("count"):
+        return "-"
+    return f"median {d['median']:.3g}, p99 {d['p99']:.3g}, max {d['max']:.3g} {unit}"
+
+
+def _print_summary(out: dict) -> None:
+    """The summary as a table on stdout."""
+    from rich.console import Console
+    from rich.table import Table
+
+    t = Table(title=f"heavecomp live: {out['controller']} ({out['stop_reason']}, "
+              f"{out['wall_s']:.1f} s)")
+    t.add_column("quantity")
+    t.add_column("value")
+    sf = out["safety"]
+    cmd = out["commands"]
+    rt = out["settings"].get("realtime", "normal priority")
+    rows = [
+        ("scheduling", f"loop: {rt}" + ("" if out.get("simulator") is None else
+                                         f"; simulator: {out['simulator'].get('realtime', '-')}")),
+        ("periods run / skipped", f"{out['periods']} / {out['skipped_periods']}"),
+        ("deadline misses", str(out["deadline_misses"])),
+        ("jitter |start - scheduled|", _fmt_stats(out["jitter_us"], "us")),
+        ("controller step() time", _fmt_stats(out["step_us"], "us")),
+        ("period work time", _fmt_stats(out["work_us"], "us")),
+        ("MRU sample age at use", _fmt_stats(out["mru_age_ms"], "ms")),
+        ("engaged at / engage took", "never" if out["engaged_at_s"] is None else
+         f"{out['engaged_at_s']:.2f} s / {out['engage_ms']:.0f} ms (background)"),
+    ]
+    for what in ("mru", "winch"):
+        s = out[what]
+        rows.append((f"{what} datagrams", ", ".join(f"{k} {v}" for k, v in s.items())))
+    rows += [
+        ("commands", f"sent {cmd['sent']}, send errors {cmd['send_errors']}, clipped"
+         f" {cmd['clipped']}, non-finite replaced {cmd['nonfinite_replaced']}; range"
+         f" [{cmd['u_min_sent']:.4f}, {cmd['u_max_sent']:.4f}] within"
+         f" [{cmd['u_min']:.4f}, {cmd['u_max']:.4f}]"),
+        ("safety", f"hold {sf['hold']}, ramp {sf['ramp']}, safe {sf['safe']}, retrains"
+         f" {sf['retrains']}, resumes {sf['resumes']}, controller faults"
+         f" {sf['controller_faults']}"
+         + (f" ({sf['fault_reason']})" if sf["fault_reason"] else "")
+         + f", MRU sample reused {sf['mru_reused']}"),
+        ("periods per mode", ", ".join(f"{k} {v}" for k, v in sf["mode_periods"].items() if v)),
+    ]
+    sim = out.get("simulator")
+    if sim is not None:
+        if "error" in sim:
+            rows.append(("simulator", f"ERROR: {sim['error']}"))
+        else:
+            acc = sim["accuracy_pct"]
+            win = sim["metric_window_s"]
+            rows += [
+                ("simulated sea", f"Hs {sim['hs_m']:g} m, Tp {sim['tp_s']:g} s, seed"
+                 f" {sim['seed']}, tau {sim['delay_s']:g} s"),
+                ("compensation accuracy", sim["note"] if acc is None else
+                 f"{sim['accuracy_name']} = {acc:.2f} % (RMS efficiency"
+                 f" {sim['rms_efficiency_pct']:.2f} %) over {win[0]:.1f}..{win[1]:.1f} s"),
+                ("simulator timing", f"deadline misses {sim['deadline_misses']}, skipped"
+                 f" {sim['skipped_periods']}, jitter {_fmt_stats(sim['jitter_us'], 'us')}"),
+                ("loop latency (sample to command)", _fmt_stats(sim["loop_latency_ms"], "ms")),
+                ("faults injected", ", ".join(f"{k} {v}" for k, v in
+                                              sim["mru_injected"].items())),
+                ("commands at the winch", ", ".join(
+                    f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                    for k, v in sim["commands"].items())),
+            ]
+    for a, b in rows:
+        t.add_row(a, b)
+    Console(width=160).print(t)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m heavecomp.live``: the subcommand as a program of its own."""
+
+    class _Parser(argparse.ArgumentParser):
+        def error(self, message: str) -> None:  # type: ignore[override]
+            self.exit(2, f"heavecomp: error: {message} (see '{self.prog} --help')\n")
+
+    parser = _Parser(prog="heavecomp")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    add_parser(sub)
+    args = parser.parse_args(["live", *(sys.argv[1:] if argv is None else argv)])
+    from heavecomp._validation import HeavecompInputError
+
+    try:
+        return run(args)
+    except HeavecompInputError as exc:
+        print(f"heavecomp: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("heavecomp: interrupted", file=sys.stderr)
+        return 130

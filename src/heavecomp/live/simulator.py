@@ -1,0 +1,542 @@
+"""The other side of the sockets for ``heavecomp live --simulate``: a vessel and a winch.
+
+:class:`Simulator` runs its own deadline schedule at the controller period
+(100 Hz) and, every period k (t_k = k dt):
+
+1. drains the command socket and keeps the newest valid command (zero-order
+   hold); a command outside [u_min, u_max] is counted and clipped (it never
+   should be); if no command arrives for ``watchdog`` seconds the winch ramps
+   itself to its holding spool, as a winch PLC's watchdog would;
+2. sends the MRU datagram of sample k: the crane-tip heave of the scenario's sea
+   (the MRU's remote-heave output at P) with the benchmark's MRU noise, and the
+   vessel's roll and pitch, in the heavecomp or TSS1 format, through the fault
+   injector (:class:`FaultConfig`);
+3. sends the winch feedback (y, v at t_k);
+4. steps the drive exactly as :func:`heavecomp.simulation.reference.run_reference`
+   does: command through the dead time, load m (g + a_P), relief valves, end stop.
+
+The loop dead time: the command computed from sample k reaches the simulator one
+period later (the controller runs half a period after the simulator, see
+:mod:`heavecomp.live.session`), so the simulated drive delays commands by
+``tau - dt`` and the total from measurement to valve is the scenario's tau, as
+offline. The true loop latency is measured from the commands' ``mru_seq``.
+
+The sea is synthesised in one-second chunks from the same wave components and
+noise streams as :func:`heavecomp.simulation.signals.tip_motion` (the same
+samples), so a run can go on as long as it is left running; each chunk is made
+half a chunk ahead, after a period's datagrams are out (it takes a few
+milliseconds, which would otherwise delay that period's MRU sample).
+
+At the end, :meth:`Simulator.report` gives the compensation accuracy (eq. 29 or
+30) over the window from ``metric_after`` seconds after the controller first
+flagged ENGAGED to its last ENGAGED command (the stop ramp is left out), plus
+counters and timing.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import socket
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from heavecomp._validation import HeavecompInputError, require_nonnegative, require_range
+from heavecomp.live.protocol import (
+    MAX_DATAGRAM,
+    MRU_FORMATS,
+    NO_SEQ,
+    CommandFlag,
+    Malformed,
+    MRUSample,
+    WinchFeedback,
+    WinchFlag,
+    decode_command,
+    encode_mru,
+    encode_tss1,
+    encode_winch,
+)
+from heavecomp.live.safety import failsafe_command
+from heavecomp.live.timing import DeadlineSchedule, RingStats, set_realtime
+from heavecomp.live.tracking import StreamTracker, Verdict
+from heavecomp.scenarios import Scenario
+
+__all__ = ["FaultConfig", "SimConfig", "Simulator", "simulator_process"]
+
+CHUNK = 100  # [samples] sea synthesised per chunk (1 s at 100 Hz)
+
+
+@dataclass(frozen=True)
+class FaultConfig:
+    """Faults injected into the MRU stream (probabilities per datagram, independent draws).
+
+    Attributes
+    ----------
+    drop : float
+        Not sent [-].
+    malformed : float
+        Replaced by a corrupted datagram (a flipped bit, a truncation, garbage, a
+        NaN with a valid CRC, a bad character in a TSS1 sentence) [-].
+    late : float
+        Held back ``late_delay`` before sending (arrives late and out of order) [-].
+    reorder : float
+        Held back one period (arrives just after the next one) [-].
+    duplicate : float
+        Sent twice [-].
+    bad_status : float
+        Sent flagged not valid (heavecomp: VALID bit clear; TSS1: status "f") [-].
+    late_delay : float
+        Hold-back of late datagrams [s].
+    outage : tuple of float or None
+        (start, length) [s] since the simulator's start: no MRU datagrams at all.
+    """
+
+    drop: float = 0.0
+    malformed: float = 0.0
+    late: float = 0.0
+    reorder: float = 0.0
+    duplicate: float = 0.0
+    bad_status: float = 0.0
+    late_delay: float = 0.1
+    outage: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("drop", "malformed", "late", "reorder", "duplicate", "bad_status"):
+            require_range(f"fault rate {name}", getattr(self, name), 0.0, 1.0)
+        if self.drop + self.malformed + self.late + self.reorder + self.duplicate > 1.0:
+            raise HeavecompInputError(
+                "fault rates drop + malformed + late + reorder + duplicate must be <= 1")
+        require_range("late_delay [s]", self.late_delay, 0.0, 10.0, lo_open=True)
+        if self.outage is not None:
+            start, length = self.outage
+            require_nonnegative("outage start [s]", start)
+            require_range("outage length [s]", length, 0.0, 1e7, lo_open=True)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """The simulated vessel and winch.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        Sea, mode, seed, winch, dead time tau, dt, MRU noise and vessel (its
+        timeline fields are not used).
+    fmt : str
+        MRU datagram format, "heavecomp" or "tss1".
+    faults : FaultConfig
+        Faults injected into the MRU stream.
+    duration : float or None
+        Stop after this long [s] (None: when told to).
+    transport : float
+        Part of tau spent in transport (the command reaches the drive one period
+        later than offline) [s]; the drive delays by tau - transport.
+    metric_after : float
+        Start of the accuracy window after the controller engaged [s] (AHC-Bench:
+        20 s after switch-on).
+    min_window : float
+        Shortest accuracy window reported [s].
+    watchdog : float
+        No command for this long: the winch ramps itself to its holding spool [s].
+    watchdog_ramp : float
+        Duration of that ramp [s].
+    spin : float
+        Busy-wait before each period [s].
+    realtime : bool
+        Run the simulator process under SCHED_FIFO (see
+        :func:`heavecomp.live.timing.set_realtime`).
+    """
+
+    scenario: Scenario
+    fmt: str = "heavecomp"
+    faults: FaultConfig = field(default_factory=FaultConfig)
+    duration: float | None = None
+    transport: float | None = None
+    metric_after: float = 20.0
+    min_window: float = 5.0
+    watchdog: float = 0.25
+    watchdog_ramp: float = 2.0
+    spin: float = 1e-3
+    realtime: bool = False
+
+    def __post_init__(self) -> None:
+        if self.fmt not in MRU_FORMATS:
+            raise HeavecompInputError(f"unknown format {self.fmt!r}; choose one of {MRU_FORMATS}")
+        if self.duration is not None:
+            require_range("simulator duration [s]", self.duration, 0.0, 1e7, lo_open=True)
+        if self.transport is not None:
+            require_range("transport [s]", self.transport, 0.0, self.scenario.delay)
+        require_nonnegative("metric_after [s]", self.metric_after)
+        require_nonnegative("min_window [s]", self.min_window)
+        require_range("watchdog [s]", self.watchdog, 0.0, 10.0, lo_open=True)
+        require_nonnegative("watchdog_ramp [s]", self.watchdog_ramp)
+
+    @property
+    def drive_delay(self) -> float:
+        """Dead time of the simulated drive, tau - transport [s]."""
+        tr = self.scenario.dt if self.transport is None else self.transport
+        return max(self.scenario.delay - tr, 0.0)
+
+
+class _Sea:
+    """Crane-tip motion and vessel attitude, synthesised chunk by chunk."""
+
+    def __init__(self, sc: Scenario) -> None:
+        from heavecomp.sea import wave_components
+        from heavecomp.simulation.signals import N_COMPONENTS, streams
+        from heavecomp.vessel import CraneVessel
+
+        vessel = CraneVessel.default() if sc.vessel is None else sc.vessel
+        sea_rng, self.noise_rng = streams(sc.seed)  # the streams tip_motion uses
+        comp = wave_components(sc.sea, sea_rng, n_components=N_COMPONENTS)
+        a = comp.complex_amplitude()
+        self.omega = comp.omega
+        self.c_tip = a * vessel.tip_transfer(comp.omega, sc.sea.heading)
+        raos = getattr(vessel, "raos", None)  # a heave-only stand-in has no attitude
+        if raos is None:
+            self.c_roll = self.c_pitch = np.zeros_like(a)
+        else:
+            _, roll, pitch = raos.interpolate(comp.omega, sc.sea.heading)
+            self.c_roll = a * roll
+            self.c_pitch = -a * pitch  # body frame: bow down +; MRU convention: bow up +
+        self.dt = sc.dt
+        self.noise_std = sc.noise_std
+
+    def chunk(self, k0: int, n: int) -> dict[str, np.ndarray]:
+        """Samples k0 .. k0 + n (n + 1 of the true signals, n of the measured heave)."""
+        from heavecomp.sea import synthesize
+
+        t0, dt, m = k0 * self.dt, self.dt, n + 1
+        out = {
+            "z": synthesize(self.omega, self.c_tip, t0, dt, m, derivative=0),
+            "vz": synthesize(self.omega, self.c_tip, t0, dt, m, derivative=1),
+            "az": synthesize(self.omega, self.c_tip, t0, dt, m, derivative=2),
+            "roll": synthesize(self.omega, self.c_roll, t0, dt, m, derivative=0),
+            "pitch": synthesize(self.omega, self.c_pitch, t0, dt, m, derivative=0),
+        }
+        out["z_meas"] = out["z"][:n] + self.noise_std * self.noise_rng.standard_normal(n)
+        return out
+
+
+def _corrupt(data: bytes, fmt: str, rng: np.random.Generator) -> bytes:
+    """A datagram that no decoder accepts, made from ``data``."""
+    kind = int(rng.integers(4))
+    if kind == 0:  # truncated
+        return data[: int(rng.integers(0, len(data) - 3))]
+    if kind == 1:  # garbage of a random length
+        return b"#" + rng.bytes(int(rng.integers(0, 64)))
+    if fmt == "tss1":  # a character that is valid nowhere in a sentence
+        i = int(rng.integers(1, 25))
+        return data[:i] + b"#" + data[i + 1:]
+    if kind == 2:  # one bit flipped: CRC-32 catches every single-bit error
+        i = int(rng.integers(len(data)))
+        return data[:i] + bytes([data[i] ^ (1 << int(rng.integers(8)))]) + data[i + 1:]
+    import struct
+    import zlib
+
+    bad = data[:16] + struct.pack("<d", math.nan) + data[24:-4]  # NaN heave, valid CRC
+    return bad + struct.pack("<I", zlib.crc32(bad))
+
+
+class Simulator:
+    """Simulated vessel + winch exchanging datagrams with the live controller.
+
+    Parameters
+    ----------
+    config : SimConfig
+        What to simulate.
+    mru_addr, winch_addr : tuple of (str, int)
+        Where the MRU datagrams and the winch feedback go.
+    host : str
+        Address the command socket binds to.
+    command_port : int
+        Its port (0: any free one, see :attr:`command_port`).
+    """
+
+    def __init__(
+        self,
+        config: SimConfig,
+        mru_addr: tuple[str, int],
+        winch_addr: tuple[str, int],
+        host: str = "127.0.0.1",
+        command_port: int = 0,
+    ) -> None:
+        from heavecomp.delay import DeadTime
+        from heavecomp.plant import DiscreteDrive
+
+        self.cfg = config
+        sc = config.scenario
+        self.mru_addr, self.winch_addr = tuple(mru_addr), tuple(winch_addr)
+        self.drive = DiscreteDrive.build(sc.winch, DeadTime(config.drive_delay, sc.dt))
+        self.u_min, self.u_max = sc.winch.command_limits()
+        self.u_hold = sc.winch.hold_spool
+        self.sea = _Sea(sc)
+        self.fault_rng = np.random.default_rng(np.random.SeedSequence(sc.seed).spawn(3)[2])
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self.sock.bind((host, command_port))
+        except OSError as exc:
+            self.sock.close()
+            raise HeavecompInputError(
+                f"cannot bind the command port {host}:{command_port}:"
+                f" {exc.strerror or exc}") from None
+        self.sock.setblocking(False)
+        self.command_port = self.sock.getsockname()[1]
+        self._report: dict = {}
+
+    def close(self) -> None:
+        """Close the socket."""
+        self.sock.close()
+
+    def report(self) -> dict:
+        """What the last :meth:`run` measured (JSON-ready)."""
+        return dict(self._report)
+
+    def run(self, t0: float, stop: Callable[[], bool] | None = None) -> dict:
+        """Run from ``t0`` (:func:`time.perf_counter` clock) until ``stop()`` or ``duration``."""
+        from heavecomp.delay import DelayLine
+        from heavecomp.hydraulics import GRAVITY
+
+        cfg, sc, drive = self.cfg, self.cfg.scenario, self.drive
+        dt = sc.dt
+        faults, rng = cfg.faults, self.fault_rng
+        n_max = None if cfg.duration is None else int(round(cfg.duration / dt))
+        w = drive.winch
+        r_eff, stroke, p_max = w.effective_radius, w.spec.stroke, w.supply_pressure
+        x = drive.x_hold.copy()
+        line = DelayLine(drive.dead_time, initial=self.u_hold)
+        tracker = StreamTracker(dt, late_after=10.0)
+        sched = DeadlineSchedule(dt, t0, cfg.spin)
+        jitter = RingStats(360_000)
+        latency = RingStats(360_000)
+        buf = bytearray(MAX_DATAGRAM)
+        injected = dict.fromkeys(
+            ("sent", "dropped", "malformed", "late", "reordered", "duplicated", "bad_status",
+             "outage"), 0)
+        cmd_stats = {"malformed": 0, "out_of_limit": 0, "final_received": False,
+                     "watchdog_periods": 0}
+        u_cmd, t_cmd = self.u_hold, t0
+        engaged_k: int | None = None
+        engaged_last = -1  # last period an ENGAGED command arrived
+        pending: list[tuple[int, bytes]] = []
+        rec: dict[str, list[np.ndarray]] = {key: [] for key in ("k", "y", "v", "u", "z", "vz")}
+        cur: dict[str, np.ndarray] = {}
+        nxt: dict[str, np.ndarray] | None = None  # the next chunk, made ahead of time
+        nxt_k0 = -1
+        k0 = -CHUNK
+        late_periods = max(int(round(faults.late_delay / dt)), 1)
+        outage = faults.outage
+        edges = np.cumsum([faults.drop, faults.malformed, faults.late, faults.reorder,
+                           faults.duplicate])
+        u_lo, u_hi = math.inf, -math.inf
+
+        def keep_chunk() -> None:  # the chunk's records (NaN where a period was skipped)
+            for key in ("z", "vz"):
+                rec[key].append(cur[key][:CHUNK])
+            for key in ("k", "y", "v", "u"):
+                rec[key].append(cur[key])
+
+        k = -1
+        while True:
+            k, target, now = sched.next()
+            if n_max is not None and k >= n_max:
+                break
+            jitter.add(abs(now - target))
+            if k >= k0 + CHUNK:  # next chunk of the sea (after skipped periods: a jump)
+                if cur:
+                    keep_chunk()
+                k0 = k - (k % CHUNK)
+                cur = nxt if nxt is not None and nxt_k0 == k0 else self.sea.chunk(k0, CHUNK)
+                nxt = None
+                cur["k"] = np.arange(k0, k0 + CHUNK)
+                for key in ("y", "v", "u"):
+                    cur[key] = np.full(CHUNK, np.nan)
+            j = k - k0
+            # 1. commands
+            for _ in range(64):
+                try:
+                    nb = self.sock.recv_into(buf)
+                except (BlockingIOError, OSError):
+                    break
+                msg = decode_command(bytes(buf[:nb]))
+                if isinstance(msg, Malformed):
+                    cmd_stats["malformed"] += 1
+                    continue
+                if tracker.offer(msg.seq, msg.timestamp, now) != Verdict.NEW:
+                    continue
+                u = msg.u
+                if not self.u_min <= u <= self.u_max:
+                    cmd_stats["out_of_limit"] += 1
+                    u = min(max(u, self.u_min), self.u_max)
+                u_cmd, t_cmd = u, now
+                if msg.flags & CommandFlag.ENGAGED:
+                    engaged_last = k
+                    if engaged_k is None:
+                        engaged_k = k
+                if msg.flags & CommandFlag.FINAL:
+                    cmd_stats["final_received"] = True
+                if msg.mru_seq != NO_SEQ and msg.flags & CommandFlag.ENGAGED:
+                    latency.add((k - msg.mru_seq) * dt)
+            age = now - t_cmd
+            u_app = failsafe_command(u_cmd, self.u_hold, age, cfg.watchdog, cfg.watchdog_ramp)
+            watchdog = age > cfg.watchdog
+            cmd_stats["watchdog_periods"] += watchdog
+            u_lo, u_hi = min(u_lo, u_app), max(u_hi, u_app)
+            # 2. MRU sample k, through the fault injector
+            y, v = drive.output(x, False), drive.output(x, True)
+            cur["y"][j], cur["v"][j], cur["u"][j] = y, v, u_app
+            t_k = k * dt
+            if outage is not None and outage[0] <= t_k < outage[0] + outage[1]:
+                injected["outage"] += 1
+            else:
+                valid = not (faults.bad_status and rng.random() < faults.bad_status)
+                injected["bad_status"] += not valid
+                if cfg.fmt == "tss1":
+                    data = encode_tss1(float(cur["z_meas"][j]), float(cur["roll"][j]),
+                                       float(cur["pitch"][j]), "F" if valid else "f",
+                                       float(cur["az"][j]))
+                else:
+                    data = encode_mru(MRUSample(k, now, float(cur["z_meas"][j]),
+                                                float(cur["roll"][j]), float(cur["pitch"][j]),
+                                                valid))
+                r = rng.random()
+                if r < edges[0]:
+                    injected["dropped"] += 1
+                    data = b""
+                elif r < edges[1]:
+                    injected["malformed"] += 1
+                    data = _corrupt(data, cfg.fmt, rng)
+                elif r < edges[2]:
+                    injected["late"] += 1
+                    pending.append((k + late_periods, data))
+                    data = b""
+                elif r < edges[3]:
+                    injected["reordered"] += 1
+                    pending.append((k + 1, data))
+                    data = b""
+                elif r < edges[4]:
+                    injected["duplicated"] += 1
+                    self._send(data, self.mru_addr)
+                if data:
+                    injected["sent"] += self._send(data, self.mru_addr)
+            if pending:
+                due = [d for kk, d in pending if kk <= k]
+                pending = [(kk, d) for kk, d in pending if kk > k]
+                for d in due:
+                    injected["sent"] += self._send(d, self.mru_addr)
+            # 3. winch feedback
+            flags = WinchFlag.VALID | (WinchFlag.WATCHDOG if watchdog else WinchFlag(0))
+            self._send(encode_winch(WinchFeedback(k, now, y, v, flags)), self.winch_addr)
+            # 4. the drive, as in run_reference (no operator travel)
+            first, second = line.push(u_app)
+            accel = GRAVITY + 0.5 * (cur["az"][j] + cur["az"][j + 1])
+            x = drive.step(x, first, second, accel)
+            x[1] = min(max(x[1], -p_max), p_max)  # relief valves
+            y_c = r_eff * x[2]
+            if abs(y_c) > stroke:  # hard end stop
+                x[2] = math.copysign(stroke, y_c) / r_eff
+                if x[3] * y_c > 0.0:
+                    x[3] = 0.0
+            sched.finish()
+            if nxt is None and j >= CHUNK // 2:  # synthesise the next chunk in the slack
+                nxt_k0 = k0 + CHUNK
+                nxt = self.sea.chunk(nxt_k0, CHUNK)
+            if stop is not None and stop():
+                break
+        if cur:
+            keep_chunk()
+        arrays = {key: np.concatenate(v) if v else np.zeros(0) for key, v in rec.items()}
+        self._report = self._summarise(arrays, (engaged_k, engaged_last), sched, jitter,
+                                       latency, injected, tracker, cmd_stats, (u_lo, u_hi))
+        return self.report()
+
+    def _send(self, data: bytes, addr: tuple[str, int]) -> int:
+        try:
+            self.sock.sendto(data, addr)
+            return 1
+        except OSError:
+            return 0
+
+    def _summarise(self, a, engaged, sched, jitter, latency, injected, tracker, cmd_stats,
+                   u_range) -> dict:
+        from heavecomp.metrics import compensation_accuracy, rms_efficiency
+
+        sc, dt = self.cfg.scenario, self.cfg.scenario.dt
+        engaged_k, engaged_last = engaged
+        run = np.isfinite(a["y"])  # periods that ran
+        a = {key: v[run] for key, v in a.items()}
+        n = a["y"].size
+        out: dict = {
+            "mode": sc.mode, "format": self.cfg.fmt, "seed": sc.seed,
+            "hs_m": sc.sea.hs, "tp_s": sc.sea.tp, "delay_s": sc.delay,
+            "drive_delay_s": self.cfg.drive_delay,
+            "periods": sched.k + 1 - sched.skipped, "skipped_periods": sched.skipped,
+            "deadline_misses": sched.misses, "jitter_us": jitter.summary(1e6).as_dict(),
+            "loop_latency_ms": latency.summary(1e3).as_dict(),
+            "mru_injected": injected,
+            "commands": {**tracker.stats.as_dict(), **cmd_stats,
+                         "u_applied_min": u_range[0], "u_applied_max": u_range[1]},
+            "engaged_at_s": None if engaged_k is None else engaged_k * dt,
+            "accuracy_pct": None, "rms_efficiency_pct": None, "metric_window_s": None,
+            "max_stroke_m": float(np.max(np.abs(a["y"]))) if n else None,
+            "note": "",
+        }
+        if engaged_k is None:
+            out["note"] = "the controller never engaged: no accuracy"
+            return out
+        # from metric_after after engaging to the last ENGAGED command (not the stop ramp)
+        k_a = engaged_k + int(round(self.cfg.metric_after / dt))
+        sel = (a["k"] >= k_a) & (a["k"] <= engaged_last)
+        if not sel.any() or (engaged_last + 1 - k_a) * dt < self.cfg.min_window:
+            out["note"] = (f"accuracy window shorter than {self.cfg.min_window:g} s"
+                           f" ({self.cfg.metric_after:g} s after engaging): no accuracy")
+            return out
+        key, ref_key = ("v", "vz") if sc.speed_mode else ("y", "z")
+        o, ref = a[key][sel], a[ref_key][sel]
+        out["accuracy_pct"] = 100.0 * compensation_accuracy(o, ref)
+        out["rms_efficiency_pct"] = 100.0 * rms_efficiency(o, ref)
+        out["metric_window_s"] = [k_a * dt, (engaged_last + 1) * dt]
+        out["accuracy_name"] = "Hc (eq. 29)" if sc.speed_mode else "Pc (eq. 30)"
+        return out
+
+
+def simulator_process(
+    config: SimConfig,
+    mru_addr: tuple[str, int],
+    winch_addr: tuple[str, int],
+    host: str,
+    command_port: int,
+    conn,
+    stop_event,
+) -> None:
+    """Entry point of the simulator process (:mod:`multiprocessing`, spawn).
+
+    Protocol on ``conn``: sends ``("ready", command_port)``, waits for
+    ``("start", t0)`` (or ``("quit",)``), runs until ``stop_event`` is set, sends
+    ``("report", dict)``. Any failure is sent as ``("error", one line)``. SIGINT is
+    ignored: the parent stops the simulator, after its own clean stop.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    sim = None
+    try:
+        sim = Simulator(config, mru_addr, winch_addr, host, command_port)
+        conn.send(("ready", sim.command_port))
+        msg = conn.recv()
+        if msg[0] == "start":
+            rt = set_realtime() if config.realtime else "off"
+            report = sim.run(float(msg[1]), stop_event.is_set)
+            report["realtime"] = rt
+            conn.send(("report", report))
+    except BaseException as exc:  # the parent reports it as one line
+        try:
+            conn.send(("error", f"{type(exc).__name__}: {exc}" if not isinstance(
+                exc, HeavecompInputError) else str(exc)))
+        except OSError:
+            pass
+    finally:
+        if sim is not None:
+            sim.close()
+        time.sleep(0.01)
