@@ -415,3 +415,14 @@ def test_unknown_criterion_raises_one_line() -> None:
         with pytest.raises(HeavecompInputError, match="criterion") as info:
             call()
         assert "\n" not in str(info.value)
+
+
+def test_rls_keeps_the_covariance_exactly_symmetric() -> None:
+    # the update is written as P - g g^T / denom, whose (i, j) and (j, i) entries are the
+    # same floating-point operations: symmetric to the bit after thousands of updates
+    x = _simulate_ar(_AR3, 3000, seed=21)
+    m = RecursiveAR.from_batch(x[:500], 12, forgetting=0.999)
+    for v in x[500:]:
+        m.update(float(v))
+    P = m.covariance
+    assert np.array_equal(P, P.T)

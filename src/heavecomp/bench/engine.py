@@ -117,19 +117,41 @@ _CHILD = """
 import json, resource, sys, time
 from heavecomp.scenarios import AHC_BENCH, bench_scenario
 from heavecomp.simulation.stream import simulate_long
+
+
+def status(key):
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith(key + ":"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        return None
+
+
 hours, controller = float(sys.argv[1]), sys.argv[2]
 case = AHC_BENCH.cases[3]
 warm = bench_scenario(case, "displacement", 0, t_end=AHC_BENCH.t_on + 60.0)
-simulate_long(warm, controller)  # loads the compiled functions
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+simulate_long(warm, controller)  # loads (or compiles) the compiled functions
+start_peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+base = status("VmRSS")
+try:  # Linux: reset the peak-RSS mark, so that VmHWM is the long run's own peak
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")
+    reset = True
+except OSError:
+    reset = False
 sc = bench_scenario(case, "displacement", 0, t_end=AHC_BENCH.t_on + hours * 3600.0)
 t0 = time.perf_counter()
 r = simulate_long(sc, controller)
 wall = time.perf_counter() - t0
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+process_peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+run_peak = status("VmHWM") if reset else None
 print(json.dumps({"hours": hours, "controller": controller, "wall_s": wall,
-                  "peak_memory_mb": peak, "baseline_memory_mb": base,
-                  "accuracy_pct": 100 * r.metrics.accuracy,
+                  "peak_memory_mb": run_peak if run_peak is not None else process_peak,
+                  "run_peak_measured": run_peak is not None,
+                  "process_peak_mb": process_peak, "startup_peak_mb": start_peak,
+                  "baseline_memory_mb": base, "accuracy_pct": 100 * r.metrics.accuracy,
                   "samples": int(round(sc.t_end / sc.dt)) + 1}))
 """
 
@@ -137,9 +159,13 @@ print(json.dumps({"hours": hours, "controller": controller, "wall_s": wall,
 def bench_long(hours: float = 24.0, controller: str = "recommended") -> dict:
     """A ``hours``-long run of ``controller`` (S4, displacement) in a fresh child process.
 
-    Returns the child's peak resident set size (``ru_maxrss``, the whole process:
-    interpreter, numpy, numba and the run) and its size before the long run
-    started, the wall time and the accuracy over the whole run.
+    Returns ``peak_memory_mb``, the child's peak resident set size during the long
+    run (the whole process: interpreter, numpy, numba, the run; on Linux the
+    peak mark is reset after a short warm-up run, so that a numba compilation at
+    start-up, which peaks at a few hundred MB with a cold cache, is not counted);
+    ``process_peak_mb`` (the peak since the process started, start-up included),
+    ``baseline_memory_mb`` (resident before the long run), the wall time and the
+    accuracy over the whole run.
     """
     require_positive("hours", hours)
     proc = subprocess.run(

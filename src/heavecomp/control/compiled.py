@@ -344,6 +344,20 @@ def replay(c, z):
         measure_(p, s_, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, z[k])
 
 
+@numba.njit(cache=True)
+def block_means(z, d):
+    """Means of consecutive blocks of ``d`` samples, summed in order from 0 as
+    :meth:`heavecomp.control.reference.ARHeavePredictor.collect` does (same bits)."""
+    n = z.shape[0] // d
+    out = np.empty(n)
+    for b in range(n):
+        acc = 0.0
+        for i in range(d):
+            acc += z[b * d + i]
+        out[b] = acc / d
+    return out
+
+
 def stack(drive_phi_a, gam_a, phi_b, gam_b) -> np.ndarray:
     """(4, 4, 4) array: phi_a, gam_a (padded to 4 columns), phi_b, gam_b (padded)."""
     out = np.zeros((4, 4, 4))
@@ -555,8 +569,12 @@ class CompiledController:
         elif py.ar is not None:
             d = py.ar.decimation
             k_blk0 = (k_on // d) * d
-            for k in range(k_blk0):  # the AR data acquisition before engaging
-                py.ar.collect(k, float(z[k]))
+            if py.ar.block_mean:  # the AR data acquisition before engaging, compiled
+                py.ar.add_training(block_means(z[:k_blk0], d),
+                                   (k_blk0 - 1 - 0.5 * (d - 1)) * self.dt)
+            else:
+                for k in range(k_blk0):
+                    py.ar.collect(k, float(z[k]))
             py.ar.train()
             py.engage(t_on, u_now)
         else:

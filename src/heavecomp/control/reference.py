@@ -177,6 +177,17 @@ class ARHeavePredictor:
             self._refresh(value)
         return True
 
+    def add_training(self, values: np.ndarray, t_last: float) -> None:
+        """Append AR samples computed elsewhere (the compiled controller's block means).
+
+        Same effect as :meth:`collect` over the MRU samples they came from, which
+        must end on a block boundary; ``t_last`` is the time stamp of the last one [s].
+        """
+        if self.model is not None or self._acc != 0.0:
+            raise RuntimeError("add_training() is for whole blocks before training")
+        self.samples.extend(float(v) for v in values)
+        self.t_last = float(t_last)
+
     def train(self) -> None:
         """Choose the order by AIC and fit by least squares on the collected samples.
 

@@ -26,6 +26,17 @@ import numpy as np
 __all__ = ["rls_update", "ar_forecast"]
 
 
+@numba.njit(cache=True, fastmath={"reassoc"})
+def _symmetric_matvec(P: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """out = P @ x, row by row (the sums may be reordered: vectorised)."""
+    p = x.shape[0]
+    for i in range(p):
+        si = 0.0
+        for j in range(p):
+            si += P[i, j] * x[j]
+        out[i] = si
+
+
 @numba.njit(cache=True)
 def rls_update(
     a: np.ndarray, P: np.ndarray, history: np.ndarray, x_new: float, lam: float
@@ -38,7 +49,8 @@ def rls_update(
         AR coefficients ``a_1..a_p`` (``a[N]`` on entry, ``a[N+1]`` on exit).
     P : ndarray of float64, shape (p, p)
         ``P_N = (Phi_N^T Phi_N)^{-1}`` on entry, ``P_{N+1}`` on exit, in units of
-        1/(signal unit)^2. Symmetrised after the update.
+        1/(signal unit)^2. Symmetric on entry, and exactly symmetric on exit (the
+        update is written as ``P - g g^T / denom``, with ``g = P Phi``).
     history : ndarray of float64, shape (p,)
         The last ``p`` samples, most recent first: ``[x(N), ..., x(N-p+1)]`` on entry,
         ``[x(N+1), ..., x(N-p+2)]`` on exit (signal units, e.g. m).
@@ -58,16 +70,8 @@ def rls_update(
     ``P <- (P - M phi^T P) / lam``; ``lam = 1`` is exactly eq. (24)-(25).
     """
     p = a.shape[0]
-    g = np.empty(p)  # P_N Phi_{N+1}
-    h = np.empty(p)  # Phi_{N+1}^T P_N (equal to g for a symmetric P)
-    for i in range(p):
-        si = 0.0
-        sj = 0.0
-        for j in range(p):
-            si += P[i, j] * history[j]
-            sj += history[j] * P[j, i]
-        g[i] = si
-        h[i] = sj
+    g = np.empty(p)  # P_N Phi_{N+1} (= Phi^T P_N: P is kept exactly symmetric)
+    _symmetric_matvec(P, history, g)
     denom = lam  # eq. (25): lam + Phi^T P_N Phi  (the paper's 1 + ... for lam = 1)
     pred = 0.0
     for i in range(p):
@@ -77,16 +81,12 @@ def rls_update(
     inv_denom = 1.0 / denom
     inv_lam = 1.0 / lam
     for i in range(p):
-        m_i = g[i] * inv_denom  # eq. (25): M(N+1) = P_N Phi / (1 + Phi^T P_N Phi)
-        a[i] += m_i * err  # eq. (25): a[N+1] = a[N] + M (x(N+1) - Phi^T a[N])
+        gi = g[i]
+        a[i] += gi * inv_denom * err  # eq. (25): a[N+1] = a[N] + M (x(N+1) - Phi^T a[N])
         for j in range(p):
-            # eq. (24): P_{N+1} = (I - M Phi^T) P_N, divided by lam for forgetting
-            P[i, j] = (P[i, j] - m_i * h[j]) * inv_lam
-    for i in range(p):  # numerical hygiene: P <- (P + P^T) / 2
-        for j in range(i + 1, p):
-            v = 0.5 * (P[i, j] + P[j, i])
-            P[i, j] = v
-            P[j, i] = v
+            # eq. (24): P_{N+1} = (I - M Phi^T) P_N = P_N - g g^T / denom, divided by lam
+            # for forgetting; (g_i g_j) / denom is symmetric to the bit, so P stays so
+            P[i, j] = (P[i, j] - (gi * g[j]) * inv_denom) * inv_lam
     for i in range(p - 1, 0, -1):  # shift the window: most recent first
         history[i] = history[i - 1]
     if p > 0:
@@ -128,3 +128,60 @@ def ar_forecast(a: np.ndarray, history: np.ndarray, steps: int, out: np.ndarray)
                 v = history[j - i - 1]  # measured sample x(k+i+1-j)
             s += a[j - 1] * v
         out[i] = s
+
+
+@numba.njit(cache=True)
+def aic_downdate_rss(r: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Residual sums of squares of the AR(p) least-squares fits, p = q .. 1, from one QR.
+
+    The loop of :func:`heavecomp.predict.ar._aic_path` with Givens rotations.
+
+    Parameters
+    ----------
+    r : ndarray of float64, shape (q + 1, q + 1)
+        Upper-triangular ``R`` of the order-``q`` augmented design ``[Phi_q | X_q]``
+        (lags 1..q, then X). Overwritten (the working triangle).
+    x : ndarray of float64, shape (N,)
+        The series.
+
+    Returns
+    -------
+    ndarray of float64, shape (q,)
+        ``rss[p - 1] = S_p``, each order on its own ``N - p`` equations (eq. (16)-(17)).
+
+    Notes
+    -----
+    From order p to p - 1: deleting the lag-p column leaves a triangle whose last two
+    rows hold only the X column, merged into one by their norm; the one extra
+    equation ``k = p`` of the order-(p - 1) system is then rotated into the triangle
+    by p Givens rotations, O(p^2). ``S_p`` is the square of the last diagonal entry.
+    """
+    q = r.shape[0] - 1
+    rss = np.empty(q)
+    rss[q - 1] = r[q, q] ** 2
+    e = np.empty(q + 1)
+    for p in range(q, 1, -1):
+        # drop the lag-p column (index p - 1): the X column (index p) moves into its place
+        top = np.hypot(r[p - 1, p], r[p, p])
+        for i in range(p - 1):
+            r[i, p - 1] = r[i, p]
+        r[p - 1, p - 1] = top
+        # equation k = p of the order-(p - 1) system: x(p) = sum_j a_j x(p - j)
+        for j in range(p - 1):
+            e[j] = x[p - 2 - j]
+        e[p - 1] = x[p - 1]
+        for j in range(p):  # rotate the new row into the p x p triangle
+            a = r[j, j]
+            b = e[j]
+            if b == 0.0:
+                continue
+            h = np.hypot(a, b)
+            c = a / h
+            s = b / h
+            for k in range(j, p):
+                rk = r[j, k]
+                ek = e[k]
+                r[j, k] = c * rk + s * ek
+                e[k] = c * ek - s * rk
+        rss[p - 2] = r[p - 1, p - 1] ** 2
+    return rss

@@ -186,7 +186,8 @@ def _aic_path(x: NDArray[np.float64], max_order: int) -> NDArray[np.float64]:
     one by a rotation (norm), and the one extra equation ``k = p`` of the order-``p-1``
     system is appended and re-triangularised by a QR of a ``(p+1) x p`` matrix. The
     residual sum of squares of each order is the square of the last diagonal of ``R``.
-    Cost ``O(N q^2 + q^4)``.
+    Cost ``O(N q^2 + q^4)``; from q = 8 up the downdates run compiled with Givens
+    rotations (:func:`heavecomp.predict._kernels.aic_downdate_rss`), ``O(N q^2 + q^3)``.
     """
     n = x.size
     q = max_order
@@ -196,6 +197,9 @@ def _aic_path(x: NDArray[np.float64], max_order: int) -> NDArray[np.float64]:
         aug[:rows, j - 1] = x[q - j : n - j]  # column lag j: x(k-j), k = q+1..N
     aug[:rows, q] = x[q:]  # X of eq. (17)
     r = np.linalg.qr(aug, mode="r")
+    if q >= 8:  # the same downdates by Givens rotations, compiled: O(q^3) instead of O(q^4)
+        rss = _kernels().aic_downdate_rss(np.ascontiguousarray(r[: q + 1, : q + 1]), x)
+        return _criterion(rss, n, np.arange(1, q + 1))
     rss = np.empty(q)
     rss[q - 1] = r[q, q] ** 2
     for p in range(q, 1, -1):

@@ -146,9 +146,11 @@ class RunSetup:
         """A fresh AR predictor if the controller uses one."""
         if self.config.reference != "ar":
             return None
+        # forecasts as far as the controller reads them: its horizon tau (the predictor
+        # adds 3 AR steps, more than the block offset and the speed's central difference)
         return ARHeavePredictor(
             self.scenario.dt, decimation=self.config.ar_decimation,
-            max_order=self.config.ar_max_order,
+            max_order=self.config.ar_max_order, max_horizon=self.model.dead_time.delay,
         )
 
     def new_controller(self) -> AHCController:

@@ -102,14 +102,24 @@ def tip_components(
 
 def _motion(omega, c, noise_rng, k0, dt, n, noise_std, preview, with_preview=True) -> TipMotion:
     t0 = k0 * dt
-    arrays = [synthesize(omega, c, t0, dt, n, derivative=d) for d in (0, 1, 2)]
-    z_meas = arrays[0] + noise_std * noise_rng.standard_normal(n)
-    if with_preview:
-        pz = synthesize(omega, c, t0 + preview, dt, n, derivative=0)
-        pv = synthesize(omega, c, t0 + preview, dt, n, derivative=1)
+    shift = preview / dt
+    m = int(round(shift))
+    if with_preview and abs(shift - m) < 1e-9 and m <= n:
+        # a whole number of samples ahead: the preview is the motion itself, m samples on
+        z = synthesize(omega, c, t0, dt, n + m, derivative=0)
+        vz = synthesize(omega, c, t0, dt, n + m, derivative=1)
+        az = synthesize(omega, c, t0, dt, n, derivative=2)
+        z, pz = z[:n].copy(), z[m:].copy()
+        vz, pv = vz[:n].copy(), vz[m:].copy()
     else:
-        pz = pv = np.zeros(n)
-    return TipMotion(dt, *arrays, z_meas, pz, pv, preview)
+        z, vz, az = (synthesize(omega, c, t0, dt, n, derivative=d) for d in (0, 1, 2))
+        if with_preview:
+            pz = synthesize(omega, c, t0 + preview, dt, n, derivative=0)
+            pv = synthesize(omega, c, t0 + preview, dt, n, derivative=1)
+        else:
+            pz = pv = np.zeros(n)
+    z_meas = z + noise_std * noise_rng.standard_normal(n)
+    return TipMotion(dt, z, vz, az, z_meas, pz, pv, preview)
 
 
 def tip_motion_chunks(
