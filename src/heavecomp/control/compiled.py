@@ -108,7 +108,7 @@ class ControllerArrays(NamedTuple):
     kf_tmp: np.ndarray
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def mat_step(stack, i_phi, x, u, d, out):
     """out = phi @ x + gam @ [u, d] for 4 states; phi = stack[i_phi], gam = stack[i_phi + 1]."""
     for i in range(4):
@@ -118,21 +118,21 @@ def mat_step(stack, i_phi, x, u, d, out):
         out[i] = acc
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def split_step(stack, x, u1, u2, d, tmp):
     """Split zero-order-hold step, in place: u1 over the first part of the period, u2 after."""
     mat_step(stack, 0, x, u1, d, tmp)
     mat_step(stack, 2, tmp, u2, d, x)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def smooth(s):
     """Smoothstep 3 s^2 - 2 s^3 on [0, 1], clamped outside."""
     s = min(max(s, 0.0), 1.0)
     return s * s * (3.0 - 2.0 * s)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _interp(f, h):
     h = min(max(h, 0.0), f.shape[0] - 1.000001)
     j = int(h)
@@ -153,20 +153,43 @@ def params_tuple(p):
             p[37])
 
 
+@numba.njit(cache=True, inline="always")
+def load_state(s):
+    """The state vector as two tuples of locals (measurement, controller).
+
+    The compiled loops carry the state in these tuples, i.e. in registers: a state
+    kept in an array element must be re-read after every store to any array (they
+    may alias), which made the loop about 1.7 times slower.
+    """
+    m = (s[S_Z_LAST], s[S_X1], s[S_X2], s[S_Y1], s[S_Y2], s[S_ACC], s[S_T_LAST])
+    c = (s[S_INTEG], s[S_DERIV], s[S_E_PREV], s[S_HAVE_PREV], s[S_RATIO], s[S_G_NUM],
+         s[S_G_DEN], s[S_IM], s[S_LAST_U], s[S_LIMITED])
+    return m, c
+
+
+@numba.njit(cache=True, inline="always")
+def store_state(s, m, c):
+    """Write the tuples of :func:`load_state` back into the state vector ``s``."""
+    s[S_Z_LAST], s[S_X1], s[S_X2], s[S_Y1], s[S_Y2], s[S_ACC], s[S_T_LAST] = m
+    (s[S_INTEG], s[S_DERIV], s[S_E_PREV], s[S_HAVE_PREV], s[S_RATIO], s[S_G_NUM],
+     s[S_G_DEN], s[S_IM], s[S_LAST_U], s[S_LIMITED]) = c
+
+
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def measure_(p, s, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk):
-    """:func:`measure` on the unpacked arrays (inlined into the loops that call it)."""
+def measure_(p, m, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk, acquire=True):
+    """:func:`measure` on unpacked arrays and the measurement state tuple ``m``.
+
+    Returns ``(v_est, zk, m)``: the speed estimate [m/s], the sample used [m] (the
+    last good one if ``zk`` is not finite) and the new state tuple. ``acquire=False``
+    (a compile-time constant where inlined) leaves out the Kalman filter and the AR
+    acquisition, for controllers that have neither.
+    """
+    z_last, x1, x2, y1, y2, acc, t_last = m
     if not math.isfinite(zk):  # a lost or corrupt sample: hold the last good one
-        zk = s[S_Z_LAST]
-    s[S_Z_LAST] = zk
-    v_est = p[P_DB0] * zk + p[P_DB1] * s[S_X1] + p[P_DB2] * s[S_X2] - p[P_DA1] * s[S_Y1] \
-        - p[P_DA2] * s[S_Y2]
-    s[S_X2] = s[S_X1]
-    s[S_X1] = zk
-    s[S_Y2] = s[S_Y1]
-    s[S_Y1] = v_est
+        zk = z_last
+    v_est = p[P_DB0] * zk + p[P_DB1] * x1 + p[P_DB2] * x2 - p[P_DA1] * y1 - p[P_DA2] * y2
     nk = kf_x.shape[0]
-    if p[P_USE_KF] != 0.0 and k >= p[P_K_ON]:  # steady-state Kalman filter, every sample
+    if acquire and p[P_USE_KF] != 0.0 and k >= p[P_K_ON]:  # steady-state Kalman filter
         innov = zk
         tmp = kf_tmp
         for i in range(nk):
@@ -177,57 +200,55 @@ def measure_(p, s, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk):
             innov -= kf_c[i] * acc_i
         for i in range(nk):
             kf_x[i] = tmp[i] + kf_gain[i] * innov
-    if a.shape[0] > 0 and k >= p[P_K_BLK0]:  # AR data acquisition: block means
+    if acquire and a.shape[0] > 0 and k >= p[P_K_BLK0]:  # AR data acquisition: block means
         if p[P_PREFILTER] != 0.0:  # the AR sees the Kalman-filtered motion
             zf = 0.0
             for i in range(nk):
                 zf += kf_c[i] * kf_x[i]
-            s[S_ACC] += zf
+            acc += zf
         else:
-            s[S_ACC] += zk
+            acc += zk
         dec = int(p[P_DEC])
         if k % dec == dec - 1:
-            value = s[S_ACC] / dec
-            s[S_ACC] = 0.0
-            s[S_T_LAST] = (k - 0.5 * (dec - 1)) * p[P_DT]
+            value = acc / dec
+            acc = 0.0
+            t_last = (k - 0.5 * (dec - 1)) * p[P_DT]
             rls_update(a, P, hist, value, p[P_LAM])  # eq. (24)-(25)
             fc[0] = value
             ar_forecast(a, hist, fc.shape[0] - 1, fc[1:])  # eq. (28)
-    return v_est
+    return v_est, zk, (zk, zk, x1, v_est, y1, acc, t_last)
 
 
 @numba.njit(cache=True)
 def measure(c, k, zk):
     """Take MRU sample ``zk`` [m] at sample index ``k``; returns the speed estimate [m/s]."""
-    return measure_(params_tuple(c.p), c.s, c.a, c.P, c.hist, c.fc, c.kf_phi, c.kf_gain,
-                    c.kf_c, c.kf_x, c.kf_tmp, k, zk)
+    m, cs = load_state(c.s)
+    v_est, _, m = measure_(params_tuple(c.p), m, c.a, c.P, c.hist, c.fc, c.kf_phi, c.kf_gain,
+                           c.kf_c, c.kf_x, c.kf_tmp, k, zk)
+    store_state(c.s, m, cs)
+    return v_est
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def command_(p, s, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x, kf_rowp, kf_rowv,
-             k, zk, v_est, y, v, op_y, op_v, pz, pv):
-    """One engaged period at sample ``k``: the spool command [-] (also in ``s[S_LAST_U]``).
-
-    ``zk`` and ``v_est`` come from :func:`measure` of the same sample; ``y, v`` are
-    the winch displacement [m] and speed [m/s]; ``op_y, op_v`` the operator's
-    hoisting travel [m] and speed [m/s]; ``pz, pv`` the preview (z, dz/dt) at
-    t + tau for the oracle/optimal references [m, m/s] (ignored otherwise).
-    """
+def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x, kf_rowp,
+             kf_rowv, k, zk, v_est, y, v, op_y, op_v, pz, pv):
+    """:func:`command` on unpacked arrays and the state tuples; returns ``(u, cs)``."""
+    integ, deriv, e_prev, have_prev, ratio, g_num, g_den, im_f, last_u, limited = cs
+    t_last = m[6]
     dt = p[P_DT]
     t = k * dt
     u_hold = p[P_U_HOLD]
     if not (math.isfinite(y) and math.isfinite(v)):
         u = u_hold  # no encoder: hold the load, leave the loop's state alone
-        s[S_LIMITED] = 1.0
+        limited = 1.0
     else:
-        zk = s[S_Z_LAST] if not math.isfinite(zk) else zk
         ref = int(p[P_REF])
         if ref == REF_MEASURED:
             r_pos = zk
             r_vel = v_est
         elif ref == REF_AR:
             dec = p[P_DEC]
-            hh = (t + p[P_HORIZON] - s[S_T_LAST]) / (dt * dec)
+            hh = (t + p[P_HORIZON] - t_last) / (dt * dec)
             r_pos = _interp(fc, hh)
             r_vel = (_interp(fc, hh + 0.5) - _interp(fc, hh - 0.5)) / (dt * dec)
         elif ref == REF_KALMAN:
@@ -245,11 +266,10 @@ def command_(p, s, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x, kf_
         if p[P_ADAPT] != 0.0:  # EWLS gain ratio: hook speed on the delayed model's speed
             phi = cm_vel[3] * xs[3]
             if abs(phi) > p[P_G_GATE]:
-                s[S_G_NUM] = p[P_G_LAM] * s[S_G_NUM] + phi * v
-                s[S_G_DEN] = p[P_G_LAM] * s[S_G_DEN] + phi * phi
-            ratio = (s[S_G_NUM] + p[P_G_PRIOR]) / (s[S_G_DEN] + p[P_G_PRIOR])
-            s[S_RATIO] = min(max(ratio, p[P_G_LO]), p[P_G_HI])
-        ratio = s[S_RATIO]
+                g_num = p[P_G_LAM] * g_num + phi * v
+                g_den = p[P_G_LAM] * g_den + phi * phi
+            ratio = min(max((g_num + p[P_G_PRIOR]) / (g_den + p[P_G_PRIOR]), p[P_G_LO]),
+                        p[P_G_HI])
         if p[P_SPEED] != 0.0:
             r = w * r_vel + op_v
             f = v
@@ -269,21 +289,19 @@ def command_(p, s, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x, kf_
         td = p[P_TD]
         u_min = p[P_U_MIN]
         u_max = p[P_U_MAX]
-        if td > 0.0 and s[S_HAVE_PREV] != 0.0:
+        if td > 0.0 and have_prev != 0.0:
             tf = td / p[P_NF]
-            s[S_DERIV] = (tf * s[S_DERIV] + td * (e - s[S_E_PREV])) / (tf + dt)
-        s[S_E_PREV] = e
-        s[S_HAVE_PREV] = 1.0
-        integ = s[S_INTEG]
+            deriv = (tf * deriv + td * (e - e_prev)) / (tf + dt)
+        e_prev = e
+        have_prev = 1.0
         integ_new = integ
         if p[P_TI] < 1e300:
             integ_new += kp * dt / p[P_TI] * e
-        deriv = s[S_DERIV]
         u = kp * (e + deriv) + integ_new + u_ff
         if (u > u_max and e > 0.0) or (u < u_min and e < 0.0):
             u = kp * (e + deriv) + integ + u_ff
         else:
-            s[S_INTEG] = integ_new
+            integ = integ_new
         u = min(max(u, u_min), u_max)
         # speed and stroke guard on the model-predicted displacement
         y_pred = y + corr_pos - op_y
@@ -293,7 +311,7 @@ def command_(p, s, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x, kf_
         room_in = min(max((stroke + y_pred) / margin, 0.0), 1.0)
         hi = u_hold + (u_max - u_hold) * room_out
         lo = u_hold - (u_hold - u_min) * room_in
-        s[S_LIMITED] = 1.0 if (u >= hi or u <= lo) else 0.0
+        limited = 1.0 if (u >= hi or u <= lo) else 0.0
         u = min(max(u, lo), hi)
         if not math.isfinite(u):
             u = u_hold
@@ -301,14 +319,14 @@ def command_(p, s, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x, kf_
     mat_step(fast, 0, xf, u, GRAVITY, tmp)
     for i in range(4):
         xf[i] = tmp[i]
-    im = int(s[S_IM])
+    im = int(im_f)
     u1 = ring[im]  # ring holds u[k-m-1] .. u[k-1]; im points at the oldest
     ring[im] = u
-    im = (im + 1) % ring.shape[0]
-    s[S_IM] = im
+    im += 1
+    if im == ring.shape[0]:
+        im = 0
     split_step(model, xs, u1, ring[im], GRAVITY, tmp)
-    s[S_LAST_U] = u
-    return u
+    return u, (integ, deriv, e_prev, have_prev, ratio, g_num, g_den, float(im), u, limited)
 
 
 @numba.njit(cache=True)
@@ -320,28 +338,39 @@ def command(c, k, zk, v_est, y, v, op_y, op_v, pz, pv):
     hoisting travel [m] and speed [m/s]; ``pz, pv`` the preview (z, dz/dt) at
     t + tau for the oracle/optimal references [m, m/s] (ignored otherwise).
     """
-    return command_(params_tuple(c.p), c.s, c.model, c.fast, c.cm_pos, c.cm_vel, c.xf, c.xs,
-                    c.ring, c.tmp, c.fc, c.kf_x, c.kf_rowp, c.kf_rowv, k, zk, v_est, y, v, op_y,
-                    op_v, pz, pv)
+    m, cs = load_state(c.s)
+    if not math.isfinite(zk):
+        zk = m[0]
+    u, cs = command_(params_tuple(c.p), m, cs, c.model, c.fast, c.cm_pos, c.cm_vel, c.xf,
+                     c.xs, c.ring, c.tmp, c.fc, c.kf_x, c.kf_rowp, c.kf_rowv, k, zk, v_est, y,
+                     v, op_y, op_v, pz, pv)
+    store_state(c.s, m, cs)
+    return u
 
 
 @numba.njit(cache=True)
 def step(c, k, zk, y, v, op_y, op_v):
     """:func:`measure` then :func:`command` for one period without preview."""
     p = params_tuple(c.p)
-    v_est = measure_(p, c.s, c.a, c.P, c.hist, c.fc, c.kf_phi, c.kf_gain, c.kf_c, c.kf_x,
-                     c.kf_tmp, k, zk)
-    return command_(p, c.s, c.model, c.fast, c.cm_pos, c.cm_vel, c.xf, c.xs, c.ring, c.tmp,
-                    c.fc, c.kf_x, c.kf_rowp, c.kf_rowv, k, zk, v_est, y, v, op_y, op_v, 0.0, 0.0)
+    m, cs = load_state(c.s)
+    v_est, zk, m = measure_(p, m, c.a, c.P, c.hist, c.fc, c.kf_phi, c.kf_gain, c.kf_c, c.kf_x,
+                            c.kf_tmp, k, zk)
+    u, cs = command_(p, m, cs, c.model, c.fast, c.cm_pos, c.cm_vel, c.xf, c.xs, c.ring, c.tmp,
+                     c.fc, c.kf_x, c.kf_rowp, c.kf_rowv, k, zk, v_est, y, v, op_y, op_v, 0.0,
+                     0.0)
+    store_state(c.s, m, cs)
+    return u
 
 
 @numba.njit(cache=True)
 def replay(c, z):
     """:func:`measure` for samples ``z`` at k = 0, 1, ... (the data before engaging)."""
-    p, s_, a, P, hist, fc = params_tuple(c.p), c.s, c.a, c.P, c.hist, c.fc
+    p, a, P, hist, fc = params_tuple(c.p), c.a, c.P, c.hist, c.fc
     kf_phi, kf_gain, kf_c, kf_x, kf_tmp = c.kf_phi, c.kf_gain, c.kf_c, c.kf_x, c.kf_tmp
+    m, cs = load_state(c.s)
     for k in range(z.shape[0]):
-        measure_(p, s_, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, z[k])
+        _, _, m = measure_(p, m, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, z[k])
+    store_state(c.s, m, cs)
 
 
 @numba.njit(cache=True)

@@ -21,14 +21,16 @@ import numba
 import numpy as np
 
 from heavecomp.control.compiled import (
-    S_LIMITED,
+    P_USE_KF,
     CompiledController,
     ControllerArrays,
     command_,
     drive_stack,
+    load_state,
     measure_,
     params_tuple,
     split_step,
+    store_state,
 )
 from heavecomp.hydraulics import GRAVITY
 from heavecomp.simulation.setup import RunSetup, Traces
@@ -70,6 +72,16 @@ def run_chunk(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out)
     ``az`` has one sample more than ``zm`` (the plant step from k to k + 1 uses
     the mean acceleration of both ends) unless the chunk ends the run.
     """
+    # the loop is compiled twice: without the Kalman filter and AR acquisition when the
+    # controller has neither (their mere presence in the loop costs about 1.5x)
+    if c.p[P_USE_KF] == 0.0 and c.a.shape[0] == 0:
+        _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out, False)
+    else:
+        _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out, True)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out, acquire):
     q = pl.q
     x = pl.x
     dt = q[Q_DT]
@@ -85,7 +97,9 @@ def run_chunk(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out)
     c_vel = pl.c_vel
     tmp = pl.tmp
     # the controller's arrays, unpacked once (member access inside the loop costs refcounts)
-    cp, cs, ca, cP, chist, cfc = params_tuple(c.p), c.s, c.a, c.P, c.hist, c.fc
+    cp, ca, cP, chist, cfc = params_tuple(c.p), c.a, c.P, c.hist, c.fc
+    m, cst = load_state(c.s)  # the state as locals for the whole chunk (see load_state)
+    ip = int(q[Q_IP])
     kf_phi, kf_gain, kf_c, kf_x, kf_tmp = c.kf_phi, c.kf_gain, c.kf_c, c.kf_x, c.kf_tmp
     model, fast, cm_pos, cm_vel, xf, xs, cring, ctmp = (
         c.model, c.fast, c.cm_pos, c.cm_vel, c.xf, c.xs, c.ring, c.tmp)
@@ -99,20 +113,22 @@ def run_chunk(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out)
         v_out[j] = v
         p_out[j] = x[1]
         zk = zm[j]
-        v_est = measure_(cp, cs, ca, cP, chist, cfc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk)
+        v_est, zk, m = measure_(cp, m, ca, cP, chist, cfc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp,
+                                k, zk, acquire)
         op_y = op_speed * (t - t_on) if op_speed != 0.0 else 0.0
-        u = command_(cp, cs, model, fast, cm_pos, cm_vel, xf, xs, cring, ctmp, cfc, kf_x,
-                     kf_rowp, kf_rowv, k, zk, v_est, y, v, op_y, op_speed, pz[j], pv[j])
+        u, cst = command_(cp, m, cst, model, fast, cm_pos, cm_vel, xf, xs, cring, ctmp, cfc,
+                          kf_x, kf_rowp, kf_rowv, k, zk, v_est, y, v, op_y, op_speed, pz[j],
+                          pv[j])
         u_out[j] = u
-        lim_out[j] = cs[S_LIMITED] != 0.0
+        lim_out[j] = cst[9] != 0.0  # limited
         if k == n - 1:
             break
         # plant with the loop dead time
-        ip = int(q[Q_IP])
         u1 = ring[ip]
         ring[ip] = u
-        ip = (ip + 1) % ring.shape[0]
-        q[Q_IP] = ip
+        ip += 1
+        if ip == ring.shape[0]:
+            ip = 0
         split_step(stack, x, u1, ring[ip], GRAVITY + 0.5 * (az[j] + az[j + 1]), tmp)
         x[1] = min(max(x[1], -p_max), p_max)  # relief valves
         # end stop; the operator's travel as delivered: his command reaches the winch tau later
@@ -123,6 +139,8 @@ def run_chunk(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out)
             x[2] = (sgn * stroke + op_next) / r_eff
             if x[3] * sgn > 0.0:
                 x[3] = 0.0
+    store_state(c.s, m, cst)
+    q[Q_IP] = ip
 
 
 class Engine:
