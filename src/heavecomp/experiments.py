@@ -85,12 +85,40 @@ def run_bench(
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
+    _warm_up(groups[0][0], {m for _, m, _ in groups}, controllers)  # inherited by the workers
+
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-    with ProcessPoolExecutor(n_workers, mp_context=multiprocessing.get_context(method)) as ex:
+    ctx = multiprocessing.get_context(method)
+    with ProcessPoolExecutor(n_workers, mp_context=ctx, initializer=_one_blas_thread) as ex:
         futures = [ex.submit(_bench_group, c, m, s, controllers) for c, m, s in groups]
         for fut in futures:  # in submission order: deterministic row order
             collect(fut.result())
     return rows
+
+
+def _one_blas_thread() -> None:
+    """Worker initialiser: BLAS on one thread (workers already use every core; a
+    multi-threaded BLAS per worker oversubscribes them and runs several times slower)."""
+    from threadpoolctl import threadpool_limits
+
+    global _BLAS_LIMIT
+    _BLAS_LIMIT = threadpool_limits(limits=1, user_api="blas")
+
+
+_BLAS_LIMIT = None
+
+
+def _warm_up(case: BenchCase, modes: set[str], controllers: tuple[str, ...]) -> None:
+    """Fill the tuning caches and load the compiled functions once, before forking.
+
+    A short run of each controller in each mode: the section-4.2 tuning and the
+    robust detuning (seconds each, cached per process) and numba's cache loads
+    are then inherited by every worker instead of repeated in each.
+    """
+    b = AHC_BENCH
+    for mode in sorted(modes):
+        for name in controllers:
+            simulate(bench_scenario(case, mode, 0, t_end=b.t_on + 2.0, t_metric=b.t_on), name)
 
 
 def _bench_group(case: BenchCase, mode: str, seed: int, controllers: tuple[str, ...]
