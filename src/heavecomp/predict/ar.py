@@ -176,6 +176,21 @@ def _criterion(rss: NDArray[np.float64], n: int, orders: NDArray[np.int_]) -> ND
         return np.log(rss / n) + 2.0 * orders / n
 
 
+def _augmented_r(x: NDArray[np.float64], q: int) -> NDArray[np.float64]:
+    """``R`` of the Householder QR of the order-``q`` augmented design ``[Phi_q | X_q]``.
+
+    Columns lag 1..q (``x(k-j)``, k = q+1..N), then X of eq. (17); zero rows pad the
+    design to q + 1 rows when N = 2q (they do not change the least-squares problem).
+    """
+    n = x.size
+    rows = n - q
+    aug = np.zeros((max(rows, q + 1), q + 1))
+    for j in range(1, q + 1):
+        aug[:rows, j - 1] = x[q - j : n - j]
+    aug[:rows, q] = x[q:]
+    return np.linalg.qr(aug, mode="r")
+
+
 def _aic_path(x: NDArray[np.float64], max_order: int) -> NDArray[np.float64]:
     """``I(p)`` of eq. (27) for ``p = 1..max_order``, each on its own ``N - p`` rows.
 
@@ -191,12 +206,7 @@ def _aic_path(x: NDArray[np.float64], max_order: int) -> NDArray[np.float64]:
     """
     n = x.size
     q = max_order
-    rows = n - q
-    aug = np.zeros((max(rows, q + 1), q + 1))  # zero rows (if N = 2q) do not change LS
-    for j in range(1, q + 1):
-        aug[:rows, j - 1] = x[q - j : n - j]  # column lag j: x(k-j), k = q+1..N
-    aug[:rows, q] = x[q:]  # X of eq. (17)
-    r = np.linalg.qr(aug, mode="r")
+    r = _augmented_r(x, q)
     if q >= 8:  # the same downdates by Givens rotations, compiled: O(q^3) instead of O(q^4)
         rss = _kernels().aic_downdate_rss(np.ascontiguousarray(r[: q + 1, : q + 1]), x)
         return _criterion(rss, n, np.arange(1, q + 1))
@@ -232,14 +242,9 @@ def _statsmodels_aic_path(x: NDArray[np.float64], max_order: int) -> NDArray[np.
     squares of X on the first ``p`` lags is ``S_p = sum_{i >= p} R[i, q]^2``. Cost
     ``O(N q^2)``. statsmodels fits ``q + 1`` separate least-squares problems instead.
     """
-    n_all = x.size
     q = max_order
-    rows = n_all - q
-    aug = np.zeros((max(rows, q + 1), q + 1))  # zero rows (if N = 2q) do not change LS
-    for j in range(1, q + 1):
-        aug[:rows, j - 1] = x[q - j : n_all - j]  # column lag j: x(k-j), k = q+1..N
-    aug[:rows, q] = x[q:]
-    r = np.linalg.qr(aug, mode="r")
+    rows = x.size - q
+    r = _augmented_r(x, q)
     tail = r[: q + 1, q] ** 2
     rss = np.cumsum(tail[::-1])[::-1]  # rss[p] = sum_{i >= p} R[i, q]^2, p = 0..q
     orders = np.arange(q + 1)
