@@ -71,9 +71,10 @@ class ControllerConfig:
         Largest AR order AIC may choose (eq. 27) for ``reference == "ar"``.
     ar_decimation : int
         MRU samples per AR sample (block means): 10 is 10 Hz at the 100 Hz MRU rate.
-    prefilter : bool
+    prefilter : bool or str
         Feed the AR model the Kalman-filtered crane-tip motion (all 100 Hz MRU
-        samples, model fitted to the training data) instead of the raw MRU.
+        samples, model fitted to the training data) instead of the raw MRU; "speed"
+        or "displacement": only in that mode (see :meth:`for_mode`).
     adapt_gain : bool
         Estimate online the ratio of the true drive's speed gain to the model's
         (exponentially weighted least squares of the measured hook speed on the
@@ -90,7 +91,7 @@ class ControllerConfig:
     robust: bool = False
     ar_max_order: int = 40
     ar_decimation: int = 10
-    prefilter: bool = False
+    prefilter: bool | str = False
     adapt_gain: bool = False
 
     @property
@@ -100,6 +101,16 @@ class ControllerConfig:
 
     def __post_init__(self) -> None:
         require_choice("reference", self.reference, REFERENCES)
+        if not isinstance(self.prefilter, bool):
+            require_choice("prefilter", self.prefilter, ("speed", "displacement"))
+
+    def for_mode(self, speed: bool) -> ControllerConfig:
+        """This configuration with a mode-dependent ``prefilter`` resolved to True/False."""
+        if isinstance(self.prefilter, bool):
+            return self
+        from dataclasses import replace
+
+        return replace(self, prefilter=self.prefilter == ("speed" if speed else "displacement"))
 
 
 CONTROLLERS: dict[str, ControllerConfig] = {
@@ -129,14 +140,14 @@ CONTROLLERS: dict[str, ControllerConfig] = {
         ),
         ControllerConfig(
             "recommended", True, "ar", True,
-            "AR prediction (4 Hz, orders up to 100) on the Kalman-filtered MRU signal +"
-            " feedforward"
-            " + Smith-PID detuned for robustness to +-40 % model errors + online valve-gain"
-            " estimate (chosen by measurement in `heavecomp compare`)",
+            "AR prediction (4 Hz block means, orders up to 100; in speed mode of the"
+            " Kalman-filtered MRU signal) + feedforward + Smith-PID detuned for robustness to"
+            " +-40 % model errors + online valve-gain estimate (chosen by measurement in"
+            " `heavecomp compare`)",
             robust=True,
             ar_max_order=100,
             ar_decimation=25,
-            prefilter=True,
+            prefilter="speed",
             adapt_gain=True,
         ),
         ControllerConfig(
@@ -202,6 +213,7 @@ class AHCController:
     ) -> None:
         require_positive("ramp [s]", ramp)
         require_positive("stroke_margin [m]", stroke_margin)
+        config = config.for_mode(speed)
         self.config = config
         self.model = model
         self.speed = speed

@@ -518,7 +518,7 @@ class CompiledController:
                 " it cannot run a winch: choose e.g. 'recommended'"
             )
         self._py = AHCController(config, model, gains, speed, **kwargs)
-        self.config = config
+        self.config = self._py.config  # mode-dependent choices resolved
         self.model = model
         self.dt = model.dt
         self.u_hold = self._py.u_hold
