@@ -60,7 +60,8 @@ def bench_ahc(workers: int | None = None, seeds: tuple[int, ...] = AHC_BENCH.see
 def bench_step(n_steps: int = 100_000, controller: str = "recommended") -> dict:
     """Latency of :meth:`CompiledController.step` over ``n_steps`` calls [us].
 
-    The controller is trained on AHC-Bench S4 (100 s of MRU data) and then stepped
+    The controller is trained on AHC-Bench S4 in speed mode (100 s of MRU data; for
+    ``recommended`` that is its heavier configuration, with the Kalman filter) and then stepped
     with that sea's MRU samples, open loop (the winch encoders read as a winch
     that follows 90 % of the motion), after 1000 warm-up steps. Each call is timed
     with ``time.perf_counter_ns``; the timer's own cost (measured, ~0.1 us) is
@@ -70,7 +71,8 @@ def bench_step(n_steps: int = 100_000, controller: str = "recommended") -> dict:
 
     if n_steps < 100:
         raise HeavecompInputError(f"n_steps must be >= 100, got {n_steps}")
-    sc = bench_scenario(AHC_BENCH.cases[3], "displacement", 0, t_end=AHC_BENCH.t_on + 60.0)
+    # speed mode: recommended runs its Kalman filter there as well (the heavier step)
+    sc = bench_scenario(AHC_BENCH.cases[3], "speed", 0, t_end=AHC_BENCH.t_on + 60.0)
     setup = prepare(sc, controller)
     m = setup.motion
     ctrl = setup.new_compiled_controller()
