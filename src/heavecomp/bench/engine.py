@@ -135,7 +135,8 @@ hours, controller = float(sys.argv[1]), sys.argv[2]
 case = AHC_BENCH.cases[3]
 warm = bench_scenario(case, "displacement", 0, t_end=AHC_BENCH.t_on + 60.0)
 simulate_long(warm, controller)  # loads (or compiles) the compiled functions
-start_peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+# VmHWM, not ru_maxrss: Linux carries ru_maxrss over exec from the parent that forked us
+start_peak = status("VmHWM") or resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 base = status("VmRSS")
 try:  # Linux: reset the peak-RSS mark, so that VmHWM is the long run's own peak
     with open("/proc/self/clear_refs", "w") as f:
@@ -147,8 +148,9 @@ sc = bench_scenario(case, "displacement", 0, t_end=AHC_BENCH.t_on + hours * 3600
 t0 = time.perf_counter()
 r = simulate_long(sc, controller)
 wall = time.perf_counter() - t0
-process_peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 run_peak = status("VmHWM") if reset else None
+process_peak = max(start_peak, run_peak) if run_peak is not None else \
+    resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 print(json.dumps({"hours": hours, "controller": controller, "wall_s": wall,
                   "peak_memory_mb": run_peak if run_peak is not None else process_peak,
                   "run_peak_measured": run_peak is not None,
@@ -163,9 +165,10 @@ def bench_long(hours: float = 24.0, controller: str = "recommended") -> dict:
 
     Returns ``peak_memory_mb``, the child's peak resident set size during the long
     run (the whole process: interpreter, numpy, numba, the run; on Linux the
-    peak mark is reset after a short warm-up run, so that a numba compilation at
-    start-up, which peaks at a few hundred MB with a cold cache, is not counted);
-    ``process_peak_mb`` (the peak since the process started, start-up included),
+    peak mark VmHWM is reset after a short warm-up run, so that a numba compilation
+    at start-up is not counted); ``process_peak_mb`` (the peak since the process
+    started, start-up included; from VmHWM, since ``ru_maxrss`` carries the parent's
+    size over the exec),
     ``baseline_memory_mb`` (resident before the long run), the wall time and the
     accuracy over the whole run.
     """
