@@ -136,3 +136,19 @@ def test_long_run_refuses_the_whole_record_predictor() -> None:
     sc = bench_scenario(S4, "speed", 0, t_end=300.0)
     with pytest.raises(HeavecompInputError, match="optimal"):
         simulate_long(sc, "optimal")
+
+
+def test_recommended_prefilters_in_speed_mode_only() -> None:
+    from heavecomp.control.ahc import ControllerConfig, controller_config
+
+    cfg = controller_config("recommended")
+    assert cfg.for_mode(True).prefilter is True and cfg.for_mode(True).uses_kalman
+    assert cfg.for_mode(False).prefilter is False and not cfg.for_mode(False).uses_kalman
+    for mode, kalman in (("speed", True), ("displacement", False)):
+        setup = prepare(bench_scenario(S4, mode, 0, **SHORT), "recommended")
+        ctrl = setup.new_compiled_controller()
+        ctrl.observe_many(setup.motion.z_meas[: setup.k_on])
+        ctrl.engage()
+        assert (ctrl._py.kalman is not None) is kalman
+    with pytest.raises(HeavecompInputError, match="prefilter"):
+        ControllerConfig("x", True, "ar", True, "x", prefilter="sometimes")
