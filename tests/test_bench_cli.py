@@ -28,3 +28,14 @@ def test_bench_quick_json_has_every_figure(capsys, tmp_path) -> None:
     assert out["step_p99_us"] >= out["step_median_us"]
     assert {t["key"] for t in out["targets"]} == set(KEYS) - {"max_abs_diff_vs_python_control"}
     assert json.loads((tmp_path / "bench.json").read_text())["bench_runs"] == out["bench_runs"]
+
+
+def test_bench_without_the_extra_says_so_before_running(monkeypatch, capsys) -> None:
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "control" else real(name, *a))
+    assert main(["bench", "--quick"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "python-control" in err[0] and "heavecomp[bench]" in err[0]

@@ -64,9 +64,19 @@ def run_suite(
     progress : callable or None
         Called with the name of each benchmark as it starts.
     """
+    import importlib.util
+
+    from heavecomp._validation import HeavecompInputError
     from heavecomp.bench import compare_python_control, compare_statsmodels
     from heavecomp.bench.engine import bench_ahc, bench_long, bench_step
 
+    needed = {"control": "python-control", "statsmodels": "statsmodels"}
+    missing = [name for m, name in needed.items() if importlib.util.find_spec(m) is None]
+    if missing:  # before anything runs: nothing computed is thrown away
+        raise HeavecompInputError(
+            f"heavecomp bench compares with {' and '.join(missing)}, not installed here;"
+            " install the bench extra: pip install 'heavecomp[bench]'"
+        )
     say = progress or (lambda _name: None)
     limiter, blas = _one_blas_thread()
     t0 = time.perf_counter()
