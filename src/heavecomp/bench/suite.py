@@ -1,7 +1,7 @@
 """``heavecomp bench``: every figure of issue 4, measured side by side in one run.
 
 :func:`run_suite` runs, in this order, with the BLAS libraries held to one
-thread (``threadpoolctl``, when installed: on a shared 2-core machine several
+thread (``threadpoolctl``: on a shared 2-core machine several
 BLAS threads per process make every timing of small matrix work erratic, for
 heavecomp and for the references alike):
 
@@ -18,7 +18,6 @@ and compares each figure with its target (:data:`TARGETS`).
 
 from __future__ import annotations
 
-import contextlib
 import time
 from collections.abc import Callable
 from typing import Any
@@ -41,14 +40,6 @@ def _met(value: Any, op: str, target: Any) -> bool:
     if value is None:
         return False
     return {"<": value < target, ">=": value >= target, "==": value == target}[op]
-
-
-def _one_blas_thread():
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - the bench extra brings it
-        return contextlib.nullcontext(), "not limited (threadpoolctl not installed)"
-    return threadpool_limits(limits=1, user_api="blas"), "1 (threadpoolctl)"
 
 
 def run_suite(
@@ -77,8 +68,10 @@ def run_suite(
             f"heavecomp bench compares with {' and '.join(missing)}, not installed here;"
             " install the bench extra: pip install 'heavecomp[bench]'"
         )
+    from threadpoolctl import threadpool_limits
+
     say = progress or (lambda _name: None)
-    limiter, blas = _one_blas_thread()
+    limiter, blas = threadpool_limits(limits=1, user_api="blas"), "1 (threadpoolctl)"
     t0 = time.perf_counter()
     with limiter:
         say("AHC-Bench")

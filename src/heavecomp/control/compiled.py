@@ -42,6 +42,7 @@ from heavecomp.control.ahc import (
     GAIN_PRIOR,
     AHCController,
     ControllerConfig,
+    smoothstep,
 )
 from heavecomp.control.pid import PIDGains
 from heavecomp.hydraulics import GRAVITY
@@ -387,10 +388,10 @@ def block_means(z, d):
     return out
 
 
-def stack(drive_phi_a, gam_a, phi_b, gam_b) -> np.ndarray:
+def stack(phi_a, gam_a, phi_b, gam_b) -> np.ndarray:
     """(4, 4, 4) array: phi_a, gam_a (padded to 4 columns), phi_b, gam_b (padded)."""
     out = np.zeros((4, 4, 4))
-    out[0] = drive_phi_a
+    out[0] = phi_a
     out[1][:, :2] = gam_a
     out[2] = phi_b
     out[3][:, :2] = gam_b
@@ -585,12 +586,11 @@ class CompiledController:
         t_on = k_on * self.dt if t is None else float(t)
         u_now = self.u_hold if u_now is None else float(u_now)
         z = np.array(self._samples, dtype=float)
-        z = np.where(np.isfinite(z), z, np.nan)
         good = np.isfinite(z)
-        if good.any() and not good.all():  # hold the last good sample over lost ones
-            idx = np.where(good, np.arange(z.size), 0)
+        if not good.all():  # hold the last good sample over lost ones (0 before the first),
+            idx = np.where(good, np.arange(z.size), 0)  # as measure() and AHCController do
             np.maximum.accumulate(idx, out=idx)
-            z = z[idx]
+            z = np.where(good[idx], z[idx], 0.0)
         k_blk0 = k_on
         if cfg.uses_kalman:
             py.preload(z)
@@ -617,12 +617,14 @@ class CompiledController:
 
     def disengage(self, t: float | None = None) -> None:
         """Start fading compensation out now (the winch follows the fade to rest)."""
-        if self.arrays is None:
-            return
+        if self.arrays is not None:
+            self.schedule_off(self.k)
+
+    def schedule_off(self, k_off: int) -> None:
+        """Fade compensation out from sample ``k_off`` on (now or later; after engage)."""
         p = self.arrays.p
-        k = self.k
-        p[P_K_OFF] = k
-        p[P_W_OFF] = _smooth_py((k * self.dt - p[P_T_ON]) / p[P_RAMP])
+        p[P_K_OFF] = k_off
+        p[P_W_OFF] = smoothstep((k_off * self.dt - p[P_T_ON]) / p[P_RAMP])
 
     def step(
         self,
@@ -652,8 +654,3 @@ class CompiledController:
         u = step(self.arrays, self.k, z_meas, y, v, operator_y, operator_v)
         self.k += 1
         return u
-
-
-def _smooth_py(s: float) -> float:
-    s = min(max(s, 0.0), 1.0)
-    return s * s * (3.0 - 2.0 * s)

@@ -260,23 +260,7 @@ def _print_summary(out: dict) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m heavecomp.live``: the subcommand as a program of its own."""
+    """``python -m heavecomp.live``: ``heavecomp live`` (same parser, same error handling)."""
+    from heavecomp.cli import main as heavecomp_main
 
-    class _Parser(argparse.ArgumentParser):
-        def error(self, message: str) -> None:  # type: ignore[override]
-            self.exit(2, f"heavecomp: error: {message} (see '{self.prog} --help')\n")
-
-    parser = _Parser(prog="heavecomp")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    add_parser(sub)
-    args = parser.parse_args(["live", *(sys.argv[1:] if argv is None else argv)])
-    from heavecomp._validation import HeavecompInputError
-
-    try:
-        return run(args)
-    except HeavecompInputError as exc:
-        print(f"heavecomp: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("heavecomp: interrupted", file=sys.stderr)
-        return 130
+    return heavecomp_main(["live", *(sys.argv[1:] if argv is None else argv)])

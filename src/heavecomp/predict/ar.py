@@ -208,6 +208,7 @@ def _aic_path(x: NDArray[np.float64], max_order: int) -> NDArray[np.float64]:
     q = max_order
     r = _augmented_r(x, q)
     if q >= 8:  # the same downdates by Givens rotations, compiled: O(q^3) instead of O(q^4)
+        # (small orders stay in numpy, so that select_order on them does not load numba)
         rss = _kernels().aic_downdate_rss(np.ascontiguousarray(r[: q + 1, : q + 1]), x)
         return _criterion(rss, n, np.arange(1, q + 1))
     rss = np.empty(q)

@@ -186,19 +186,12 @@ class Engine:
             if not self.ctrl.engaged:
                 self.ctrl.engage(self.setup.scenario.t_on, self.plant.q[Q_U_PLANT])
                 if self.k_off < self.n:
-                    self._schedule_off()
+                    self.ctrl.schedule_off(self.k_off)
             run_chunk(self.ctrl.arrays, self.plant, zm[j_on:], az[j_on:], pz[j_on:],
                       pv[j_on:], k0 + j_on, self.n, out.y[j_on:], out.v[j_on:], out.u[j_on:],
                       out.p[j_on:], out.limited[j_on:])
         self.k = k0 + L
         self.ctrl.k = self.k
-
-    def _schedule_off(self) -> None:
-        from heavecomp.control.compiled import P_K_OFF, P_RAMP, P_T_ON, P_W_OFF, smooth
-
-        p = self.ctrl.arrays.p
-        p[P_K_OFF] = self.k_off
-        p[P_W_OFF] = smooth((self.k_off * p[0] - p[P_T_ON]) / p[P_RAMP])
 
 
 def run_fast(setup: RunSetup) -> Traces:
