@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import re
 
 import numpy as np
 import pytest
@@ -26,9 +28,20 @@ from heavecomp.plant import DiscreteDrive
 W = HydraulicWinch()
 
 
+def _kce(w: HydraulicWinch) -> float:
+    """K_ce of the linear model: the ``kce`` property where the drive derives it, else the field."""
+    kce = getattr(w, "kce", None)
+    return w.flow_pressure_coefficient if kce is None else kce
+
+
 def _leak_damping_product(w: HydraulicWinch) -> float:
-    """B_M K_ce / D_M^2, the term eq. (6) drops (about 5e-3 for the default drive)."""
-    return w.viscous_damping * w.flow_pressure_coefficient / w.motor_displacement**2
+    """B_M K_ce / D_M^2, the term eq. (6) and eq. (8) drop (about 5e-3 for the default drive)."""
+    return w.viscous_damping * _kce(w) / w.motor_displacement**2
+
+
+# A drive far from eq. (8)'s assumption: B_M K_ce / D_M^2 = 0.25 and zeta_h > 1 (real
+# poles); 2 N m s/rad of friction keeps the hoisting pressure below the supply.
+LOSSY = HydraulicWinch(viscous_damping=2.0, flow_pressure_coefficient=4e-10)
 
 
 # --------------------------------------------------------------------------- eq. (7), (8)
@@ -54,18 +67,59 @@ def test_damping_ratio_eq8_by_hand() -> None:
     )
 
 
-def test_winch_properties_use_eq7_eq8_with_its_inertia() -> None:
-    assert W.natural_frequency == pytest.approx(
-        math.sqrt(4 * W.bulk_modulus * W.motor_displacement**2 / (W.chamber_volume * W.inertia)),
-        rel=1e-14,
-    )
-    assert W.damping_ratio == pytest.approx(
-        hydraulic_damping_ratio(
-            W.flow_pressure_coefficient, W.motor_displacement, W.bulk_modulus, W.inertia,
-            W.chamber_volume, W.viscous_damping,
-        ),
-        rel=1e-14,
-    )
+def _pair(poles: np.ndarray) -> tuple[float, float]:
+    """(omega_n, zeta) of a pole pair from its product and sum (complex or real poles)."""
+    wn = math.sqrt(float(np.real(np.prod(poles))))
+    return wn, -float(np.real(np.sum(poles))) / (2.0 * wn)
+
+
+@pytest.mark.parametrize("w", [W, LOSSY], ids=["default", "lossy"])
+def test_eq7_eq8_against_the_exact_hydraulic_poles(w: HydraulicWinch) -> None:
+    """omega_h and zeta_h of eq. (7)-(8) against the exact pole pair of the motor.
+
+    The exact denominator of eq. (5) is s (a2 s^2 + a1 s + 1 + eps), eps = B_M K_ce / D_M^2;
+    eq. (7)-(8) write a2 = 1/omega_h^2 and a1 = 2 zeta_h/omega_h, i.e. they drop eps. So
+    the exact pair has omega_n = omega_h sqrt(1 + eps) and zeta = zeta_h / sqrt(1 + eps).
+    The pair is taken (i) from np.roots of motor_transfer_function's exact denominator and
+    (ii) from the eigenvalues of state_space's 4 x 4 A with a 1 us valve, far from the
+    pair, next to the theta integrator at 0. Both are double-precision root finding on
+    well-separated roots: 1e-10 relative covers it, while eps is 5e-3 (default) and 0.25
+    (lossy), so an omega_h or zeta_h that kept or mis-sized the term would fail.
+    """
+    eps = _leak_damping_product(w)
+    wh, zh = w.natural_frequency, w.damping_ratio
+    _, _, den = motor_transfer_function(w)
+    assert den[-1] == 0.0  # the integrator theta = int omega
+    from_tf = np.roots(den[:-1])
+    a, _ = state_space(dataclasses.replace(w, valve_time_constant=1e-6))
+    eig = np.linalg.eigvals(a)
+    eig = eig[np.argsort(np.abs(eig))]
+    assert abs(eig[0]) < 1e-9 * abs(eig[1]) and eig[3].real == pytest.approx(-1e6, rel=1e-9)
+    for poles in (from_tf, eig[1:3]):
+        wn, zeta = _pair(poles)
+        assert wn == pytest.approx(wh * math.sqrt(1.0 + eps), rel=1e-10)
+        assert zeta == pytest.approx(zh / math.sqrt(1.0 + eps), rel=1e-10)
+        # eq. (7)-(8) as approximations: sqrt(1 + eps) - 1 and 1 - 1/sqrt(1 + eps) are
+        # both below eps/2, and above eps/2 - 3 eps^2/8: the error is the dropped term
+        for approx, exact in ((wh, wn), (zh, zeta)):
+            err = abs(approx / exact - 1.0)
+            assert eps / 2.0 - 3.0 * eps**2 / 8.0 - 1e-10 <= err <= eps / 2.0 + 1e-10
+
+
+def test_inertia_is_the_kinetic_energy_of_motors_drum_and_load() -> None:
+    # At motor speed omega the drum turns at omega / i and the hook moves at
+    # r_drum omega / (i n_falls) (reeving): the kinetic energy of the n motors, the drum
+    # and the load must equal n J omega^2 / 2. Sums of three terms: rounding only.
+    for w in (W, LOSSY, HydraulicWinch(load_mass=50e3, drum_inertia=0.0)):
+        omega = w.spec.max_motor_speed
+        hook = w.drum_radius * omega / (w.gear_ratio * w.n_falls)
+        assert hook == pytest.approx(w.spec.max_speed, rel=1e-13)  # the gear ratio's purpose
+        energy = 0.5 * (
+            w.n_motors * w.motor_inertia * omega**2
+            + w.drum_inertia * (omega / w.gear_ratio) ** 2
+            + w.load_mass * hook**2
+        )
+        assert 0.5 * w.n_motors * w.inertia * omega**2 == pytest.approx(energy, rel=1e-13)
 
 
 def test_eq7_eq8_are_the_coefficients_of_eq5_denominator() -> None:
@@ -97,7 +151,7 @@ def _normalised(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
 @pytest.mark.parametrize(
     "w",
-    [W, HydraulicWinch(viscous_damping=40.0, flow_pressure_coefficient=2e-10, load_mass=50e3)],
+    [W, dataclasses.replace(LOSSY, load_mass=50e3)],
     ids=["default", "lossy-light"],
 )
 def test_eq5_equals_state_space_subsystem(w: HydraulicWinch) -> None:
@@ -125,15 +179,15 @@ def test_eq6_low_frequency_gain_and_poles_match_eq5() -> None:
     # both are integrators: s G(s) -> num / den[-2] as s -> 0
     assert d5[-1] == 0.0 and d6[-1] == 0.0
     k5, k6 = nx5[0] / d5[-2], nx6[0] / d6[-2]
-    # gains differ by exactly the dropped factor (1 + eps): < 1 % here
+    # gains differ by exactly the dropped factor (1 + eps), to rounding
     assert k6 / k5 == pytest.approx(1.0 + eps, rel=1e-12)
-    assert abs(k6 / k5 - 1.0) < 0.01
-    # the hydraulic pole pair: eq. (6) drops eps from the s coefficient only, which
-    # moves |p| by ~eps/2 and the damping ~eps/2: well within 3 %.
-    p5 = np.sort_complex(np.roots(d5[:-1]))
-    p6 = np.sort_complex(np.roots(d6[:-1]))
-    np.testing.assert_allclose(p6, p5, rtol=0.03)
-    assert np.all(np.abs(p6 - p5) / np.abs(p5) < 0.03)
+    # the hydraulic pole pair: eq. (6) keeps a2 and a1 and drops eps from the constant,
+    # so the pairs have the same sum (-a1/a2) and products in the ratio 1 + eps (to the
+    # rounding of np.roots, 1e-10); |p| moves by sqrt(1 + eps) - 1 < eps/2
+    p5, p6 = np.roots(d5[:-1]), np.roots(d6[:-1])
+    assert np.sum(p6).real == pytest.approx(np.sum(p5).real, rel=1e-10)
+    assert np.prod(p5).real / np.prod(p6).real == pytest.approx(1.0 + eps, rel=1e-10)
+    assert np.all(np.abs(np.abs(p5) / np.abs(p6) - 1.0) <= eps / 2.0 + 1e-10)
 
 
 # --------------------------------------------------------------------------- state space
@@ -156,25 +210,35 @@ def test_discretize_zero_step_is_identity() -> None:
     np.testing.assert_array_equal(gam, np.zeros((4, 2)))
 
 
-def test_rhs_equals_a_x_plus_b_u() -> None:
+@pytest.mark.parametrize("w", [W, LOSSY], ids=["default", "lossy"])
+def test_rhs_is_the_valve_and_eq1_to_eq3_written_out(w: HydraulicWinch) -> None:
+    """rhs (and so state_space's A and B) against the model's equations term by term.
+
+    The load torque is taken the long way, from the rope: n_falls falls share
+    m (g + a_P), one line on the drum of radius r_drum, the gearbox i and n motors.
+    Each derivative is a sum of terms up to ~1e10 that partly cancel; the matrix
+    product and this sum round differently, by ~1e-16 of the largest term: 1e-12 of the
+    sum of |terms| per row.
+    """
     rng = np.random.default_rng(11)
-    a, b = state_space(W)
+    dm, kce, j = w.motor_displacement, _kce(w), w.inertia
+    c = 4.0 * w.bulk_modulus / w.chamber_volume
     for _ in range(20):
         x = rng.normal(size=4) * np.array([0.5, 1e7, 10.0, 50.0])
+        xv, p, _theta, om = x
         u, acc = rng.uniform(-1, 1), GRAVITY + rng.normal()
-        expected = a @ x + b @ np.array([u, acc])
-        np.testing.assert_allclose(rhs(0.0, x, u, acc, W), expected, rtol=1e-14, atol=0)
-
-
-def test_state_space_structure() -> None:
-    a, b = state_space(W)
-    c = 4.0 * W.bulk_modulus / W.chamber_volume
-    assert a[0, 0] == pytest.approx(-1.0 / W.valve_time_constant)
-    assert a[1, 0] == pytest.approx(c * W.flow_gain)
-    assert a[1, 1] == pytest.approx(-c * W.flow_pressure_coefficient)
-    assert a[1, 3] == pytest.approx(-c * W.motor_displacement)
-    assert a[2, 3] == 1.0
-    assert b[3, 1] == pytest.approx(W.load_mass * W.effective_radius / W.n_motors / W.inertia)
+        tension = w.load_mass * acc / w.n_falls  # [N] per fall
+        t_load = -tension * w.drum_radius / w.gear_ratio / w.n_motors  # pays rope out: < 0
+        terms = [
+            [u / w.valve_time_constant, -xv / w.valve_time_constant],  # servo valve
+            [c * w.flow_gain * xv, -c * kce * p, -c * dm * om],  # eq. (1) + (2)
+            [om],  # dtheta/dt
+            [dm * p / j, -w.viscous_damping * om / j, -t_load / j],  # eq. (3), G = 0
+        ]
+        expected = np.array([sum(t) for t in terms])
+        scale = np.array([sum(abs(v) for v in t) for t in terms])
+        got = rhs(0.0, x, u, acc, w)
+        assert np.all(np.abs(got - expected) <= 1e-12 * scale), (got, expected)
 
 
 @pytest.mark.parametrize("delay", [0.5, 0.503, 0.0])
@@ -197,22 +261,34 @@ def test_holding_equilibrium_is_a_fixed_point(delay: float) -> None:
 # --------------------------------------------------------------------------- sizing
 
 
-def test_drive_arithmetic_values() -> None:
-    ar = W.arithmetic()
-    assert ar.effective_radius * W.spec.max_motor_speed == pytest.approx(62.5 / 60.0, rel=1e-14)
-    # 355 ml/rev * 2000 rev/min = 710 L/min
-    assert ar.flow_per_motor_max * 6e4 == pytest.approx(710.0, rel=1e-12)
-    assert ar.flow_total_max == pytest.approx(W.n_motors * ar.flow_per_motor_max, rel=1e-14)
-    # |p_L| = m g r_eff / (n D_M) ~ 288 bar
-    p = W.load_mass * GRAVITY * W.effective_radius / (W.n_motors * W.motor_displacement)
-    assert ar.holding_pressure == pytest.approx(p, rel=1e-12)
-    assert ar.holding_pressure / 1e5 == pytest.approx(288.0, abs=0.5)
-    assert W.holding_pressure < 0.0  # gravity pulls rope out: negative holding pressure
-    assert ar.rope_tension == pytest.approx(W.load_mass * GRAVITY / W.n_falls, rel=1e-14)
-    assert ar.power_max == pytest.approx(W.load_mass * GRAVITY * 62.5 / 60.0, rel=1e-14)
-    # motor torque via the gearbox equals D_M |p_L|
+def test_drive_arithmetic_balances() -> None:
+    """The sizing numbers against kinematics, statics and power, each another route.
+
+    Every check is a product or quotient of a few numbers: rounding only (1e-12).
+    """
+    ar, s = W.arithmetic(), W.spec
+    # kinematics: the top motor speed through the gearbox, drum and reeving is v_max
+    assert ar.effective_radius * s.max_motor_speed == pytest.approx(s.max_speed, rel=1e-12)
+    assert ar.drum_speed_max * W.drum_radius / W.n_falls == pytest.approx(s.max_speed, rel=1e-12)
+    # by hand in workshop units: ml/rev x rpm / 1000 = L/min (paper: 355 x 2000 = 710)
+    ml_per_rev = s.motor_displacement * 2.0 * math.pi * 1e6
+    rpm = s.max_motor_speed * 60.0 / (2.0 * math.pi)
+    assert ar.flow_per_motor_max * 6e4 == pytest.approx(ml_per_rev * rpm / 1e3, rel=1e-12)
+    # statics: the falls share the load, one line on the drum, the gearbox and the motors
+    # share the drum torque, and the motor turns pressure into torque (T = D_M |p_L|):
+    # a route to the holding pressure that does not use r_eff
+    assert W.n_falls * ar.rope_tension == pytest.approx(W.load_mass * GRAVITY, rel=1e-12)
+    assert ar.drum_torque == pytest.approx(ar.rope_tension * W.drum_radius, rel=1e-12)
+    assert ar.motor_torque * W.gear_ratio * W.n_motors == pytest.approx(ar.drum_torque, rel=1e-12)
     assert ar.motor_torque == pytest.approx(W.motor_displacement * ar.holding_pressure, rel=1e-12)
-    assert any("288 bar" in line for line in ar.lines())
+    assert ar.holding_pressure == pytest.approx(abs(W.holding_pressure), rel=1e-12)
+    assert W.holding_pressure < 0.0  # gravity pulls rope out: negative holding pressure
+    # power: hydraulic power of all motors at the holding pressure and top speed equals
+    # the mechanical power m g v_max (no losses in this balance)
+    assert ar.holding_pressure * ar.flow_total_max == pytest.approx(ar.power_max, rel=1e-12)
+    # the report prints the holding pressure it computed, in bar (to its rounding)
+    bars = [float(v) for line in ar.lines() for v in re.findall(r"([0-9.]+) bar", line)]
+    assert any(abs(b - ar.holding_pressure / 1e5) <= 0.5 for b in bars), ar.lines()
     lo, hi = W.command_limits()
     assert -1.0 <= lo < W.hold_spool < hi <= 1.0
 
@@ -228,17 +304,25 @@ def _steady_hook_speed(w: HydraulicWinch, u: float) -> float:
 
 
 def test_full_hoist_speed_is_the_specified_top_speed() -> None:
+    # after 20 s the speed changes by < 1e-12 m/s per step (asserted in _steady_hook_speed):
+    # what is left is the rounding of the limits' arithmetic and of the steps (~1e-15)
     v = _steady_hook_speed(W, W.command_limits()[0])
-    assert v * 60.0 == pytest.approx(-62.5, abs=1e-6)
-
-
-def test_full_hoist_speed_is_within_one_percent_of_spec() -> None:
-    # what does hold today, for any B_M K_ce/D_M^2 < 1 %
-    v = _steady_hook_speed(W, W.command_limits()[0])
-    assert v * 60.0 == pytest.approx(-62.5, rel=0.01)
+    assert v == pytest.approx(-W.spec.max_speed, abs=1e-10)
 
 
 # --------------------------------------------------------------------------- validation
+
+
+def _motors_too_few(w: HydraulicWinch) -> int:
+    """The largest motor count whose holding pressure for w's load exceeds the supply."""
+    n_min = w.load_mass * GRAVITY * w.effective_radius / (w.motor_displacement * w.supply_pressure)
+    assert n_min > 1.0  # the default load needs more than one motor
+    return math.ceil(n_min) - 1
+
+
+# load that needs 10 % more than the supply pressure to hold on the default motors
+_M_OVER = 1.1 * W.supply_pressure * W.n_motors * W.motor_displacement / (
+    GRAVITY * W.effective_radius)
 
 
 @pytest.mark.parametrize(
@@ -251,10 +335,9 @@ def test_full_hoist_speed_is_within_one_percent_of_spec() -> None:
         ({"bulk_modulus": 0.0}, "bulk_modulus"),
         ({"valve_time_constant": math.nan}, "valve_time_constant"),
         ({"load_mass": -1.0}, "load_mass"),
-        # 6 motors hold 200 t at 288 bar; 1.9e6 kg needs ~2700 bar > 350 bar supply
-        ({"load_mass": 1.9e6}, "load_mass"),
-        ({"n_motors": 1}, "supply pressure"),  # 200 t on one motor: ~1730 bar
-        ({"supply_pressure": 200e5}, "supply pressure"),  # 288 bar needed > 200 bar
+        ({"load_mass": _M_OVER}, "load_mass .* supply pressure"),
+        ({"n_motors": _motors_too_few(W)}, "supply pressure"),
+        ({"supply_pressure": 0.9 * abs(W.holding_pressure)}, "supply pressure"),
     ],
 )
 def test_winch_validation(kwargs: dict, field: str) -> None:

@@ -69,9 +69,14 @@ def test_command_round_trip_is_exact(seq: int, ts: float, u: float, mru: int, fl
 @settings(max_examples=300)
 @given(data=st.binary(max_size=100))
 def test_decoders_never_raise_on_garbage(data: bytes) -> None:
-    for decode in (pr.decode_mru, pr.decode_winch, pr.decode_command, pr.decode_tss1):
+    # each decoder returns its own message type or a Malformed with a one-line reason
+    for decode, kind in ((pr.decode_mru, pr.MRUSample), (pr.decode_winch, pr.WinchFeedback),
+                         (pr.decode_command, pr.Command), (pr.decode_tss1, pr.MRUSample)):
         out = decode(data)
-        assert isinstance(out, pr.Malformed) or out is not None
+        if isinstance(out, pr.Malformed):
+            assert out.reason and "\n" not in out.reason
+        else:
+            assert isinstance(out, kind), (decode.__name__, out)
 
 
 @given(i=st.integers(0, 47), bit=st.integers(0, 7))

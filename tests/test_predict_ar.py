@@ -256,12 +256,29 @@ def test_rls_kernel_matches_numpy_reference(lam: float) -> None:
     np.testing.assert_array_equal(model.covariance, P)
 
 
-def test_forecast_kernel_matches_class() -> None:
+def test_forecast_kernel_is_the_companion_matrix_power() -> None:
+    """x_hat(k+l) = e_1^T C^l h, C the AR companion matrix, h the history (newest first).
+
+    Another formulation of the recursion (the kernel substitutes earlier forecasts; this
+    multiplies a state vector). The model's poles are inside the unit circle, so both
+    sums stay O(|h|) and round alike to ~1e-15 |h| per step: 1e-12 |h| over 30 steps.
+    The kernel writes only out[:steps], and RecursiveAR.forecast returns the same numbers.
+    """
     model = RecursiveAR.from_batch(_sinusoids(400, seed=20), 8)
+    a, hist = model.coefficients, model.history
+    comp = np.zeros((8, 8))
+    comp[0] = a
+    comp[1:, :-1] = np.eye(7)
+    assert np.max(np.abs(np.linalg.eigvals(comp))) < 1.0
+    state, expected = hist.copy(), []
+    for _ in range(30):
+        state = comp @ state
+        expected.append(state[0])
     out = np.full(40, np.nan)
-    kernels.ar_forecast(model.coefficients, model.history, 30, out)
-    np.testing.assert_array_equal(out[:30], model.forecast(30))
+    kernels.ar_forecast(a, hist, 30, out)
+    np.testing.assert_allclose(out[:30], expected, rtol=0, atol=1e-12 * np.max(np.abs(hist)))
     assert np.all(np.isnan(out[30:]))
+    np.testing.assert_array_equal(model.forecast(30), out[:30])
 
 
 def test_import_does_not_load_numba() -> None:

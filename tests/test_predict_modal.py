@@ -58,6 +58,25 @@ def _simulate_oscillator(n: int, rng: np.random.Generator) -> np.ndarray:
     return np.real(vec @ u)[0]
 
 
+def _phi_closed_form(modes: ModeSet, tau: float) -> np.ndarray:
+    """expm(A tau) of the modes written out (no expm): per mode, with wd = w0 sqrt(1 - z^2),
+
+    x(tau) = e^{-z w0 tau} [x0 (cos wd tau + z w0/wd sin wd tau) + v0 sin(wd tau)/wd],
+    v(tau) = e^{-z w0 tau} [v0 (cos wd tau - z w0/wd sin wd tau) - x0 w0^2 sin(wd tau)/wd]
+    (the free response of x'' + 2 z w0 x' + w0^2 x = 0; every mode here has z < 1).
+    """
+    n = len(modes)
+    phi = np.zeros((2 * n, 2 * n))
+    for i, (w0, z) in enumerate(zip(modes.omega, modes.zeta, strict=True)):
+        assert z < 1.0
+        wd = w0 * math.sqrt(1.0 - z * z)
+        e, c, s = math.exp(-z * w0 * tau), math.cos(wd * tau), math.sin(wd * tau)
+        phi[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = e * np.array(
+            [[c + z * w0 / wd * s, s / wd], [-(w0**2) * s / wd, c - z * w0 / wd * s]]
+        )
+    return phi
+
+
 def _accuracy(pred: np.ndarray, truth: np.ndarray) -> float:
     return 1.0 - float(np.sum(np.abs(pred - truth)) / np.sum(np.abs(truth)))
 
@@ -316,21 +335,77 @@ def test_stateful_predictor_matches_filter_and_skips_nan() -> None:
         if not np.isfinite(sample):
             np.testing.assert_allclose(kal.state, pred.phi @ before, rtol=0, atol=1e-15)
     assert kal.skipped == 2 and np.all(np.isfinite(kal.state))
-    rows = pred.preview_rows(0.5)
-    assert kal.predict(0.5) == pytest.approx((rows[0] @ kal.state, rows[1] @ kal.state))
-    assert kal.predict(0.5) == kal.predict(0.5)  # cached rows
+    # z = sum x_i, dz/dt = sum v_i at the filtered state
     pos0, vel0 = kal.predict(0.0)
-    _, _, c_pos, c_vel = pred.modes.state_space()
-    assert (pos0, vel0) == pytest.approx((c_pos @ kal.state, c_vel @ kal.state))
+    assert (pos0, vel0) == pytest.approx((kal.state[0::2].sum(), kal.state[1::2].sum()),
+                                         rel=1e-12, abs=1e-15)  # sums of 10: rounding
     state = kal.state
     state[:] = 99.0  # a copy
     assert kal.state[0] != 99.0
     kal.reset()
     assert kal.skipped == 0 and not np.any(kal.state)
-    # error variance grows with the horizon, from c P_post c at 0
+    # error variance grows with the horizon
     v = [pred.prediction_error_variance(h) for h in (0.0, 0.5, 1.0, 2.0)]
-    assert v[0] == pytest.approx(pred.c @ pred.p_post @ pred.c)
     assert all(a < b for a, b in zip(v, v[1:], strict=False))
+
+
+def test_forecasts_are_the_free_response_of_the_modes() -> None:
+    """predict(tau) against the closed-form free response of each mode (no expm).
+
+    The forecast propagates the filtered state with the noise-free dynamics, so each mode
+    follows the damped-oscillator solution of :func:`_phi_closed_form`. expm (Pade) and the
+    closed form agree to ~1e-16 of |state| (1 + w_max) for |A tau| <~ 4 (modes up to
+    ~1.6 rad/s, tau up to 2 s): 1e-12 leaves room. The row cache must not freeze the state:
+    a horizon asked again after an update is forecast from the new state, and the rows
+    stay right beyond the 64 cached horizons.
+    """
+    pred = ModalPredictor.from_modes(_jonswap_modes(), DT, NOISE)
+    kal = KalmanHeavePredictor(pred)
+    rng = np.random.default_rng(4)
+    kal.reset(0.2 * rng.normal(size=pred.c.size))  # [m, m/s]
+    horizons = [0.5, 0.0, 2.0, 0.5] + [0.01 * k for k in range(1, 80)] + [0.5, 2.0]
+    for k, tau in enumerate(horizons):
+        x = kal.state
+        phi = _phi_closed_form(pred.modes, tau)
+        expected = np.array([(phi @ x)[0::2].sum(), (phi @ x)[1::2].sum()])
+        scale = np.sum(np.abs(x)) * (1.0 + np.max(pred.modes.omega))
+        np.testing.assert_allclose(kal.predict(tau), expected, rtol=0, atol=1e-12 * scale)
+        if k % 7 == 0:
+            kal.step(float(rng.normal()))  # move the state between some of the calls
+    # a single mode's forecast of a known state, by hand: x0 = 0.3 m, v0 = 0
+    single = KalmanHeavePredictor(ModalPredictor.from_modes(_single_mode(), DT, NOISE))
+    single.reset([0.3, 0.0])
+    tau = 1.7
+    wd = W0 * math.sqrt(1 - ZETA**2)
+    x_tau = 0.3 * math.exp(-ZETA * W0 * tau) * (
+        math.cos(wd * tau) + ZETA * W0 / wd * math.sin(wd * tau))
+    v_tau = -0.3 * W0**2 / wd * math.exp(-ZETA * W0 * tau) * math.sin(wd * tau)
+    assert single.predict(tau) == pytest.approx((x_tau, v_tau), rel=1e-12)
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.5, 2.0, 10.0, 60.0])
+def test_single_mode_prediction_error_variance_closed_form(tau: float) -> None:
+    """Var(z(t + tau) - z_hat) = row P_post row^T + Var(z) - (Phi P_inf Phi^T)_00.
+
+    The process noise over tau is Q(tau) = P_inf - Phi P_inf Phi^T with the stationary
+    P_inf = diag(s^2, w0^2 s^2) (Lyapunov; see _simulate_oscillator) and Phi in closed
+    form, instead of the module's Van Loan integral. s^2 - (Phi P_inf Phi^T)_00 cancels for
+    small tau: at tau = 0 the variance is c P_post c ~ 2e-4 s^2, so ~4 of the 16 digits
+    are lost (5e-13 observed): 1e-10 relative. Far ahead the forecast knows nothing: the
+    error variance tends to Var(z) = s^2 from below, by at most
+    2 s^2 e^{-2 zeta w0 tau} / (1 - zeta^2) (|Phi_00| and w0 |Phi_01| are both below
+    e^{-zeta w0 tau} / sqrt(1 - zeta^2), and 0 <= P_post <= P_inf).
+    """
+    modes = _single_mode()
+    pred = ModalPredictor.from_modes(modes, DT, NOISE)
+    phi = _phi_closed_form(modes, tau)
+    p_inf = np.diag([STD**2, (W0 * STD) ** 2])
+    row = phi[0]
+    expected = row @ pred.p_post @ row + STD**2 - (phi @ p_inf @ phi.T)[0, 0]
+    var = pred.prediction_error_variance(tau)
+    assert var == pytest.approx(expected, rel=1e-10)
+    bound = 2.0 * STD**2 * math.exp(-2.0 * ZETA * W0 * tau) / (1.0 - ZETA**2)
+    assert STD**2 - bound <= var <= STD**2 * (1.0 + 1e-12)
 
 
 def test_filter_speed() -> None:

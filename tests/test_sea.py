@@ -83,7 +83,9 @@ def test_sea_state_density_dispatch_and_defaults() -> None:
     assert js.omega_p == pytest.approx(WP)
     np.testing.assert_array_equal(js.density(w), sea.jonswap(w, HS, TP))
     pm = sea.SeaState(hs=HS, tp=TP, spectrum="pm")
-    np.testing.assert_array_equal(pm.density(w), sea.pierson_moskowitz(w, HS, TP))
+    # PM in closed form, 5/16 Hs^2 w_p^4 w^-5 exp(-1.25 (w_p/w)^4): rounding only
+    closed = 5.0 / 16.0 * HS**2 * WP**4 * w**-5 * np.exp(-1.25 * (WP / w) ** 4)
+    np.testing.assert_allclose(pm.density(w), closed, rtol=1e-13, atol=0)
     with pytest.raises(dataclasses.FrozenInstanceError):
         js.hs = 3.0  # type: ignore[misc]
 

@@ -126,18 +126,61 @@ def test_interpolation_rules():
 # --- crane tip ---------------------------------------------------------------------------------
 
 
-def test_default_vessel_and_tip_transfer():
+def test_default_vessel_particulars():
     v = CraneVessel.default()
+    # a wall-sided box barge: the displacement is rho L B T (block coefficient 1)
     assert v.mass == pytest.approx(1025.0 * v.length * v.beam * v.draft)
-    x, y, _ = v.tip_position
-    w = np.linspace(0.2, 2.5, 57)
-    for beta in (HEADING_150, math.radians(210.0), 0.3):
-        heave, roll, pitch = v.raos.interpolate(w, beta)
-        np.testing.assert_allclose(v.tip_transfer(w, beta), heave + y * roll - x * pitch)
+
+
+def test_tip_transfer_from_a_finite_rigid_body_rotation():
+    """H_P against the displacement of P computed from first principles.
+
+    A regular wave of small amplitude a gives heave(t), roll(t), pitch(t) =
+    Re(RAO a e^{i w t}) at the interpolated RAOs. P is moved as a rigid body: heave along
+    z plus the exact rotation (scipy, rotation vector (roll, pitch, 0), right-handed about
+    x forward / y to port as the module defines roll and pitch) of r_P about the origin.
+    The complex amplitude of z_P(t) / a, from the N-point DFT at w over one period, must
+    be H_P, and the motion under each DOF alone must be that DOF's part.
+
+    Error budget: the rotation's terms of order theta^2 only have frequencies 0 and 2w,
+    which the N-point DFT at w (N >= 4) removes exactly; the theta^3 remainder is below
+    |theta|^3 |r_P| / 6, i.e. below 2 max|theta|^3 |r_P| / (6 a) in H_P. Each sample of
+    z_P rounds by a few ulp of |r_P| (~1e-15 |r_P|; 1e-12 of H_P observed): 1e-14 |r_P| / a.
+    """
+    from scipy.spatial.transform import Rotation
+
+    v = CraneVessel.default()
+    r_p = np.array(v.tip_position)
+    n, a = 64, 1e-3  # samples per period; wave amplitude [m]: angles ~1e-4 rad at most
+    rot = np.exp(2j * math.pi * np.arange(n) / n)  # e^{i w t_k} over one period
+    zero = np.zeros(n)
+
+    def amplitude(z):
+        """Complex amplitude at w of z(t_k), per metre of wave."""
+        return 2.0 / n * np.sum(z * np.conj(rot)) / a
+
+    def lift(roll_t, pitch_t):
+        """Exact vertical displacement of P under the rotation vector (roll, pitch, 0)."""
+        rotvec = np.column_stack([roll_t, pitch_t, zero])
+        return Rotation.from_rotvec(rotvec).apply(r_p)[:, 2] - r_p[2]
+
+    w = np.linspace(0.2, 2.5, 24)
+    largest = 0.0
+    for beta in (HEADING_150, math.radians(210.0), 0.3, math.pi / 2):
+        raos = v.raos.interpolate(w, beta)
+        expected = v.tip_transfer(w, beta)
         parts = v.tip_transfer_components(w, beta)
-        np.testing.assert_allclose(parts[1], y * roll)
-        np.testing.assert_allclose(parts[2], -x * pitch)
-        np.testing.assert_allclose(sum(parts), v.tip_transfer(w, beta))
+        for i in range(w.size):
+            h_t, r_t, p_t = (np.real(x[i] * a * rot) for x in raos)
+            theta = float(np.max(np.hypot(r_t, p_t)))
+            tol = (2 * theta**3 / 6 + 1e-14) * np.linalg.norm(r_p) / a
+            err = abs(amplitude(h_t + lift(r_t, p_t)) - expected[i])
+            assert err <= tol, (beta, w[i], err, tol)
+            largest = max(largest, abs(expected[i]))
+            assert abs(amplitude(h_t) - parts[0][i]) <= 1e-12  # heave: a translation
+            assert abs(amplitude(lift(r_t, zero)) - parts[1][i]) <= tol
+            assert abs(amplitude(lift(zero, p_t)) - parts[2][i]) <= tol
+    assert largest > 0.5  # the tip really moves: the check is not of zeros
 
 
 def test_tip_rigid_rotation_signs():
@@ -161,17 +204,76 @@ def test_vessel_validation():
         CraneVessel(**{**kw, "tip_position": (1.0, 2.0)})
 
 
+def _sample_variance_sd(omega: np.ndarray, amp2: np.ndarray, duration: float) -> float:
+    """sd of the time-mean of x^2 over [0, T] for x = sum a_i cos(w_i t + phi_i), fixed a_i.
+
+    With independent uniform phases, x^2 averaged over T deviates from sum a^2/2 by the
+    cross terms; the mean of cos(u t + psi) over T has variance sinc^2(u T/2)/2, so
+    Var = sum_{i<j} a_i^2 a_j^2 [sinc^2((w_i-w_j)T/2) + sinc^2((w_i+w_j)T/2)]/2
+    + sum_i (a_i^2/2)^2 sinc^2(w_i T)/2 (as in test_sea.test_elevation_round_trip_hs).
+    """
+    def sinc2(u):
+        return np.sinc(u / np.pi) ** 2
+
+    d, s_ = omega[:, None] - omega, omega[:, None] + omega
+    pair = np.outer(amp2, amp2) * 0.5 * (sinc2(d * duration / 2) + sinc2(s_ * duration / 2))
+    np.fill_diagonal(pair, 0.0)
+    var = 0.5 * pair.sum() + np.sum((amp2 / 2) ** 2 * 0.5 * sinc2(omega * duration))
+    return math.sqrt(var)
+
+
 @pytest.mark.parametrize("hs,tp", AHC_BENCH_SEAS)
-def test_crane_tip_motion_in_ahc_bench_seas(hs, tp):
+def test_crane_tip_significant_height_of_the_synthesised_motion(hs, tp):
+    """4 std of the simulated crane-tip motion (and speed) against the tip spectrum's moments.
+
+    Expectation: m0 = int |H_P|^2 S dw (and m2 = int w^2 |H_P|^2 S dw) of
+    signals.tip_spectrum, integrated over the band that wave_components covers,
+    [max(0.3 w_p, 0.05), 4 w_p] (outside it |H_P|^2 S holds < 1e-6 of m0, asserted).
+    Two random effects separate the 3 h series from it, both computed here:
+
+    * frequencies: each of the N components is drawn uniformly in its bin of width dw,
+      so sum a_i^2/2 = sum S_P(w_i) dw is a stratified Monte Carlo integral: unbiased,
+      variance dw^2 sum_i Var_bin(S_P) (from 64 sub-points per bin), ~0.6-1.2 % of m0
+      for N = 300;
+    * record length: for those amplitudes, the 3 h sample variance scatters around
+      sum a^2/2 by the cross terms of :func:`_sample_variance_sd`, 0.4-0.9 % of m0.
+
+    (The sample mean removed by np.std is ~sinc(w T/2) ~ 1e-3 of a component: nothing.)
+    Each leg is asserted at 4 sigma, and the end-to-end 4 std vs 4 sqrt(m0) at 4 sigma of
+    both together (the relative sd of Hs is half that of m0).
+    """
+    from heavecomp.sea import SeaState, synthesize
+    from heavecomp.simulation import signals
+
     v = CraneVessel.default()
-    hs_tip, vs_tip = tip_significant(v, hs, tp)
-    print(f"Hs={hs} Tp={tp}: tip Hs={hs_tip:.3f} m ({hs_tip / hs:.2f} Hs), "
-          f"significant velocity {vs_tip:.3f} m/s")
-    # A 120 m barge filters short waves: at Tp = 5.5 s (wavelength 47 m, 0.4 L) the crane tip
-    # moves only ~0.1 Hs; from Tp = 6.5 s on it is between 0.2 and 1.5 Hs.
-    assert (0.2 if tp >= 6.5 else 0.05) * hs < hs_tip < 1.5 * hs
-    # Velocity: 4 sqrt(m2) = Hs_tip * (mean zero-crossing frequency 0.6..1.2 rad/s).
-    assert 0.5 * hs_tip < vs_tip < 1.2 * hs_tip
+    sea = SeaState(hs, tp, heading=HEADING_150)
+    lo, hi = max(0.3 * sea.omega_p, 0.05), 4.0 * sea.omega_p
+    n = signals.N_COMPONENTS
+    dw, sub = (hi - lo) / n, 64
+    w_sub = lo + (np.arange(n * sub) + 0.5) * (dw / sub)  # midpoints, 64 per bin
+    s_p = signals.tip_spectrum(sea, v, w_sub).reshape(n, sub)
+    w_full = np.linspace(1e-3, 40.0 * sea.omega_p, 400_001)
+    m0_all = np.trapezoid(signals.tip_spectrum(sea, v, w_full), w_full)
+
+    omega, c, _ = signals.tip_components(sea, 0, v)
+    assert omega.size == n and np.all(np.diff(omega) > 0)
+    dt, duration = 0.1, 3 * 3600.0
+    for d, weight in ((0, np.ones((n, sub))), (1, w_sub.reshape(n, sub) ** 2)):
+        f = s_p * weight  # |H_P|^2 S, then w^2 |H_P|^2 S
+        moment = float(np.sum(f.mean(axis=1)) * dw)
+        sd_freq = dw * math.sqrt(float(np.sum(f.var(axis=1)))) / moment
+        amp2 = np.abs(c) ** 2 * omega ** (2 * d)
+        sd_rec = _sample_variance_sd(omega, amp2, duration) / (0.5 * amp2.sum())
+        series = synthesize(omega, c, 0.0, dt, int(duration / dt), derivative=d)
+        var = float(np.var(series))
+        print(f"Hs {hs} Tp {tp} d={d}: 4 sqrt(m) {4 * math.sqrt(moment):.4f}, "
+              f"4 std {4 * math.sqrt(var):.4f}; sd {sd_freq:.4f} (freq) {sd_rec:.4f} (record)")
+        assert 0.5 * amp2.sum() == pytest.approx(moment, rel=4 * sd_freq)
+        assert var == pytest.approx(0.5 * amp2.sum(), rel=4 * sd_rec)
+        sd_hs = 0.5 * math.hypot(sd_freq, sd_rec)
+        assert math.sqrt(var) == pytest.approx(math.sqrt(moment), rel=4 * sd_hs)
+        if d == 0:
+            assert abs(m0_all - moment) < 1e-6 * m0_all  # the band holds all of m0
 
 
 def test_crane_tip_motion_grows_with_the_sea_and_fits_the_winch():
@@ -183,9 +285,28 @@ def test_crane_tip_motion_grows_with_the_sea_and_fits_the_winch():
     assert hs_tip / 2 < 1.5 and vs_tip / 2 < 1.0
 
 
-def test_jonswap_helper_normalisation():
+def test_jonswap_helper_against_heavecomp_sea():
+    """The test's own JONSWAP against heavecomp.sea.jonswap (normalised on (0, 40 w_p]).
+
+    The helper normalises to Hs^2/16 on its grid 0.05..4 rad/s, so it is the full
+    spectrum divided by the share of m0 inside the grid. Below 0.05 rad/s S is 0 (to
+    float64); above 4 rad/s (> 3.5 w_p here) the peak factor is exactly 1, so the tail is
+    A times the PM tail, whose share has the closed form 1 - exp(-1.25 (w_p / 4)^4)
+    (the PM distribution function), A = jonswap / pierson_moskowitz off the peak. What is
+    left is the helper's trapezoid error on h = 1e-3 rad/s: end terms h^2/12 |S'| ~ 1e-10
+    and the kink in sigma at w_p ~ h^3 |jump S''| / 12 ~ 1e-7 of m0: 1e-6.
+    """
+    from heavecomp import sea
+
     w = np.linspace(0.05, 4.0, 4000)
-    assert 4 * math.sqrt(np.trapezoid(jonswap(w, 2.0, 8.0), w)) == pytest.approx(2.0)
+    for hs, tp in ((2.0, 8.0), (0.5, 5.5), (3.0, 9.0)):
+        wp = 2 * math.pi / tp
+        ref = sea.jonswap(w, hs, tp)
+        a = float(sea.jonswap(np.array([4.0]), hs, tp)[0]
+                  / sea.pierson_moskowitz(np.array([4.0]), hs, tp)[0])
+        inside = 1.0 - a * (1.0 - math.exp(-1.25 * (wp / 4.0) ** 4))
+        ok = ref > 1e-12 * ref.max()  # away from the underflowing low end
+        np.testing.assert_allclose(jonswap(w, hs, tp)[ok], ref[ok] / inside, rtol=1e-6)
 
 
 # --- parametric RAO ----------------------------------------------------------------------------
