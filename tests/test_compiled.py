@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 
 from heavecomp._validation import HeavecompInputError
-from heavecomp.delay import DelayLine
-from heavecomp.hydraulics import GRAVITY
 from heavecomp.scenarios import AHC_BENCH, bench_scenario
 from heavecomp.simulation import simulate
+from heavecomp.simulation.reference import run_reference
 from heavecomp.simulation.setup import prepare
 from heavecomp.simulation.stream import simulate_long
 
@@ -19,44 +18,19 @@ S4 = AHC_BENCH.cases[3]
 SHORT = {"t_on": 30.0, "t_metric": 40.0, "t_end": 60.0}
 
 
-def _python_loop(setup, ctrl):
-    """The reference loop of simulation/reference.py, driving ``ctrl`` one call per period."""
-    drive, m, sc = setup.drive, setup.motion, setup.scenario
-    x = drive.x_hold.copy()
-    line = DelayLine(drive.dead_time, initial=drive.winch.hold_spool)
-    us = np.empty(setup.n)
-    for k in range(setup.n):
-        t = k * sc.dt
-        y, v = drive.output(x, False), drive.output(x, True)
-        if k < setup.k_on:
-            ctrl.observe(m.z_meas[k])
-            us[k] = drive.winch.hold_spool
-            continue
-        if k == setup.k_on:
-            ctrl.engage(t, drive.winch.hold_spool)
-        op_y, op_v = setup.operator(t)
-        us[k] = u = ctrl.step(t, m.z_meas[k], y, v, op_y, op_v)
-        if k == setup.n - 1:
-            break
-        first, second = line.push(u)
-        x = drive.step(x, first, second, GRAVITY + 0.5 * (m.az[k] + m.az[k + 1]))
-        x[1] = min(max(x[1], -drive.winch.supply_pressure), drive.winch.supply_pressure)
-    return us
-
-
 @pytest.mark.parametrize(("mode", "name", "op"), [
     ("displacement", "recommended", 0.0), ("speed", "recommended", 0.2),
     ("displacement", "pid-smith-ar", 0.2), ("speed", "kalman", 0.0),
 ])  # fmt: skip
 def test_realtime_controller_equals_the_engine(mode: str, name: str, op: float) -> None:
-    # the object a winch would run, called once per period from Python, sends the same
-    # commands as the compiled simulation engine: same compiled functions, so the only
-    # differences are the plant's arithmetic (numpy vs loop sums), ~1e-14 observed
+    # the object a winch would run, called once per period from Python (the readable
+    # reference loop), sends the same commands as the compiled simulation engine: same
+    # compiled controller and plant functions, so the traces agree to rounding
     sc = bench_scenario(S4, mode, 2, **SHORT, operator_speed=op)
     setup = prepare(sc, name)
     fast = simulate(sc, name, keep_traces=True).traces
     assert np.max(np.abs(fast.y)) > 0.1  # it really compensates
-    us = _python_loop(setup, setup.new_compiled_controller())
+    us = run_reference(setup, setup.new_compiled_controller()).u
     np.testing.assert_allclose(us, fast.u, rtol=0, atol=1e-9)
 
 

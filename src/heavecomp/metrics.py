@@ -8,7 +8,7 @@ import numpy as np
 
 from heavecomp._validation import HeavecompInputError
 
-__all__ = ["compensation_accuracy", "rms_efficiency", "RunMetrics"]
+__all__ = ["compensation_accuracy", "rms_efficiency", "RunMetrics", "running_mean_extreme"]
 
 
 def _pair(output: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -57,7 +57,7 @@ def rms_efficiency(output: np.ndarray, reference: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class RunMetrics:
-    """Metrics of one closed-loop run over the metric window (AHC-Bench).
+    """Metrics of one closed-loop run over the metric window (AHC-Bench v2).
 
     Attributes
     ----------
@@ -66,25 +66,78 @@ class RunMetrics:
     rms_efficiency : float
         1 - RMS(residual)/RMS(crane-tip motion) in the compensated variable, a fraction.
     peak_residual : float
-        Largest |load displacement| = |H - H_hat| [m] (both modes).
+        Largest |residual hook displacement| = |H - H_hat| [m] (both modes).
+    residual_significant : float
+        Significant residual hook displacement, 4 std(H - H_hat) [m].
+    residual_drift : float
+        Largest |60 s running mean of H - H_hat| [m]: how far the load wanders from
+        where the operator put it (a speed-mode controller that drifts shows here).
     max_stroke : float
         Largest |compensation displacement| used [m].
     max_speed : float
-        Largest |compensation speed| used [m/s].
-    limit_fraction : float
-        Fraction of samples with the command at a speed or stroke limit [-].
+        Largest |compensation speed| of the hook, over the plant's sub-steps [m/s].
     max_pressure : float
-        Largest |load pressure| [Pa].
+        Largest |load pressure|, over the plant's sub-steps [Pa].
+    relief_fraction, end_stop_fraction, spool_saturation_fraction : float
+        Fraction of controller periods in which a relief valve, the end stop or the
+        spool's saturation acted at some sub-step [-].
+    speed_limit_fraction, stroke_guard_fraction : float
+        Fraction of periods in which the controller clipped its command to the speed
+        limit, or to the stroke guard [-].
+    limit_fraction : float
+        Fraction of periods in which any of these acted [-].
+    information_limit : float
+        The accuracy (same measure as ``accuracy``) of a winch that tracked the
+        optimal causal (Wiener) forecast of the crane tip from the noisy MRU, on the
+        true spectrum, perfectly: what no causal controller fed this MRU can beat
+        (in expectation). NaN where it was not computed.
     """
 
     accuracy: float
     rms_efficiency: float
     peak_residual: float
+    residual_significant: float
+    residual_drift: float
     max_stroke: float
     max_speed: float
-    limit_fraction: float
     max_pressure: float
+    relief_fraction: float
+    end_stop_fraction: float
+    spool_saturation_fraction: float
+    speed_limit_fraction: float
+    stroke_guard_fraction: float
+    limit_fraction: float
+    information_limit: float = float("nan")
 
     def as_dict(self) -> dict[str, float]:
         """The metrics as a plain dict (SI units)."""
         return asdict(self)
+
+    def report(self) -> dict[str, float]:
+        """The metrics in the units of reports and ``--json`` (%, m, m/min, bar)."""
+        return {
+            "accuracy_pct": 100.0 * self.accuracy,
+            "information_limit_pct": 100.0 * self.information_limit,
+            "rms_efficiency_pct": 100.0 * self.rms_efficiency,
+            "peak_residual_m": self.peak_residual,
+            "residual_significant_m": self.residual_significant,
+            "residual_drift_m": self.residual_drift,
+            "max_stroke_m": self.max_stroke,
+            "max_speed_m_per_min": 60.0 * self.max_speed,
+            "max_pressure_bar": self.max_pressure / 1e5,
+            "relief_fraction": self.relief_fraction,
+            "end_stop_fraction": self.end_stop_fraction,
+            "spool_saturation_fraction": self.spool_saturation_fraction,
+            "speed_limit_fraction": self.speed_limit_fraction,
+            "stroke_guard_fraction": self.stroke_guard_fraction,
+            "limit_fraction": self.limit_fraction,
+        }
+
+
+def running_mean_extreme(x: np.ndarray, window: int) -> float:
+    """Largest |mean| of ``x`` over any ``window`` consecutive samples (0 if too short)."""
+    x = np.asarray(x, dtype=float)
+    if window < 1 or len(x) < window:
+        return 0.0
+    c = np.concatenate([[0.0], np.cumsum(x)])
+    return float(np.max(np.abs(c[window:] - c[:-window])) / window)

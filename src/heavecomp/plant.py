@@ -1,22 +1,34 @@
-"""The winch drive discretised exactly for a digital loop with a dead time.
+"""The winch drive in discrete time: the controllers' linear model and the true plant.
 
-:class:`DiscreteDrive` holds the zero-order-hold matrices of
+:class:`DiscreteDrive` holds the zero-order-hold matrices of the linear model
 :func:`heavecomp.hydraulics.state_space` for one controller period, split at
-the fractional part of the dead time (see :mod:`heavecomp.delay`), so that the
-same object steps the plant in the simulation engine and the internal model of
-the Smith predictor.
+the fractional part of the dead time (see :mod:`heavecomp.delay`): the internal
+model of the Smith predictor, the tuning and the margins.
+
+:class:`Plant` and :func:`plant_step` are the true drive of a run: the orifice
+valve (:mod:`heavecomp.valve`) or the linear model, integrated in sub-steps of
+at most 1 ms, with the relief valves, the end stop and the spool's saturation
+acting at every sub-step and reported as limit flags. The simulation engine,
+the readable reference loop, the live simulator and the tests all step the
+plant through :func:`plant_step`.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import cached_property
+from typing import NamedTuple
 
+import numba
 import numpy as np
 
 from heavecomp.delay import DeadTime
-from heavecomp.hydraulics import HydraulicWinch, discretize, state_space
+from heavecomp.hydraulics import GRAVITY, HydraulicWinch, discretize, state_space
+from heavecomp.valve import orifice_flow
 
-__all__ = ["DiscreteDrive"]
+__all__ = ["DiscreteDrive", "Plant", "PlantParams", "plant_step", "PLANTS", "RELIEF",
+           "END_STOP", "SPOOL_SATURATION"]
 
 
 @dataclass(frozen=True)
@@ -102,3 +114,313 @@ class DiscreteDrive:
         return float((self.c_vel if speed else self.c_pos) @ x)
 
 
+
+
+# ---------------------------------------------------------------------------------------
+# The true plant: orifice (or linear) drive, resolved at <= 1 ms, with its limits
+# ---------------------------------------------------------------------------------------
+
+PLANTS = ("orifice", "linear")
+
+# bits of the limit flags a plant step returns (and the traces keep per sample)
+RELIEF, END_STOP, SPOOL_SATURATION = 1, 2, 4
+
+
+class PlantParams(NamedTuple):
+    """The true drive as the compiled plant step reads it (SI units, flags 0/1).
+
+    Built by :meth:`Plant.params` from a :class:`~heavecomp.hydraulics.HydraulicWinch`;
+    field names follow the winch's.
+    """
+
+    orifice: float
+    supply_pressure: float
+    relief_pressure: float
+    c4: float  # 4 beta_e / V_t [Pa/m^3]
+    motor_displacement: float
+    leakage: float  # C_v + C_tM
+    valve_leakage: float
+    motor_leakage: float
+    valve_coefficient: float
+    payout_gain: float
+    dp_laminar: float
+    flow_gain: float  # K_q of the linear model
+    valve_kc: float  # K_c of the linear model (its valve part)
+    p_load_per_accel: float  # p_hold / g [Pa per m/s^2]
+    inertia: float
+    viscous_damping: float
+    load_per_accel: float  # m r_eff / n_motors [N m per m/s^2]
+    valve_time_constant: float
+    effective_radius: float
+    stroke: float
+    end_stop: float
+    h_a: float  # sub-step before the dead time's fraction [s]
+    h_b: float  # sub-step after it [s]
+    n_a: float  # number of sub-steps of h_a
+    n_b: float  # number of sub-steps of h_b
+
+
+@dataclass(frozen=True)
+class Plant:
+    """The true drive of a run: which valve model, how finely it is resolved.
+
+    Parameters
+    ----------
+    winch : HydraulicWinch
+        The drive.
+    dead_time : DeadTime
+        Loop dead time and controller period (a period is split at its fraction).
+    kind : str
+        "orifice" (the nonlinear valve of :mod:`heavecomp.valve`, default) or
+        "linear" (the paper's eq. (1)-(4), :func:`heavecomp.hydraulics.state_space`).
+    max_step : float
+        Longest integration step [s]: relief valves, end stop, spool saturation and
+        the orifice are resolved at this step (AHC-Bench: <= 1 ms). The orifice
+        drive is integrated by the classical Runge-Kutta method, the linear one
+        exactly (zero-order hold over each sub-step).
+    end_stop : bool
+        Whether the hard end stop at +-stroke acts (False: the stroke guard alone).
+    """
+
+    winch: HydraulicWinch
+    dead_time: DeadTime
+    kind: str = "orifice"
+    max_step: float = 1.0e-3
+    end_stop: bool = True
+
+    def __post_init__(self) -> None:
+        from heavecomp._validation import require_choice, require_range
+
+        require_choice("plant", self.kind, PLANTS)
+        require_range("max_step [s]", self.max_step, 1e-6, self.dead_time.dt)
+
+    @property
+    def substeps(self) -> tuple[int, int, float, float]:
+        """(n_a, n_b, h_a, h_b): sub-steps before and after the dead time's fraction."""
+        dt, f = self.dead_time.dt, self.dead_time.fraction
+        t_a, t_b = f * dt, (1.0 - f) * dt
+        n_a = int(math.ceil(t_a / self.max_step - 1e-9)) if t_a > 0.0 else 0
+        n_b = max(1, int(math.ceil(t_b / self.max_step - 1e-9)))
+        return n_a, n_b, (t_a / n_a if n_a else 0.0), t_b / n_b
+
+    def params(self) -> PlantParams:
+        """The :class:`PlantParams` of this plant."""
+        from heavecomp.valve import DP_LAMINAR
+
+        w = self.winch
+        n_a, n_b, h_a, h_b = self.substeps
+        return PlantParams(
+            orifice=1.0 if self.kind == "orifice" else 0.0,
+            supply_pressure=w.supply_pressure,
+            relief_pressure=w.relief_pressure,
+            c4=4.0 * w.bulk_modulus / w.chamber_volume,
+            motor_displacement=w.motor_displacement,
+            leakage=w.leakage,
+            valve_leakage=w.valve_leakage,
+            motor_leakage=w.motor_leakage,
+            valve_coefficient=w.valve_coefficient,
+            payout_gain=w.payout_gain,
+            dp_laminar=DP_LAMINAR,
+            flow_gain=w.flow_gain,
+            valve_kc=w.kce - w.leakage,
+            p_load_per_accel=w.holding_pressure / GRAVITY,
+            inertia=w.inertia,
+            viscous_damping=w.viscous_damping,
+            load_per_accel=w.load_mass * w.effective_radius / w.n_motors,
+            valve_time_constant=w.valve_time_constant,
+            effective_radius=w.effective_radius,
+            stroke=w.spec.stroke,
+            end_stop=1.0 if self.end_stop else 0.0,
+            h_a=h_a,
+            h_b=h_b,
+            n_a=float(n_a),
+            n_b=float(n_b),
+        )
+
+    @cached_property
+    def linear_stack(self) -> np.ndarray:
+        """(4, 4, 4): ZOH matrices phi, gam of one sub-step h_a, then of one of h_b.
+
+        The input columns of gam are (u, g + a_P, a flow into the motor's lines dQ
+        [m^3/s]): the last carries the orifice valve's deviation from the linear model.
+        """
+        a, b = state_space(self.winch)
+        b = np.column_stack([b, [0.0, 4.0 * self.winch.bulk_modulus / self.winch.chamber_volume,
+                                 0.0, 0.0]])
+        _, _, h_a, h_b = self.substeps
+        out = np.zeros((4, 4, 4))
+        out[0], out[1][:, :3] = discretize(a, b, h_a)
+        out[2], out[3][:, :3] = discretize(a, b, h_b)
+        return out
+
+    @property
+    def x_hold(self) -> np.ndarray:
+        """Equilibrium state holding the load still at y = 0 (both valve models).
+
+        (x_v [-], p_L [Pa], theta [rad], omega [rad/s], dQ, peak |p_L|, peak |omega|):
+        the fifth entry is the integrator's last orifice deviation [m^3/s] (NaN: none
+        yet), the last two the largest |p_L| [Pa] and |omega| [rad/s] over the last
+        period's sub-steps (what the period's samples miss between them).
+        """
+        w = self.winch
+        p = w.holding_pressure
+        return np.array([w.hold_spool, p, 0.0, 0.0, math.nan, abs(p), 0.0])
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _valve_flow(pp, xu, p):
+    """Orifice flow for the spool state ``xu`` in command units (amplifier gain inside)."""
+    g = pp.payout_gain if xu > 0.0 else 1.0
+    return orifice_flow(g * xu, p, pp.supply_pressure, pp.valve_coefficient, 0.0,
+                        pp.dp_laminar)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _rhs(pp, x0, x1, x3, ucmd, accel):
+    """d(x_v, p_L, omega)/dt of the orifice drive (theta' = omega)."""
+    d0 = (ucmd - x0) / pp.valve_time_constant
+    # valve, eq. (2): Q_L = D_M omega + C_tM p_L + V_t/(4 beta_e) dp_L/dt
+    d1 = pp.c4 * (_valve_flow(pp, x0, x1) - pp.leakage * x1 - pp.motor_displacement * x3)
+    # eq. (3): D_M p_L = J domega/dt + B_M omega + T_L, T_L = -m r_eff (g + a_P) / n
+    d3 = (pp.motor_displacement * x1 - pp.viscous_damping * x3 + pp.load_per_accel * accel) \
+        / pp.inertia
+    return d0, d1, d3
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _rk4(pp, x0, x1, x2, x3, ucmd, accel, h):
+    """One classical Runge-Kutta step of the orifice drive; returns the new state."""
+    h2 = 0.5 * h
+    a0, a1, a3 = _rhs(pp, x0, x1, x3, ucmd, accel)
+    b0, b1, b3 = _rhs(pp, x0 + h2 * a0, x1 + h2 * a1, x3 + h2 * a3, ucmd, accel)
+    c0, c1, c3 = _rhs(pp, x0 + h2 * b0, x1 + h2 * b1, x3 + h2 * b3, ucmd, accel)
+    d0, d1, d3 = _rhs(pp, x0 + h * c0, x1 + h * c1, x3 + h * c3, ucmd, accel)
+    h6 = h / 6.0
+    return (x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0),
+            x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1),
+            x2 + h6 * (6.0 * x3 + h * (a3 + b3 + c3)),  # theta' = omega at each stage
+            x3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3))
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _zoh(m, i, x0, x1, x2, x3, u, accel, dq):
+    """Exact sub-step of the linear model: phi = m[i], gam = m[i + 1] (u, g + a_P, dQ)."""
+    p, g = m[i], m[i + 1]
+    return (p[0, 0] * x0 + p[0, 1] * x1 + p[0, 2] * x2 + p[0, 3] * x3
+            + g[0, 0] * u + g[0, 1] * accel + g[0, 2] * dq,
+            p[1, 0] * x0 + p[1, 1] * x1 + p[1, 2] * x2 + p[1, 3] * x3
+            + g[1, 0] * u + g[1, 1] * accel + g[1, 2] * dq,
+            p[2, 0] * x0 + p[2, 1] * x1 + p[2, 2] * x2 + p[2, 3] * x3
+            + g[2, 0] * u + g[2, 1] * accel + g[2, 2] * dq,
+            p[3, 0] * x0 + p[3, 1] * x1 + p[3, 2] * x2 + p[3, 3] * x3
+            + g[3, 0] * u + g[3, 1] * accel + g[3, 2] * dq)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _substep(pp, lin, i_phi, x0, x1, x2, x3, dq_prev, u, accel, h):
+    """Advance the drive one sub-step under command ``u``: (state, dQ, limit flags).
+
+    Linear plant: exact zero-order hold. Orifice plant: the same exact step of the
+    linear model plus the orifice's deviation from it, dQ = Q_orifice(x_v, p_L) -
+    K_q x_v + K_c (p_L - p_load), held over the sub-step at its Adams-Bashforth
+    extrapolation to the sub-step's middle, 1.5 dQ_n - 0.5 dQ_(n-1) (an exponential
+    integrator: exact in the linear part, second order in dQ; first order after a
+    relief valve acts or when ``dq_prev`` is NaN). Where a metering edge nearly
+    closes against the load and the orifice's slope makes that explicit treatment
+    stiff, the sub-step is taken by RK4 in small pieces.
+    """
+    flags = 0
+    if pp.orifice != 0.0:
+        # the amplifier's opening saturates at the spool's end: |g u| <= 1
+        if u <= -1.0:
+            u = -1.0
+            flags = 4  # SPOOL_SATURATION
+        elif u * pp.payout_gain >= 1.0:
+            u = 1.0 / pp.payout_gain
+            flags = 4
+        g = pp.payout_gain if x0 > 0.0 else 1.0
+        dp = pp.supply_pressure - x1 if x0 >= 0.0 else pp.supply_pressure + x1
+        adp = max(abs(dp), pp.dp_laminar)
+        kc_local = pp.valve_coefficient * g * abs(x0) * 0.5 / math.sqrt(adp)
+        lam_h = pp.c4 * abs(kc_local - pp.valve_kc) * h
+        dq = _valve_flow(pp, x0, x1) - pp.flow_gain * x0 \
+            + pp.valve_kc * (x1 - pp.p_load_per_accel * accel)
+        if lam_h > 0.5:  # stiff: RK4 in pieces short enough for its stability region
+            n = int(math.ceil(lam_h / 0.5))
+            for _ in range(n):
+                x0, x1, x2, x3 = _rk4(pp, x0, x1, x2, x3, u, accel, h / n)
+            dq_prev = math.nan
+        else:
+            held = dq if math.isnan(dq_prev) else 1.5 * dq - 0.5 * dq_prev
+            x0, x1, x2, x3 = _zoh(lin, i_phi, x0, x1, x2, x3, u, accel, held)
+            dq_prev = dq
+    else:
+        if abs(u) >= 1.0:
+            flags = 4
+            u = min(max(u, -1.0), 1.0)
+        x0, x1, x2, x3 = _zoh(lin, i_phi, x0, x1, x2, x3, u, accel, 0.0)
+    # cross-port relief valves cap the load pressure
+    p_r = pp.relief_pressure
+    if x1 > p_r:
+        x1 = p_r
+        flags |= 1  # RELIEF
+        dq_prev = math.nan  # the pressure jumped: no extrapolation across it
+    elif x1 < -p_r:
+        x1 = -p_r
+        flags |= 1
+        dq_prev = math.nan
+    return x0, x1, x2, x3, dq_prev, flags
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _end_stop(pp, x2, x3, op):
+    """Hard end stop at +-stroke of the compensation travel (relative to the operator's)."""
+    y_c = pp.effective_radius * x2 - op
+    if pp.end_stop != 0.0 and abs(y_c) > pp.stroke:
+        sgn = 1.0 if y_c > 0.0 else -1.0
+        x2 = (sgn * pp.stroke + op) / pp.effective_radius
+        if x3 * sgn > 0.0:
+            x3 = 0.0
+        return x2, x3, 2  # END_STOP
+    return x2, x3, 0
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def plant_step(pp, lin, x, u1, u2, accel, op0, op1):
+    """Advance the true drive over one controller period, in place.
+
+    ``x`` is the 7-vector of :attr:`Plant.x_hold`. ``u1`` acts for
+    the dead time's fraction of the period, ``u2`` for the rest
+    (:class:`heavecomp.delay.DelayLine`); ``accel`` = g + a_P [m/s^2] over the
+    period; ``op0``, ``op1`` the operator's delivered travel at its start and end [m]
+    (the end stop is relative to it). Relief valves, end stop and spool saturation
+    act at every sub-step (<= :attr:`Plant.max_step`).
+
+    Returns
+    -------
+    int
+        The limits that acted (bits :data:`RELIEF`, :data:`END_STOP`,
+        :data:`SPOOL_SATURATION`).
+    """
+    flags = 0
+    x0, x1, x2, x3, dq = x[0], x[1], x[2], x[3], x[4]
+    n_a = int(pp.n_a)
+    n = n_a + int(pp.n_b)
+    d_op = (op1 - op0) / n
+    op = op0
+    p_peak = 0.0
+    w_peak = 0.0
+    for i in range(n):
+        if i < n_a:
+            x0, x1, x2, x3, dq, f = _substep(pp, lin, 0, x0, x1, x2, x3, dq, u1, accel,
+                                             pp.h_a)
+        else:
+            x0, x1, x2, x3, dq, f = _substep(pp, lin, 2, x0, x1, x2, x3, dq, u2, accel,
+                                             pp.h_b)
+        op += d_op
+        x2, x3, f_e = _end_stop(pp, x2, x3, op)
+        flags |= f | f_e
+        p_peak = max(p_peak, abs(x1))
+        w_peak = max(w_peak, abs(x3))
+    x[0], x[1], x[2], x[3], x[4], x[5], x[6] = x0, x1, x2, x3, dq, p_peak, w_peak
+    return flags

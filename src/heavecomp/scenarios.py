@@ -1,4 +1,4 @@
-"""AHC-Bench v1, the standard scenario set (``shared/benchmark/AHC-BENCH.md``), as data.
+"""AHC-Bench v2, the standard scenario set (``shared/benchmark/AHC-BENCH.md``), as data.
 
 One definition, used by ``reproduce``, ``simulate``, the tests and sweeps.
 """
@@ -75,6 +75,8 @@ class _Bench:
     t_metric: float = 120.0
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
     controllers: tuple[str, ...] = CONTROLLER_NAMES
+    plant_step: float = 1.0e-3
+    version: str = "AHC-Bench v2"
 
 
 AHC_BENCH = _Bench(
@@ -87,7 +89,11 @@ AHC_BENCH = _Bench(
         BenchCase("S6", 3.0, 9.0, 0.8972, 0.9388),
     )
 )
-"""AHC-Bench v1: six JONSWAP sea states, the loop, timeline, noise and seeds."""
+"""AHC-Bench v2: six JONSWAP sea states, the loop, timeline, noise and seeds.
+
+v2 keeps v1's sea states, MRU, timeline and seeds; its plant is the orifice drive
+resolved at 1 ms, and every limit is counted (``shared/benchmark/AHC-BENCH.md``).
+"""
 
 
 def bench_tp(hs: float) -> float:
@@ -132,6 +138,15 @@ class Scenario:
     vessel : CraneVessel or None
         Crane vessel and tip P; None is the default crane barge
         (:meth:`heavecomp.vessel.CraneVessel.default`).
+    plant : str
+        The true drive's valve model: "orifice" (AHC-Bench v2, default) or "linear"
+        (the paper's eq. (1)-(4), as the controllers' model; :class:`heavecomp.plant.Plant`).
+    plant_step : float
+        Longest integration step of the plant [s] (AHC-Bench: <= 1 ms); relief
+        valves, end stop, spool saturation and the orifice are resolved at it.
+    end_stop : bool
+        Whether the hard end stop at +-stroke acts (False: only the controllers'
+        stroke guard keeps the hook within the stroke).
     """
 
     sea: SeaState
@@ -147,9 +162,16 @@ class Scenario:
     operator_speed: float = 0.0
     t_off: float | None = None
     vessel: CraneVessel | None = None
+    plant: str = "orifice"
+    plant_step: float = AHC_BENCH.plant_step
+    end_stop: bool = True
 
     def __post_init__(self) -> None:
+        from heavecomp.plant import PLANTS
+
         require_choice("mode", self.mode, MODES)
+        require_choice("plant", self.plant, PLANTS)
+        require_range("plant_step [s]", self.plant_step, 1e-6, self.dt)
         if not isinstance(self.seed, int | np.integer) or self.seed < 0:
             raise HeavecompInputError(f"seed must be a whole number >= 0, got {self.seed!r}")
         require_range("delay [s]", self.delay, 0.0, 5.0)

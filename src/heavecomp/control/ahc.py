@@ -7,9 +7,12 @@ One structure, configured by :class:`ControllerConfig`:
     command   u = PID(r - f) + [feedforward of the reference speed]
 
 followed by the safety layer every controller has: the command is clipped to
-the spool range that keeps the hook within the specified speed, and slowed to
-zero before the Smith model's predicted compensation displacement reaches the
-stroke limit. Compensation is switched on and off without a bump: the PID's
+the range that keeps the hook within the specified speed (the drive model's
+steady speed plus the measured excess of the real drive over the model,
+:func:`heavecomp.control.kernels.speed_limits`), and slowed to zero before the
+Smith model's predicted compensation displacement reaches the stroke limit. In
+speed mode a slow position correction keeps the load where the operator put it
+(:func:`heavecomp.control.kernels.position_hold`). Compensation is switched on and off without a bump: the PID's
 integral is preset to the command already applied, and the reference fades in
 (and out) over ``ramp`` seconds. An operator's hoisting/lowering speed is
 superimposed on the compensation.
@@ -23,7 +26,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from heavecomp._validation import require_choice, require_positive
+from heavecomp._validation import require_choice, require_positive, require_range
+from heavecomp.control.kernels import (
+    disturbance_update,
+    lowpass_coefficient,
+    position_hold,
+    speed_limits,
+)
 from heavecomp.control.pid import PID, PIDGains
 from heavecomp.control.reference import ARHeavePredictor, FilteredDifferentiator
 from heavecomp.control.smith import SmithPredictor
@@ -38,11 +47,18 @@ GAIN_MEMORY = 30.0  # [s] memory of the online gain-ratio estimate
 GAIN_PRIOR = 7.5  # [m^2/s^2] prior weight on ratio 1: 30 s of data at 0.05 m/s rms, so that
 # small seas (weak excitation, noise-dominated) keep the model gain
 GAIN_BOUNDS = (0.5, 2.0)  # the ratio estimate is clipped to this range
+SPEED_MARGIN = 0.01  # the hook speed is limited to 99 % of v_max
+DISTURBANCE_TIME = 0.1  # [s] low-pass of the measured-minus-model hook speed
+POSITION_TIME = 30.0  # [s] speed mode: a drift of the load is paid back over this time
+POSITION_FILTER = 2.0 / 3.0  # the residual's low-pass time, a fraction of POSITION_TIME
 GAIN_GATE = 0.05  # [m/s] only samples with |model speed| above this inform the estimate
 # (selecting on the regressor does not bias least squares; it keeps the noise-driven
 # motion of small seas out of the estimate)
 
 REFERENCES = ("measured", "ar", "kalman", "optimal", "oracle")
+
+# bits of a command's limit flags (as in heavecomp.simulation.setup.Traces.flags)
+SPEED_LIMIT, STROKE_GUARD = 8, 16
 
 
 @dataclass(frozen=True)
@@ -198,6 +214,11 @@ class AHCController:
     modal : ModalPredictor or None
         The Kalman predictor's model; if None it is fitted to the training data
         at :meth:`engage`.
+    speed_margin : float
+        The hook speed is limited to (1 - speed_margin) v_max [-].
+    position_time : float
+        Speed mode: time constant over which a drift of the load is paid back [s]
+        (the measured residual is low-passed over ``position_time`` x 2/3 first).
     """
 
     def __init__(
@@ -210,9 +231,13 @@ class AHCController:
         stroke_margin: float = 0.3,
         ar: ARHeavePredictor | None = None,
         modal: ModalPredictor | None = None,
+        speed_margin: float = SPEED_MARGIN,
+        position_time: float = POSITION_TIME,
     ) -> None:
         require_positive("ramp [s]", ramp)
         require_positive("stroke_margin [m]", stroke_margin)
+        require_range("speed_margin", speed_margin, 0.0, 0.5)
+        require_positive("position_time [s]", position_time)
         config = config.for_mode(speed)
         self.config = config
         self.model = model
@@ -224,6 +249,14 @@ class AHCController:
         self.u_hold = w.hold_spool
         self.stroke = w.spec.stroke
         self.velocity_gain = w.velocity_gain
+        self.speed_per_command = w.velocity_gain / w._friction_factor  # model, steady [m/s]
+        self.speed_margin = float(speed_margin)
+        self.v_limit = (1.0 - self.speed_margin) * w.spec.max_speed
+        self.position_time = float(position_time)
+        self._alpha_d = lowpass_coefficient(model.dt, DISTURBANCE_TIME)
+        self._alpha_pos = lowpass_coefficient(model.dt, POSITION_FILTER * self.position_time)
+        self.disturbance = 0.0  # measured hook speed less the model's, low-passed [m/s]
+        self._pos_lp = 0.0  # low-passed measured residual (speed mode) [m]
         self.pid = PID(gains, model.dt, self.u_min, self.u_max)
         self.smith = SmithPredictor(model, speed)
         self.differentiator = FilteredDifferentiator(model.dt)
@@ -239,7 +272,7 @@ class AHCController:
         self.fade_to = 0.0
         self.t_fade = 0.0
         self.last_u = self.u_hold
-        self.limited = False
+        self.limit_flags = 0  # SPEED_LIMIT | STROKE_GUARD bits of the last command
         self.gain_ratio = 1.0  # true drive gain / model gain, estimated online
         self._g_num = self._g_den = 0.0  # exponentially weighted sums of phi v and phi^2
         self._g_lam = math.exp(-model.dt / GAIN_MEMORY)
@@ -360,7 +393,7 @@ class AHCController:
         z_meas = self._z_last
         if not (math.isfinite(y) and math.isfinite(v)):  # no encoder: hold the load
             u = self.u_hold
-            self.limited = True
+            self.limit_flags = SPEED_LIMIT
             self.smith.update(u)
             self.last_u = u
             self.k += 1
@@ -386,8 +419,15 @@ class AHCController:
             ratio = (self._g_num + GAIN_PRIOR) / (self._g_den + GAIN_PRIOR)  # prior: ratio 1
             self.gain_ratio = min(max(ratio, lo), hi)
         g = self.gain_ratio
+        # the real drive's excess speed over its (gain-scaled) delayed model
+        v_model = g * self.model.output(self.smith.x_slow, True)
+        self.disturbance = disturbance_update(self.disturbance, v, v_model, self._alpha_d)
+        lo, hi = speed_limits(self.u_hold, self.v_limit, self.disturbance,
+                              self.speed_per_command * g, self.u_min, self.u_max)
         if self.speed:
-            r = w * r_vel + operator_v
+            self._pos_lp, v_pos = position_hold(self._pos_lp, z_meas - (y - operator_y),
+                                                self._alpha_pos, self.position_time)
+            r = w * (r_vel + v_pos) + operator_v
             f = v
         else:
             r = w * r_pos + operator_y
@@ -395,8 +435,9 @@ class AHCController:
         if self.config.smith:
             f += g * self.smith.correction
         u_ff = w * r_vel / (self.velocity_gain * g) if self.config.feedforward else 0.0
+        self.pid.u_min, self.pid.u_max = lo, hi
         u = self.pid.step(r - f, u_ff)
-        u = self._guard(u, y + g * self._stroke_prediction() - operator_y)
+        u = self._guard(u, y + g * self._stroke_prediction() - operator_y, lo, hi)
         if not math.isfinite(u):
             u = self.u_hold
         self.smith.update(u)
@@ -404,18 +445,23 @@ class AHCController:
         self.k += 1
         return u
 
+    @property
+    def limited(self) -> bool:
+        """Whether the last command was clipped by the speed limit or the stroke guard."""
+        return self.limit_flags != 0
+
     def _stroke_prediction(self) -> float:
         """Displacement the model says the winch will have moved within the dead time [m]."""
         s = self.smith
         return self.model.output(s.x_fast, False) - self.model.output(s.x_slow, False)
 
-    def _guard(self, u: float, y_pred: float) -> float:
-        """Clip to the speed range; slow to zero before the stroke limit."""
-        span_up = self.u_max - self.u_hold
-        span_dn = self.u_hold - self.u_min
+    def _guard(self, u: float, y_pred: float, u_lo: float, u_hi: float) -> float:
+        """Clip to the speed range [u_lo, u_hi]; slow to zero before the stroke limit."""
         room_out = min(max((self.stroke - y_pred) / self.stroke_margin, 0.0), 1.0)
         room_in = min(max((self.stroke + y_pred) / self.stroke_margin, 0.0), 1.0)
-        hi = self.u_hold + span_up * room_out
-        lo = self.u_hold - span_dn * room_in
-        self.limited = u >= hi or u <= lo
+        hi = self.u_hold + (u_hi - self.u_hold) * room_out
+        lo = self.u_hold - (self.u_hold - u_lo) * room_in
+        speed = u >= u_hi or u <= u_lo  # the PID's output at the speed limit
+        stroke = u > hi or u < lo  # the stroke guard cuts deeper
+        self.limit_flags = (SPEED_LIMIT if speed else 0) | (STROKE_GUARD if stroke else 0)
         return min(max(u, lo), hi)

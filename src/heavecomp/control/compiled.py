@@ -44,6 +44,7 @@ from heavecomp.control.ahc import (
     ControllerConfig,
     smoothstep,
 )
+from heavecomp.control.kernels import disturbance_update, position_hold, speed_limits
 from heavecomp.control.pid import PIDGains
 from heavecomp.hydraulics import GRAVITY
 from heavecomp.plant import DiscreteDrive
@@ -65,12 +66,13 @@ REF_CODE = {
 (P_DT, P_SPEED, P_SMITH, P_REF, P_FF, P_T_ON, P_U_HOLD, P_U_MIN, P_U_MAX, P_STROKE,
  P_MARGIN, P_VGAIN, P_RAMP, P_KP, P_TI, P_TD, P_NF, P_DB0, P_DB1, P_DB2, P_DA1, P_DA2,
  P_LAM, P_DEC, P_HORIZON, P_USE_KF, P_PREFILTER, P_ADAPT, P_G_LAM, P_G_PRIOR, P_G_GATE,
- P_G_LO, P_G_HI, P_K_ON, P_K_OFF, P_K_BLK0, P_M_MODEL, P_W_OFF) = range(38)
-N_PARAMS = 38
+ P_G_LO, P_G_HI, P_K_ON, P_K_OFF, P_K_BLK0, P_M_MODEL, P_W_OFF, P_VLIM, P_SPC, P_D_ALPHA,
+ P_POS_ALPHA, P_POS_T) = range(43)
+N_PARAMS = 43
 # state vector ``s``
 (S_INTEG, S_DERIV, S_E_PREV, S_HAVE_PREV, S_X1, S_X2, S_Y1, S_Y2, S_ACC, S_T_LAST,
- S_RATIO, S_G_NUM, S_G_DEN, S_IM, S_LAST_U, S_LIMITED, S_Z_LAST) = range(17)
-N_STATE = 17
+ S_RATIO, S_G_NUM, S_G_DEN, S_IM, S_LAST_U, S_LIMITED, S_Z_LAST, S_DIST, S_POS_LP) = range(19)
+N_STATE = 19
 NEVER = 1e18  # k_off while compensation has not been switched off
 
 
@@ -151,7 +153,7 @@ def params_tuple(p):
     return (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12],
             p[13], p[14], p[15], p[16], p[17], p[18], p[19], p[20], p[21], p[22], p[23], p[24],
             p[25], p[26], p[27], p[28], p[29], p[30], p[31], p[32], p[33], p[34], p[35], p[36],
-            p[37])
+            p[37], p[38], p[39], p[40], p[41], p[42])
 
 
 @numba.njit(cache=True, inline="always")
@@ -164,7 +166,7 @@ def load_state(s):
     """
     m = (s[S_Z_LAST], s[S_X1], s[S_X2], s[S_Y1], s[S_Y2], s[S_ACC], s[S_T_LAST])
     c = (s[S_INTEG], s[S_DERIV], s[S_E_PREV], s[S_HAVE_PREV], s[S_RATIO], s[S_G_NUM],
-         s[S_G_DEN], s[S_IM], s[S_LAST_U], s[S_LIMITED])
+         s[S_G_DEN], s[S_IM], s[S_LAST_U], s[S_LIMITED], s[S_DIST], s[S_POS_LP])
     return m, c
 
 
@@ -173,7 +175,7 @@ def store_state(s, m, c):
     """Write the tuples of :func:`load_state` back into the state vector ``s``."""
     s[S_Z_LAST], s[S_X1], s[S_X2], s[S_Y1], s[S_Y2], s[S_ACC], s[S_T_LAST] = m
     (s[S_INTEG], s[S_DERIV], s[S_E_PREV], s[S_HAVE_PREV], s[S_RATIO], s[S_G_NUM],
-     s[S_G_DEN], s[S_IM], s[S_LAST_U], s[S_LIMITED]) = c
+     s[S_G_DEN], s[S_IM], s[S_LAST_U], s[S_LIMITED], s[S_DIST], s[S_POS_LP]) = c
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -234,7 +236,8 @@ def measure(c, k, zk):
 def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x, kf_rowp,
              kf_rowv, k, zk, v_est, y, v, op_y, op_v, pz, pv):
     """:func:`command` on unpacked arrays and the state tuples; returns ``(u, cs)``."""
-    integ, deriv, e_prev, have_prev, ratio, g_num, g_den, im_f, last_u, limited = cs
+    integ, deriv, e_prev, have_prev, ratio, g_num, g_den, im_f, last_u, limited, dist, pos_lp \
+        = cs
     t_last = m[6]
     dt = p[P_DT]
     t = k * dt
@@ -271,8 +274,13 @@ def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x,
                 g_den = p[P_G_LAM] * g_den + phi * phi
             ratio = min(max((g_num + p[P_G_PRIOR]) / (g_den + p[P_G_PRIOR]), p[P_G_LO]),
                         p[P_G_HI])
+        # the real drive's excess speed over its (gain-scaled) delayed model
+        dist = disturbance_update(dist, v, ratio * (cm_vel[3] * xs[3]), p[P_D_ALPHA])
+        u_min, u_max = speed_limits(u_hold, p[P_VLIM], dist, p[P_SPC] * ratio, p[P_U_MIN],
+                                    p[P_U_MAX])
         if p[P_SPEED] != 0.0:
-            r = w * r_vel + op_v
+            pos_lp, v_pos = position_hold(pos_lp, zk - (y - op_y), p[P_POS_ALPHA], p[P_POS_T])
+            r = w * (r_vel + v_pos) + op_v
             f = v
         else:
             r = w * r_pos + op_y
@@ -288,8 +296,6 @@ def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x,
         e = r - f
         kp = p[P_KP]
         td = p[P_TD]
-        u_min = p[P_U_MIN]
-        u_max = p[P_U_MAX]
         if td > 0.0 and have_prev != 0.0:
             tf = td / p[P_NF]
             deriv = (tf * deriv + td * (e - e_prev)) / (tf + dt)
@@ -312,7 +318,9 @@ def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x,
         room_in = min(max((stroke + y_pred) / margin, 0.0), 1.0)
         hi = u_hold + (u_max - u_hold) * room_out
         lo = u_hold - (u_hold - u_min) * room_in
-        limited = 1.0 if (u >= hi or u <= lo) else 0.0
+        # 1: the PID's output at the speed limit; 2: the stroke guard cuts deeper
+        limited = (1.0 if (u >= u_max or u <= u_min) else 0.0) \
+            + (2.0 if (u > hi or u < lo) else 0.0)
         u = min(max(u, lo), hi)
         if not math.isfinite(u):
             u = u_hold
@@ -327,7 +335,8 @@ def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x,
     if im == ring.shape[0]:
         im = 0
     split_step(model, xs, u1, ring[im], GRAVITY, tmp)
-    return u, (integ, deriv, e_prev, have_prev, ratio, g_num, g_den, float(im), u, limited)
+    return u, (integ, deriv, e_prev, have_prev, ratio, g_num, g_den, float(im), u, limited,
+               dist, pos_lp)
 
 
 @numba.njit(cache=True)
@@ -463,6 +472,9 @@ def pack(
         cfg.adapt_gain, math.exp(-dt / GAIN_MEMORY), GAIN_PRIOR, GAIN_GATE, *GAIN_BOUNDS)
     params[[P_K_ON, P_K_OFF, P_K_BLK0, P_M_MODEL, P_W_OFF]] = (
         k_on, NEVER, k_blk0, model.dead_time.whole, 0.0)
+    params[[P_VLIM, P_SPC, P_D_ALPHA, P_POS_ALPHA, P_POS_T]] = (
+        ctrl.v_limit, ctrl.speed_per_command, ctrl._alpha_d, ctrl._alpha_pos,
+        ctrl.position_time)
     state = np.zeros(N_STATE)
     state[S_INTEG] = u_now  # bumpless transfer: the PID starts from the command in the valve
     state[S_ACC] = acc
@@ -538,7 +550,8 @@ class CompiledController:
         """
         return cls(ctrl.config, ctrl.model, ctrl.pid.gains, ctrl.speed, simulation=simulation,
                    ramp=ctrl.ramp, stroke_margin=ctrl.stroke_margin, ar=ctrl.ar,
-                   modal=ctrl.modal)
+                   modal=ctrl.modal, speed_margin=ctrl.speed_margin,
+                   position_time=ctrl.position_time)
 
     @property
     def last_u(self) -> float:
@@ -547,8 +560,13 @@ class CompiledController:
 
     @property
     def limited(self) -> bool:
-        """Whether the last command was clipped by a speed or stroke limit."""
+        """Whether the last command was clipped by the speed limit or the stroke guard."""
         return self.arrays is not None and bool(self.arrays.s[S_LIMITED])
+
+    @property
+    def limit_flags(self) -> int:
+        """SPEED_LIMIT (8) | STROKE_GUARD (16) bits of the last command."""
+        return 0 if self.arrays is None else int(self.arrays.s[S_LIMITED]) << 3
 
     @property
     def gain_ratio(self) -> float:
@@ -634,6 +652,7 @@ class CompiledController:
         v: float,
         operator_y: float = 0.0,
         operator_v: float = 0.0,
+        preview: tuple[float, float] | None = None,
     ) -> float:
         """One controller period while compensating: the spool command [-].
 
@@ -648,9 +667,17 @@ class CompiledController:
             the holding spool is sent).
         operator_y, operator_v : float
             Operator's commanded hook travel [m] and speed [m/s].
+        preview : tuple of float or None
+            True (z, dz/dt) at t + tau, for the references that need the true future
+            (simulation only) [m, m/s].
         """
         if not self.engaged:
             self.engage()
-        u = step(self.arrays, self.k, z_meas, y, v, operator_y, operator_v)
+        if preview is None:
+            u = step(self.arrays, self.k, z_meas, y, v, operator_y, operator_v)
+        else:
+            v_est = measure(self.arrays, self.k, z_meas)
+            u = command(self.arrays, self.k, z_meas, v_est, y, v, operator_y, operator_v,
+                        preview[0], preview[1])
         self.k += 1
         return u

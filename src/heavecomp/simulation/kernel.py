@@ -3,9 +3,10 @@
 The controller's period is :func:`heavecomp.control.compiled.measure` and
 :func:`~heavecomp.control.compiled.command`, the same compiled functions that
 :class:`~heavecomp.control.compiled.CompiledController` runs on a real winch;
-the plant (drive with the loop dead time, relief valves, end stop) is flattened
-into :class:`PlantArrays`. A test checks the engine against the readable
-reference sample by sample.
+the plant is :func:`heavecomp.plant.plant_step` (orifice or linear drive in
+sub-steps of <= 1 ms, relief valves, end stop, spool saturation) behind the
+loop's dead time, its arrays in :class:`PlantArrays`. A test checks the engine
+against the readable reference sample by sample.
 
 The loop runs over chunks of samples, its whole state kept in the arrays, so
 that a long run can synthesise the crane-tip motion and reduce the traces to
@@ -25,48 +26,48 @@ from heavecomp.control.compiled import (
     CompiledController,
     ControllerArrays,
     command_,
-    drive_stack,
     load_state,
     measure_,
     params_tuple,
-    split_step,
     store_state,
 )
 from heavecomp.hydraulics import GRAVITY
+from heavecomp.plant import PlantParams, plant_step
 from heavecomp.simulation.setup import RunSetup, Traces
 
 __all__ = ["PlantArrays", "plant_arrays", "run_chunk", "run_fast", "Engine"]
 
-# plant parameter vector
-(Q_DT, Q_TAU, Q_P_MAX, Q_R_EFF, Q_STROKE, Q_OP_SPEED, Q_T_ON, Q_U_PLANT, Q_IP) = range(9)
+# loop parameter vector
+(Q_DT, Q_TAU, Q_OP_SPEED, Q_T_ON, Q_U_PLANT, Q_IP) = range(6)
 
 
 class PlantArrays(NamedTuple):
-    """The true drive and loop dead time as arrays (``q`` parameters and ring index)."""
+    """The true drive and loop dead time (``q``: loop parameters and ring index).
+
+    ``pp`` and ``lin`` are the plant step's parameters and sub-step matrices
+    (:class:`heavecomp.plant.Plant`), ``x`` its state, ``ring`` the dead time's
+    delay line of commands.
+    """
 
     q: np.ndarray
+    pp: PlantParams
+    lin: np.ndarray
     x: np.ndarray
     ring: np.ndarray
-    stack: np.ndarray
-    c_pos: np.ndarray
-    c_vel: np.ndarray
-    tmp: np.ndarray
 
 
 def plant_arrays(setup: RunSetup) -> PlantArrays:
     """The true drive of ``setup`` at its holding equilibrium."""
-    sc, drive = setup.scenario, setup.drive
-    w = drive.winch
-    q = np.array([sc.dt, drive.dead_time.delay, w.supply_pressure, w.effective_radius,
-                  w.spec.stroke, sc.operator_speed, sc.t_on, w.hold_spool, 0.0])
-    return PlantArrays(
-        q, drive.x_hold.astype(float), np.full(drive.dead_time.whole + 1, w.hold_spool),
-        drive_stack(drive), drive.c_pos.astype(float), drive.c_vel.astype(float), np.zeros(4),
-    )
+    sc, plant = setup.scenario, setup.plant
+    w = plant.winch
+    q = np.array([sc.dt, plant.dead_time.delay, sc.operator_speed, sc.t_on, w.hold_spool, 0.0])
+    return PlantArrays(q, plant.params(), plant.linear_stack, plant.x_hold,
+                       np.full(plant.dead_time.whole + 1, w.hold_spool))
 
 
 @numba.njit(cache=True, error_model="numpy")
-def run_chunk(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out):
+def run_chunk(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out, pk_out,
+              vk_out):
     """Engaged samples k0 .. k0 + len(zm) - 1 of an n-sample run, in place.
 
     ``az`` has one sample more than ``zm`` (the plant step from k to k + 1 uses
@@ -75,27 +76,26 @@ def run_chunk(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out)
     # the loop is compiled twice: without the Kalman filter and AR acquisition when the
     # controller has neither (their mere presence in the loop costs about 1.5x)
     if c.p[P_USE_KF] == 0.0 and c.a.shape[0] == 0:
-        _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out, False)
+        _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out, pk_out,
+             vk_out, False)
     else:
-        _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out, True)
+        _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out, pk_out,
+             vk_out, True)
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out, acquire):
+def _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out, pk_out, vk_out,
+         acquire):
     q = pl.q
     x = pl.x
+    pp = pl.pp
+    lin = pl.lin
     dt = q[Q_DT]
     op_speed = q[Q_OP_SPEED]
     t_on = q[Q_T_ON]
     tau = q[Q_TAU]
-    p_max = q[Q_P_MAX]
-    r_eff = q[Q_R_EFF]
-    stroke = q[Q_STROKE]
+    r_eff = pp.effective_radius
     ring = pl.ring
-    stack = pl.stack
-    c_pos = pl.c_pos
-    c_vel = pl.c_vel
-    tmp = pl.tmp
     # the controller's arrays, unpacked once (member access inside the loop costs refcounts)
     cp, ca, cP, chist, cfc = params_tuple(c.p), c.a, c.P, c.hist, c.fc
     m, cst = load_state(c.s)  # the state as locals for the whole chunk (see load_state)
@@ -107,8 +107,8 @@ def _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out, acqu
     for j in range(zm.shape[0]):
         k = k0 + j
         t = k * dt
-        y = c_pos[2] * x[2]
-        v = c_vel[3] * x[3]
+        y = r_eff * x[2]
+        v = r_eff * x[3]
         y_out[j] = y
         v_out[j] = v
         p_out[j] = x[1]
@@ -120,8 +120,11 @@ def _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out, acqu
                           kf_x, kf_rowp, kf_rowv, k, zk, v_est, y, v, op_y, op_speed, pz[j],
                           pv[j])
         u_out[j] = u
-        lim_out[j] = cst[9] != 0.0  # limited
+        ctrl_flags = int(cst[9]) << 3  # the controller's speed limit (8), stroke guard (16)
         if k == n - 1:
+            flag_out[j] = ctrl_flags
+            pk_out[j] = abs(x[1])
+            vk_out[j] = abs(v)
             break
         # plant with the loop dead time
         u1 = ring[ip]
@@ -129,16 +132,14 @@ def _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, lim_out, acqu
         ip += 1
         if ip == ring.shape[0]:
             ip = 0
-        split_step(stack, x, u1, ring[ip], GRAVITY + 0.5 * (az[j] + az[j + 1]), tmp)
-        x[1] = min(max(x[1], -p_max), p_max)  # relief valves
-        # end stop; the operator's travel as delivered: his command reaches the winch tau later
-        op_next = op_speed * max(t + dt - t_on - tau, 0.0) if op_speed != 0.0 else 0.0
-        y_c = r_eff * x[2] - op_next
-        if abs(y_c) > stroke:
-            sgn = 1.0 if y_c > 0.0 else -1.0
-            x[2] = (sgn * stroke + op_next) / r_eff
-            if x[3] * sgn > 0.0:
-                x[3] = 0.0
+        # the operator's travel as delivered: his command reaches the winch tau later
+        op0 = op_speed * max(t - t_on - tau, 0.0) if op_speed != 0.0 else 0.0
+        op1 = op_speed * max(t + dt - t_on - tau, 0.0) if op_speed != 0.0 else 0.0
+        f = plant_step(pp, lin, x, u1, ring[ip], GRAVITY + 0.5 * (az[j] + az[j + 1]), op0,
+                       op1)
+        flag_out[j] = f | ctrl_flags
+        pk_out[j] = max(x[5], abs(p_out[j]))
+        vk_out[j] = max(r_eff * x[6], abs(v))
     store_state(c.s, m, cst)
     q[Q_IP] = ip
 
@@ -176,11 +177,14 @@ class Engine:
         j_on = max(0, min(L, self.k_on - k0))
         if j_on:  # winch braked at the holding equilibrium; the controller observes
             x = self.plant.x
-            out.y[:j_on] = self.plant.c_pos[2] * x[2]
-            out.v[:j_on] = self.plant.c_vel[3] * x[3]
+            r_eff = self.plant.pp.effective_radius
+            out.y[:j_on] = r_eff * x[2]
+            out.v[:j_on] = r_eff * x[3]
             out.p[:j_on] = x[1]
+            out.p_peak[:j_on] = abs(x[1])
+            out.v_peak[:j_on] = abs(r_eff * x[3])
             out.u[:j_on] = self.plant.q[Q_U_PLANT]
-            out.limited[:j_on] = False
+            out.flags[:j_on] = 0
             self.ctrl.observe_many(zm[:j_on])
         if j_on < L:
             if not self.ctrl.engaged:
@@ -189,7 +193,7 @@ class Engine:
                     self.ctrl.schedule_off(self.k_off)
             run_chunk(self.ctrl.arrays, self.plant, zm[j_on:], az[j_on:], pz[j_on:],
                       pv[j_on:], k0 + j_on, self.n, out.y[j_on:], out.v[j_on:], out.u[j_on:],
-                      out.p[j_on:], out.limited[j_on:])
+                      out.p[j_on:], out.flags[j_on:], out.p_peak[j_on:], out.v_peak[j_on:])
         self.k = k0 + L
         self.ctrl.k = self.k
 

@@ -9,61 +9,78 @@ sample. Both implement the same loop:
 2. t = t_on: the controller engages (AR trained, PID preset: no bump).
 3. each period: the controller turns the MRU sample and the winch encoders into
    a spool command; the command reaches the drive after the dead time; the
-   drive is stepped exactly (zero-order hold), loaded by the rope tension
-   m (g + a_P); relief valves cap |p_L| at the supply pressure, and a hard end
-   stop at the stroke limit backs up the controller's stroke guard (both applied
-   at the step boundaries).
+   drive (:func:`heavecomp.plant.plant_step`, orifice valve or linear, in
+   sub-steps of at most 1 ms) is loaded by the rope tension m (g + a_P); relief
+   valves cap |p_L|, and a hard end stop at the stroke limit backs up the
+   controller's stroke guard (both at every sub-step).
 """
 
 from __future__ import annotations
 
-import numpy as np
+from typing import TYPE_CHECKING
 
 from heavecomp.delay import DelayLine
 from heavecomp.hydraulics import GRAVITY
+from heavecomp.plant import plant_step
 from heavecomp.simulation.setup import RunSetup, Traces
+
+if TYPE_CHECKING:
+    from heavecomp.control.ahc import AHCController
+    from heavecomp.control.compiled import CompiledController
+
+    Controller = AHCController | CompiledController
 
 __all__ = ["run_reference"]
 
 
-def run_reference(setup: RunSetup) -> Traces:
-    """Run ``setup`` with :class:`AHCController` objects and return full traces."""
-    sc, drive, m = setup.scenario, setup.drive, setup.motion
-    ctrl = setup.new_controller()
+def run_reference(setup: RunSetup, ctrl: Controller | None = None) -> Traces:
+    """Run ``setup`` one controller call per period and return full traces.
+
+    Parameters
+    ----------
+    setup : RunSetup
+        The run.
+    ctrl : AHCController or CompiledController or None
+        The controller to drive (default: a fresh readable
+        :class:`~heavecomp.control.ahc.AHCController`); the compiled one
+        (:meth:`RunSetup.new_compiled_controller`) checks the real-time object.
+    """
+    sc, plant, m = setup.scenario, setup.plant, setup.motion
+    ctrl = setup.new_controller() if ctrl is None else ctrl
     n, k_on = setup.n, setup.k_on
-    x = drive.x_hold.copy()
-    line = DelayLine(drive.dead_time, initial=drive.winch.hold_spool)
-    r_eff, stroke = drive.winch.effective_radius, drive.winch.spec.stroke
-    p_max = drive.winch.supply_pressure
+    w = plant.winch
+    pp, lin = plant.params(), plant.linear_stack
+    x = plant.x_hold
+    line = DelayLine(plant.dead_time, initial=w.hold_spool)
+    r_eff = w.effective_radius
     tr = Traces.empty(n, sc.dt)
     for k in range(n):
         t = k * sc.dt
-        y, v = drive.output(x, False), drive.output(x, True)
+        y, v = r_eff * x[2], r_eff * x[3]
         tr.y[k], tr.v[k], tr.p[k] = y, v, x[1]
+        tr.p_peak[k], tr.v_peak[k] = abs(x[1]), abs(v)
         if k < k_on:
             ctrl.observe(m.z_meas[k])
-            tr.u[k] = drive.winch.hold_spool
+            tr.u[k] = w.hold_spool
             continue
         if k == k_on:
-            ctrl.engage(t, drive.winch.hold_spool)  # bumpless: from the command in the valve
+            ctrl.engage(t, w.hold_spool)  # bumpless: from the command in the valve
         if k == setup.k_off:
             ctrl.disengage(t)
         op_y, op_v = setup.operator(t)
         u = ctrl.step(t, m.z_meas[k], y, v, op_y, op_v, (m.preview_z[k], m.preview_vz[k]))
-        tr.u[k], tr.limited[k] = u, ctrl.limited
+        tr.u[k] = u
+        tr.flags[k] = ctrl.limit_flags
         if k == n - 1:
             break
         first, second = line.push(u)
         accel = GRAVITY + 0.5 * (m.az[k] + m.az[k + 1])
-        x = drive.step(x, first, second, accel)
-        # relief valves: |p_L| never above the supply pressure
-        x[1] = min(max(x[1], -p_max), p_max)
-        # hard end stop at the stroke limit (relative to the operator's travel)
-        op_next = setup.operator(t + sc.dt - drive.dead_time.delay)[0]  # as delivered
-        y_c = r_eff * x[2] - op_next
-        if abs(y_c) > stroke:
-            x[2] = (np.sign(y_c) * stroke + op_next) / r_eff
-            if x[3] * np.sign(y_c) > 0.0:
-                x[3] = 0.0
-    tr.ar_order = ctrl.ar.order if ctrl.ar is not None else 0
+        # the operator's travel as delivered (tau late): the end stop is relative to it
+        op0 = setup.operator(t - plant.dead_time.delay)[0]
+        op1 = setup.operator(t + sc.dt - plant.dead_time.delay)[0]
+        tr.flags[k] |= plant_step(pp, lin, x, first, second, accel, op0, op1)
+        tr.p_peak[k] = max(x[5], tr.p_peak[k])
+        tr.v_peak[k] = max(r_eff * x[6], tr.v_peak[k])
+    ar = getattr(ctrl, "ar", None) or getattr(getattr(ctrl, "_py", None), "ar", None)
+    tr.ar_order = ar.order if ar is not None else 0
     return tr

@@ -14,20 +14,33 @@ from heavecomp.control.reference import ARHeavePredictor
 from heavecomp.control.tuning import TuningReport, tune_pid
 from heavecomp.delay import DeadTime
 from heavecomp.hydraulics import HydraulicWinch
-from heavecomp.metrics import RunMetrics, compensation_accuracy, rms_efficiency
-from heavecomp.plant import DiscreteDrive
+from heavecomp.metrics import RunMetrics
+from heavecomp.plant import DiscreteDrive, Plant
 from heavecomp.scenarios import Scenario
 from heavecomp.simulation.signals import TipMotion, tip_motion, wiener_preview
 
 if TYPE_CHECKING:
     from heavecomp.control.compiled import CompiledController
 
-__all__ = ["RunSetup", "Traces", "prepare", "tuned", "robust_tuning", "metrics_of"]
+__all__ = ["RunSetup", "Traces", "prepare", "tuned", "robust_tuning", "metrics_of", "plant_of",
+           "SPEED_LIMIT", "STROKE_GUARD"]
 
 
 @lru_cache(maxsize=32)
 def _drive(winch: HydraulicWinch, delay: float, dt: float) -> DiscreteDrive:
     return DiscreteDrive.build(winch, DeadTime(delay, dt))
+
+
+def plant_of(scenario: Scenario) -> Plant:
+    """The true drive of ``scenario`` (:class:`heavecomp.plant.Plant`; one per drive)."""
+    return _plant(scenario.winch, scenario.delay, scenario.dt, scenario.plant,
+                  scenario.plant_step, scenario.end_stop)
+
+
+@lru_cache(maxsize=32)
+def _plant(winch: HydraulicWinch, delay: float, dt: float, kind: str, max_step: float,
+           end_stop: bool) -> Plant:
+    return Plant(winch, DeadTime(delay, dt), kind=kind, max_step=max_step, end_stop=end_stop)
 
 
 @lru_cache(maxsize=32)
@@ -62,6 +75,11 @@ def robust_tuning(winch: HydraulicWinch, delay: float, dt: float, speed: bool) -
     return replace(base, gains=gains, log=(*base.log, note))
 
 
+#: bits of :attr:`Traces.flags` set by the controller (the plant's are
+#: :data:`heavecomp.plant.RELIEF`, ``END_STOP``, ``SPOOL_SATURATION``: 1, 2, 4)
+SPEED_LIMIT, STROKE_GUARD = 8, 16
+
+
 @dataclass
 class Traces:
     """Full-rate traces of one run (SI units), sampled at the controller period.
@@ -76,8 +94,13 @@ class Traces:
         Spool command [-].
     p : np.ndarray
         Load pressure [Pa].
-    limited : np.ndarray
-        True where the command was clipped by a speed or stroke limit.
+    flags : np.ndarray
+        Limits that acted from each sample to the next (uint8 bits): relief valve 1,
+        end stop 2, spool saturation 4 (the plant, at its sub-steps), speed limit 8,
+        stroke guard 16 (the controller clipped its command).
+    p_peak, v_peak : np.ndarray
+        Largest |load pressure| [Pa] and |hook compensation speed| [m/s] over the
+        plant's sub-steps from each sample to the next.
     ar_order : int
         AR order chosen by AIC (0 if no AR).
     """
@@ -87,14 +110,21 @@ class Traces:
     v: np.ndarray
     u: np.ndarray
     p: np.ndarray
-    limited: np.ndarray
+    flags: np.ndarray
+    p_peak: np.ndarray
+    v_peak: np.ndarray
     ar_order: int = 0
 
     @classmethod
     def empty(cls, n: int, dt: float) -> Traces:
         """Zeroed traces for ``n`` samples."""
         z = np.zeros
-        return cls(dt, z(n), z(n), z(n), z(n), np.zeros(n, dtype=bool))
+        return cls(dt, z(n), z(n), z(n), z(n), np.zeros(n, dtype=np.uint8), z(n), z(n))
+
+    @property
+    def limited(self) -> np.ndarray:
+        """True where any limit acted (:attr:`flags` not 0)."""
+        return self.flags != 0
 
     @property
     def t(self) -> np.ndarray:
@@ -112,6 +142,7 @@ class RunSetup:
     model: DiscreteDrive
     tuning: TuningReport
     motion: TipMotion | None
+    plant: Plant
     _op: tuple[float, float] = field(default=(0.0, 0.0))
 
     @property
@@ -195,35 +226,25 @@ def prepare(
         tuning = robust_tuning(scenario.winch, scenario.delay, scenario.dt, scenario.speed_mode)
     n = int(round(scenario.t_end / scenario.dt)) + 1
     preview = model.dead_time.delay  # the oracle's look-ahead, AHCController.horizon
+    plant = plant_of(scenario)
     if not with_motion:
-        return RunSetup(scenario, config, drive, model, tuning, None)
+        return RunSetup(scenario, config, drive, model, tuning, None, plant)
     motion = tip_motion(
         scenario.sea, scenario.seed, scenario.dt, n, scenario.noise_std, preview, scenario.vessel
     )
     if config.reference == "optimal":  # the Wiener forecasts take the oracle's place
         motion = wiener_preview(scenario.sea, scenario.vessel, motion, scenario.noise_std)
-    return RunSetup(scenario, config, drive, model, tuning, motion)
+    return RunSetup(scenario, config, drive, model, tuning, motion, plant)
 
 
 def metrics_of(setup: RunSetup, tr: Traces) -> RunMetrics:
-    """AHC-Bench metrics of traces ``tr`` over the metric window."""
-    sc, m = setup.scenario, setup.motion
-    k0 = int(round(sc.t_metric / sc.dt))
-    k1 = int(round(sc.t_metric_end / sc.dt)) + 1
-    # the operator's travel as delivered: it reaches the winch one dead time later
-    t = np.arange(setup.n) * sc.dt - sc.delay
-    op_y = np.where(t >= sc.t_on, sc.operator_speed * (t - sc.t_on), 0.0)
-    op_v = np.where(t >= sc.t_on, sc.operator_speed, 0.0)
-    y_c = (tr.y - op_y)[k0:k1]
-    v_c = (tr.v - op_v)[k0:k1]
-    z, vz = m.z[k0:k1], m.vz[k0:k1]
-    out, ref = (v_c, vz) if sc.speed_mode else (y_c, z)
-    return RunMetrics(
-        accuracy=compensation_accuracy(out, ref),
-        rms_efficiency=rms_efficiency(out, ref),
-        peak_residual=float(np.max(np.abs(z - y_c))),
-        max_stroke=float(np.max(np.abs(y_c))),
-        max_speed=float(np.max(np.abs(tr.v[k0:k1]))),
-        limit_fraction=float(np.mean(tr.limited[k0:k1])),
-        max_pressure=float(np.max(np.abs(tr.p[k0:k1]))),
-    )
+    """AHC-Bench metrics of traces ``tr`` over the metric window.
+
+    The same computation as a long run's, fed the whole run at once
+    (:class:`heavecomp.simulation.stream.MetricSums`).
+    """
+    from heavecomp.simulation.stream import MetricSums
+
+    sums = MetricSums(setup)
+    sums.add(0, tr, setup.motion)
+    return sums.metrics()

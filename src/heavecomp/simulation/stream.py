@@ -17,44 +17,62 @@ from collections.abc import Callable
 import numpy as np
 
 from heavecomp._validation import HeavecompInputError, require_positive
-from heavecomp.metrics import RunMetrics
+from heavecomp.metrics import RunMetrics, running_mean_extreme
 from heavecomp.plant import DiscreteDrive
 from heavecomp.scenarios import Scenario
 from heavecomp.simulation.run import RunResult
-from heavecomp.simulation.setup import RunSetup, Traces, prepare
+from heavecomp.simulation.setup import SPEED_LIMIT, STROKE_GUARD, RunSetup, Traces, prepare
 from heavecomp.simulation.signals import TipMotion, tip_motion_chunks
 
-__all__ = ["MetricSums", "simulate_long"]
+__all__ = ["MetricSums", "simulate_long", "information_limit_predictor"]
 
 
 class MetricSums:
     """Running sums of the AHC-Bench metrics over the metric window.
 
     Feed consecutive pieces of a run with :meth:`add`; :meth:`metrics` gives the
-    same numbers as :func:`heavecomp.simulation.setup.metrics_of` on the whole
-    run (equal up to the summation order, ~1e-12 relative).
+    metrics of everything added. :func:`heavecomp.simulation.setup.metrics_of` is
+    this class fed the whole run at once, so pieces and whole give the same
+    numbers (up to the summation order, ~1e-12 relative).
 
     Parameters
     ----------
     setup : RunSetup
         The run (scenario: mode, metric window, operator, delay).
+    information_limit : bool
+        Also compute the information limit (the Wiener forecast's accuracy,
+        :attr:`heavecomp.metrics.RunMetrics.information_limit`).
+    drift_window : float
+        Length of the running mean of the residual for the drift [s].
     """
 
-    def __init__(self, setup: RunSetup) -> None:
+    def __init__(self, setup: RunSetup, information_limit: bool = True,
+                 drift_window: float = 60.0) -> None:
         sc = setup.scenario
         self.sc = sc
         self.k0 = int(round(sc.t_metric / sc.dt))
         self.k1 = int(round(sc.t_metric_end / sc.dt)) + 1
         self.abs_err = self.abs_ref = self.sq_err = self.sq_ref = 0.0
         self.count = 0
-        self.limited = 0
+        self.limits = {bit: 0 for bit in (1, 2, 4, SPEED_LIMIT, STROKE_GUARD)}
+        self.any_limit = 0
         self.peak = self.stroke = self.speed = self.pressure = 0.0
+        self.res_sum = self.res_sq = 0.0
+        self.window = max(1, int(round(drift_window / sc.dt)))
+        self.res_tail = np.zeros(0)
+        self.drift = 0.0
+        self.wiener = information_limit_predictor(sc) if information_limit else None
+        self.info_err = 0.0
+        self.z_tail = np.zeros(0)  # MRU samples before the piece (the FIR's memory)
+        self.fc_tail = np.zeros(0)  # forecasts made before the piece, still to come true
 
     def add(self, k0: int, tr: Traces, motion: TipMotion) -> None:
-        """Fold in samples k0 .. k0 + len(tr.y) - 1 (traces and the true tip motion)."""
+        """Fold in samples k0 .. k0 + len(tr.y) - 1 (traces and the tip motion)."""
         sc = self.sc
+        n_piece = len(tr.y)
+        fc = self._forecasts(motion) if self.wiener is not None else None
         lo = max(self.k0, k0)
-        hi = min(self.k1, k0 + len(tr.y))
+        hi = min(self.k1, k0 + n_piece)
         if hi <= lo:
             return
         j = slice(lo - k0, hi - k0)
@@ -71,25 +89,85 @@ class MetricSums:
         self.sq_err += float(np.dot(err, err))
         self.sq_ref += float(np.dot(ref, ref))
         self.count += hi - lo
-        self.limited += int(np.count_nonzero(tr.limited[j]))
-        self.peak = max(self.peak, float(np.max(np.abs(z - y_c))))
+        flags = tr.flags[j]
+        for bit in self.limits:
+            self.limits[bit] += int(np.count_nonzero(flags & bit))
+        self.any_limit += int(np.count_nonzero(flags))
+        residual = z - y_c  # the load's displacement (both modes)
+        self.peak = max(self.peak, float(np.max(np.abs(residual))))
+        self.res_sum += float(np.sum(residual))
+        self.res_sq += float(np.dot(residual, residual))
+        both = np.concatenate([self.res_tail, residual])
+        self.drift = max(self.drift, running_mean_extreme(both, self.window))
+        self.res_tail = both[-(self.window - 1):] if self.window > 1 else np.zeros(0)
         self.stroke = max(self.stroke, float(np.max(np.abs(y_c))))
-        self.speed = max(self.speed, float(np.max(np.abs(tr.v[j]))))
-        self.pressure = max(self.pressure, float(np.max(np.abs(tr.p[j]))))
+        self.speed = max(self.speed, float(np.max(tr.v_peak[j])))
+        self.pressure = max(self.pressure, float(np.max(tr.p_peak[j])))
+        if fc is not None:
+            est = fc[0][j] if not sc.speed_mode else fc[1][j]
+            self.info_err += float(np.sum(np.abs(est - ref)))
+
+    def _forecasts(self, motion: TipMotion) -> tuple[np.ndarray, np.ndarray]:
+        """The Wiener estimates of (z, dz/dt) at each sample of the piece.
+
+        The estimate for t_k is the forecast made at t_(k-h) from the MRU samples up
+        to it (h: the information horizon of :func:`information_limit_predictor`).
+        """
+        from scipy.signal import fftconvolve
+
+        wp = self.wiener
+        zm = np.concatenate([self.z_tail, motion.z_meas])
+        n_new = len(motion.z_meas)
+        pos = fftconvolve(zm, wp.w_pos)[len(self.z_tail):len(zm)]
+        vel = fftconvolve(zm, wp.w_vel)[len(self.z_tail):len(zm)]
+        self.z_tail = zm[-(len(wp.w_pos) - 1):]
+        h = int(round(wp.horizon / wp.dt))
+        both = np.concatenate([self.fc_tail, np.column_stack([pos, vel]).ravel()])
+        both = both.reshape(-1, 2)
+        if len(both) < n_new + h:  # the start of the run: no forecast yet
+            both = np.vstack([np.full((n_new + h - len(both), 2), np.nan), both])
+        est = both[len(both) - n_new - h:len(both) - h]
+        self.fc_tail = both[len(both) - h:].ravel()
+        return est[:, 0], est[:, 1]
 
     def metrics(self) -> RunMetrics:
         """The metrics of everything added (eq. 29/30 and companions)."""
         if self.count == 0 or self.abs_ref == 0.0:
             raise HeavecompInputError("no motion in the metric window: metrics are undefined")
+        n = self.count
+        var = max(self.res_sq / n - (self.res_sum / n) ** 2, 0.0)
         return RunMetrics(
             accuracy=1.0 - self.abs_err / self.abs_ref,
             rms_efficiency=1.0 - float(np.sqrt(self.sq_err / self.sq_ref)),
             peak_residual=self.peak,
+            residual_significant=4.0 * float(np.sqrt(var)),
+            residual_drift=self.drift,
             max_stroke=self.stroke,
             max_speed=self.speed,
-            limit_fraction=self.limited / self.count,
             max_pressure=self.pressure,
+            relief_fraction=self.limits[1] / n,
+            end_stop_fraction=self.limits[2] / n,
+            spool_saturation_fraction=self.limits[4] / n,
+            speed_limit_fraction=self.limits[SPEED_LIMIT] / n,
+            stroke_guard_fraction=self.limits[STROKE_GUARD] / n,
+            limit_fraction=self.any_limit / n,
+            information_limit=(1.0 - self.info_err / self.abs_ref) if self.wiener is not None
+            else float("nan"),
         )
+
+
+def information_limit_predictor(scenario: Scenario):
+    """The Wiener predictor behind the information limit of ``scenario`` (cached).
+
+    A winch position at t_k depends on commands sent before t_k - tau, so on MRU
+    samples up to t_(k-m-1) (tau = (m + f) dt): the forecast horizon is (m + 1) dt.
+    """
+    from heavecomp.delay import DeadTime
+    from heavecomp.simulation.signals import _wiener
+
+    sc = scenario
+    horizon = (DeadTime(sc.delay, sc.dt).whole + 1) * sc.dt
+    return _wiener(sc.sea, sc.vessel, sc.dt, sc.noise_std, horizon)
 
 
 def simulate_long(
