@@ -57,7 +57,8 @@ def test_the_loop_comparison_is_not_vacuous(short_run) -> None:
     assert np.all(tr.y[:k_on] == tr.y[0])  # braked before engagement
     assert np.max(np.abs(tr.y)) > 0.3  # [m]: the winch compensates S4 heave
     assert np.ptp(tr.u[k_on:]) > 0.1  # the command moves a good part of its range
-    assert pc.n_states == 4 + 51 + 4 + 51 + 4 + 1  # drive, tau, G, tau, G e^-tau s, PID
+    # drive, tau, G, tau, G e^-tau s, PID, speed mode's position hold
+    assert pc.n_states == 4 + 51 + 4 + 51 + 4 + 1 + 1
 
 
 def test_no_nonlinearity_acts_in_the_compared_run(short_run) -> None:
@@ -79,7 +80,7 @@ def test_linearity_report_names_the_limit_that_acted(short_run) -> None:
     far = dataclasses.replace(tr, y=tr.y + 2.5)
     with pytest.raises(HeavecompInputError, match="stroke limit"):
         vpc.linearity_report(setup, far)
-    clipped = dataclasses.replace(tr, limited=np.r_[True, tr.limited[1:]])
+    clipped = dataclasses.replace(tr, flags=np.r_[np.uint8(8), tr.flags[1:]])  # speed limit
     with pytest.raises(HeavecompInputError, match="clipped at 1 samples"):
         vpc.linearity_report(setup, clipped)
 

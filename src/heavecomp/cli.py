@@ -17,17 +17,18 @@ from pathlib import Path
 from heavecomp import __version__
 from heavecomp._validation import HeavecompInputError
 from heavecomp.live import cli as live_cli  # standard library only: --help stays fast
+from heavecomp.readme import REPRODUCE_CONTROLLERS
 
 __all__ = ["main"]
 
 CONTROLLERS = (
     "pid", "pid-smith", "pid-smith-ar", "pid-smith-ar-ff", "ar-ff-robust", "kalman",
-    "recommended", "optimal", "oracle",
+    "recommended", "wiener", "oracle",
 )
 
 
 #: What `reproduce` runs: AHC-Bench's four controllers and the recommended one.
-REPRODUCE = ("pid", "pid-smith", "pid-smith-ar", "oracle", "recommended")
+REPRODUCE = REPRODUCE_CONTROLLERS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -60,6 +61,9 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--hours", type=float,
                    help="compensate this many hours after the 100 s of training (a long run"
                    " in flat memory; default: the AHC-Bench timeline, 700 s)")
+    s.add_argument("--plant", choices=("orifice", "linear"), default="orifice",
+                   help="the true drive's valve: the orifice valve (default) or the paper's"
+                   " linear eq. (1)-(4)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
 
     c = sub.add_parser("compare", help="every controller on AHC-Bench, delay sweep, robustness")
@@ -76,6 +80,13 @@ def _build_parser() -> argparse.ArgumentParser:
                    help="a smoke run with small sizes (figures NOT comparable to the targets)")
 
     live_cli.add_parser(sub)
+
+    m = sub.add_parser("readme", help="rewrite README.md's generated tables from results/"
+                       " (written by reproduce and compare)")
+    m.add_argument("--results", type=Path, default=Path("results"), help="results folder")
+    m.add_argument("--file", type=Path, default=Path("README.md"), help="the README")
+    m.add_argument("--check", action="store_true",
+                   help="change nothing; exit 1 if the README differs from the results")
 
     q = sub.add_parser("predict", help="the Fig. 4 AR prediction experiment, or a rolling"
                        " forecast of a measured record (--rolling)")
@@ -116,6 +127,8 @@ def main(argv: list[str] | None = None) -> int:
             return _compare(args)
         if args.command == "bench":
             return _bench(args)
+        if args.command == "readme":
+            return _readme(args)
         return _predict(args)
     except HeavecompInputError as exc:
         print(f"heavecomp: error: {exc}", file=sys.stderr)
@@ -154,33 +167,34 @@ def _simulate(args: argparse.Namespace) -> int:
         hours = require_positive("--hours", args.hours)
         timeline = {"t_end": AHC_BENCH.t_on + 3600.0 * hours}
     sc = Scenario(sea=sea, mode=args.mode, seed=args.seed, delay=args.delay,
-                  operator_speed=args.operator_speed / 60.0, vessel=vessel, **timeline)
+                  operator_speed=args.operator_speed / 60.0, vessel=vessel, plant=args.plant,
+                  **timeline)
     if args.hours is not None:  # long run: piecewise, metrics streamed, flat memory
         from heavecomp.simulation.stream import simulate_long
 
         res = simulate_long(sc, args.controller)
     else:
         res = simulate(sc, args.controller)
-    m = res.metrics
     out = {
         "mode": sc.mode, "hs_m": hs, "tp_s": tp, "delay_s": sc.delay,
         "controller": args.controller, "seed": sc.seed, "t_end_s": sc.t_end,
-        "accuracy_pct": 100 * m.accuracy, "rms_efficiency_pct": 100 * m.rms_efficiency,
-        "peak_residual_m": m.peak_residual, "max_stroke_m": m.max_stroke,
-        "max_speed_m_per_min": 60 * m.max_speed, "limit_fraction": m.limit_fraction,
-        "max_pressure_bar": m.max_pressure / 1e5, "ar_order": res.ar_order,
+        "plant": sc.plant, **res.metrics.report(), "ar_order": res.ar_order,
         "kp": res.gains.kp, "ti_s": res.gains.ti if math.isfinite(res.gains.ti) else None,
         "td_s": res.gains.td, "vessel": "default" if vessel is None else vessel.name,
-        "heavecomp_version": res.version,
+        "benchmark": AHC_BENCH.version, "heavecomp_version": res.version,
     }
     if args.json:
         print(json.dumps(out))
     else:
         name = "Hc (eq. 29)" if sc.mode == "speed" else "Pc (eq. 30)"
         print(f"{args.controller} {sc.mode} Hs={hs:g} m Tp={tp:g} s tau={sc.delay:g} s"
-              f" seed={sc.seed}: {name} = {out['accuracy_pct']:.2f} %")
-        for k in ("rms_efficiency_pct", "peak_residual_m", "max_stroke_m",
-                  "max_speed_m_per_min", "limit_fraction", "max_pressure_bar"):
+              f" seed={sc.seed}: {name} = {out['accuracy_pct']:.2f} %"
+              f" (information limit {out['information_limit_pct']:.2f} %)")
+        for k in ("rms_efficiency_pct", "peak_residual_m", "residual_significant_m",
+                  "residual_drift_m", "max_stroke_m", "max_speed_m_per_min",
+                  "max_pressure_bar", "relief_fraction", "end_stop_fraction",
+                  "spool_saturation_fraction", "speed_limit_fraction", "stroke_guard_fraction",
+                  "limit_fraction"):
             print(f"  {k} = {out[k]:.4g}")
         ti = "inf" if out["ti_s"] is None else f"{out['ti_s']:.4g} s"
         print(f"  PID (tuned by 4.2): K_P = {out['kp']:.4g}, T_I = {ti}, T_D = {out['td_s']:.4g} s")
@@ -309,6 +323,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     from rich.progress import Progress
 
     from heavecomp import experiments, reporting
+    from heavecomp.scenarios import AHC_BENCH
 
     out, seeds = _output_and_seeds(args)
     t0 = time.perf_counter()
@@ -333,7 +348,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     ]
     tuning = _tuning_records()
     reporting.write_json(out / "summary.json", {
-        "benchmark": "AHC-Bench v1", "seeds": list(seeds), "wall_time_s": wall,
+        "benchmark": AHC_BENCH.version, "seeds": list(seeds), "wall_time_s": wall,
         "tuning": tuning, "tables": summary, "runs": runs,
     })
     for t in tuning:
@@ -495,6 +510,30 @@ def _compare(args: argparse.Namespace) -> int:
                       f"{sel[0]['delay_margin_s']:.2f}")
     con.print(t)
     print(f"compare: {len(rows)} bench runs + sweep + robustness in {wall:.1f} s; files in {out}/")
+    return 0
+
+
+# --- readme ---------------------------------------------------------------
+def _readme(args: argparse.Namespace) -> int:
+    from heavecomp import readme
+
+    try:
+        text = args.file.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise HeavecompInputError(f"cannot read {args.file}: {exc.strerror}") from None
+    new = readme.update(text, readme.blocks(args.results))
+    if args.check:
+        if new != text:
+            print(f"{args.file} differs from {args.results}/: run 'heavecomp readme'",
+                  file=sys.stderr)
+            return 1
+        print(f"{args.file} agrees with {args.results}/")
+        return 0
+    if new != text:
+        tmp = args.file.with_name(args.file.name + ".tmp")
+        tmp.write_text(new, encoding="utf-8")
+        tmp.replace(args.file)
+    print(f"{args.file}: generated blocks written from {args.results}/")
     return 0
 
 

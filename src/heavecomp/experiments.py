@@ -123,9 +123,24 @@ def _warm_up(case: BenchCase, modes: set[str], controllers: tuple[str, ...]) -> 
 
 def _bench_group(case: BenchCase, mode: str, seed: int, controllers: tuple[str, ...]
                  ) -> list[BenchRow]:
-    """Every controller on one (case, mode, seed): one sea synthesis (cached)."""
-    return [BenchRow(case, mode, k, seed, simulate(bench_scenario(case, mode, seed), k))
-            for k in controllers]
+    """Every controller on one (case, mode, seed): one sea synthesis (cached).
+
+    The information limit depends on the sea, the MRU and the dead time only: it is
+    computed with the first run and shared by the group's rows.
+    """
+    from dataclasses import replace
+
+    sc = bench_scenario(case, mode, seed)
+    rows = []
+    info = None
+    for k in controllers:
+        res = simulate(sc, k, information_limit=info is None)
+        if info is None:
+            info = res.metrics.information_limit
+        else:
+            res = replace(res, metrics=replace(res.metrics, information_limit=info))
+        rows.append(BenchRow(case, mode, k, seed, res))
+    return rows
 
 
 def summarise(rows: list[BenchRow]) -> list[dict[str, object]]:
@@ -157,12 +172,17 @@ def summarise(rows: list[BenchRow]) -> list[dict[str, object]]:
                 "mean_pct": float(acc.mean()),
                 "worst_pct": float(acc.min()),
                 "paper_pct": 100.0 * (case.paper_hc if mode == "speed" else case.paper_pc),
+                "information_limit_pct": float(np.mean([m.information_limit for m in met]) * 100),
                 "rms_efficiency_pct": float(np.mean([m.rms_efficiency for m in met]) * 100),
                 "peak_residual_m": float(np.max([m.peak_residual for m in met])),
+                "residual_significant_m": float(np.mean([m.residual_significant for m in met])),
+                "residual_drift_m": float(np.max([m.residual_drift for m in met])),
                 "max_stroke_m": float(np.max([m.max_stroke for m in met])),
                 "max_speed_m_per_min": float(np.max([m.max_speed for m in met]) * 60.0),
-                "limit_fraction": float(np.mean([m.limit_fraction for m in met])),
                 "max_pressure_bar": float(np.max([m.max_pressure for m in met]) / 1e5),
+                **{f"{k}_fraction": float(np.mean([getattr(m, f"{k}_fraction") for m in met]))
+                   for k in ("relief", "end_stop", "spool_saturation", "speed_limit",
+                             "stroke_guard", "limit")},
                 "ar_order": float(np.mean([r.result.ar_order for r in sel])),
             }
         )
@@ -281,7 +301,7 @@ def prediction_case(
 #: Every controller `compare` shows, weakest to strongest.
 COMPARE_CONTROLLERS = (
     "pid", "pid-smith", "pid-smith-ar", "pid-smith-ar-ff", "ar-ff-robust", "kalman",
-    "recommended", "optimal", "oracle",
+    "recommended", "wiener", "oracle",
 )
 #: Dead times of the delay sweep [s].
 SWEEP_DELAYS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5)

@@ -16,14 +16,20 @@ __all__ = [
     "write_json",
     "paper_table",
     "print_table",
+    "table_rows",
+    "markdown_table",
+    "read_csv",
     "plot_prediction_cases",
     "plot_compensation",
 ]
 
 TABLE_COLUMNS = (
-    "hs_m", "tp_s", "controller", "mean_pct", "worst_pct", "paper_pct", "rms_efficiency_pct",
-    "peak_residual_m", "max_stroke_m", "max_speed_m_per_min", "limit_fraction",
-    "max_pressure_bar", "ar_order", "seeds", "case", "mode",
+    "hs_m", "tp_s", "controller", "mean_pct", "worst_pct", "paper_pct",
+    "information_limit_pct", "rms_efficiency_pct", "peak_residual_m", "residual_significant_m",
+    "residual_drift_m", "max_stroke_m", "max_speed_m_per_min", "max_pressure_bar",
+    "relief_fraction", "end_stop_fraction", "spool_saturation_fraction",
+    "speed_limit_fraction", "stroke_guard_fraction", "limit_fraction", "ar_order", "seeds",
+    "case", "mode",
 )
 
 
@@ -50,6 +56,35 @@ def paper_table(summary: Sequence[dict[str, object]], mode: str) -> list[dict[st
     return [r for r in summary if r["mode"] == mode]
 
 
+def _cell(r: dict[str, object]) -> str:
+    """'mean / worst (limits)': the accuracy over seeds and the time at any limit [%]."""
+    lim = 100.0 * float(r["limit_fraction"])
+    return f"{float(r['mean_pct']):.2f} / {float(r['worst_pct']):.2f} ({lim:.1f})"
+
+
+def table_rows(summary: Sequence[dict[str, object]], mode: str, controllers: Sequence[str]
+               ) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of Table 1 (speed) or 2 (displacement): one row per sea state.
+
+    Each controller's cell is 'mean / worst (limits)': the accuracy over the seeds
+    [%] and the mean fraction of time at any limit [%]; the information limit
+    (mean over seeds) and the paper's value stand beside them.
+    """
+    rows = [r for r in summary if r["mode"] == mode]
+    cases = sorted({(float(r["hs_m"]), float(r["tp_s"])) for r in rows})
+    header = ["h1/3 [m]", "Tp [s]", "paper [%]", "information limit [%]",
+              *(f"{c}" for c in controllers)]
+    out = []
+    for hs, tp in cases:
+        sel = {r["controller"]: r for r in rows
+               if (float(r["hs_m"]), float(r["tp_s"])) == (hs, tp)}
+        first = next(iter(sel.values()))
+        out.append([f"{hs:g}", f"{tp:g}", f"{float(first['paper_pct']):.2f}",
+                    f"{float(first['information_limit_pct']):.2f}",
+                    *(_cell(sel[c]) if c in sel else "-" for c in controllers)])
+    return header, out
+
+
 def print_table(
     summary: Sequence[dict[str, object]], mode: str, title: str, controllers: Sequence[str]
 ) -> None:
@@ -57,23 +92,28 @@ def print_table(
     from rich.console import Console
     from rich.table import Table
 
-    rows = paper_table(summary, mode)
-    cases = sorted({(r["hs_m"], r["tp_s"]) for r in rows})
-    t = Table(title=title)
-    t.add_column("h1/3 [m]", justify="right")
-    t.add_column("Tp [s]", justify="right")
-    t.add_column("paper [%]", justify="right")
-    for c in controllers:
-        t.add_column(f"{c}\nmean / worst [%]", justify="right")
-    for hs, tp in cases:
-        sel = {r["controller"]: r for r in rows if (r["hs_m"], r["tp_s"]) == (hs, tp)}
-        paper = next(iter(sel.values()))["paper_pct"]
-        cells = [
-            f"{sel[c]['mean_pct']:.2f} / {sel[c]['worst_pct']:.2f}" if c in sel else "-"
-            for c in controllers
-        ]
-        t.add_row(f"{hs:g}", f"{tp:g}", f"{paper:.2f}", *cells)
-    Console(width=140).print(t)
+    header, rows = table_rows(summary, mode, controllers)
+    t = Table(title=title, caption="cells: mean / worst over seeds [%] (time at any limit [%])")
+    for h in header:
+        t.add_column(h, justify="right")
+    for row in rows:
+        t.add_row(*row)
+    Console(width=170).print(t)
+
+
+def markdown_table(summary: Sequence[dict[str, object]], mode: str,
+                   controllers: Sequence[str]) -> str:
+    """:func:`table_rows` as a Markdown table (README)."""
+    header, rows = table_rows(summary, mode, controllers)
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def read_csv(path: Path) -> list[dict[str, str]]:
+    """Rows of a CSV written by :func:`write_csv` (values as strings)."""
+    with path.open(newline="", encoding="utf-8") as fh:
+        return list(csv.DictReader(fh))
 
 
 def _plt():

@@ -60,7 +60,7 @@ from heavecomp import __version__
 from heavecomp._validation import HeavecompInputError, require_range
 from heavecomp.bench._timing import median_time, require_repeats
 from heavecomp.hydraulics import GRAVITY
-from heavecomp.plant import DiscreteDrive
+from heavecomp.plant import RELIEF, DiscreteDrive
 from heavecomp.scenarios import AHC_BENCH, Scenario, bench_scenario
 from heavecomp.simulation.setup import RunSetup, Traces, prepare
 
@@ -113,9 +113,9 @@ def loop_scenario(seconds: float = 700.0, seed: int = 0) -> Scenario:
     """
     t_end = require_range("seconds [s]", seconds, 20.0, 7200.0)
     scale = min(t_end / AHC_BENCH.t_end, 1.0)
-    return bench_scenario(  # whole seconds: engagement on a sample
+    return bench_scenario(  # whole seconds: engagement on a sample; the linear drive
         _CASE, _MODE, seed, t_end=t_end, t_on=float(round(AHC_BENCH.t_on * scale)),
-        t_metric=float(round(AHC_BENCH.t_metric * scale)),
+        t_metric=float(round(AHC_BENCH.t_metric * scale)), plant="linear",
     )
 
 
@@ -230,6 +230,17 @@ def _pid_block(ct: ModuleType, setup: RunSetup) -> tuple[Any, np.ndarray]:
     return ct.ss(a, b, c, d, dt, inputs=["e"], outputs=["u"], name="pid"), x0
 
 
+def _position_block(ct: ModuleType, setup: RunSetup) -> Any:
+    """Speed mode's position hold (:func:`heavecomp.control.kernels.position_hold`) as an ``ss``.
+
+    lp[k] = (1 - a) lp[k-1] + a (z[k] - y[k]), v_pos[k] = lp[k] / T; state lp[k-1].
+    """
+    ctrl = setup.new_controller()
+    a, tc = ctrl._alpha_pos, ctrl.position_time
+    return ct.ss([[1.0 - a]], [[a, -a]], [[(1.0 - a) / tc]], [[a / tc, -a / tc]],
+                 setup.scenario.dt, inputs=["z", "y"], outputs=["vpos"], name="position")
+
+
 def _loop_blocks(ct: ModuleType, setup: RunSetup) -> tuple[list[Any], list[np.ndarray]]:
     """Drive, dead time, Smith model copies, feedback junction and PID, with states at t_on.
 
@@ -245,18 +256,23 @@ def _loop_blocks(ct: ModuleType, setup: RunSetup) -> tuple[list[Any], list[np.nd
     slow = _drive_block(ct, model, ["um1", "um2", "g0"], ["ys", "vs", "ps"], "model_delayed")
     # f = output + (G u - G e^{-tau s} u), e = r - f  (eq. 11-14)
     fb = ["-v", "-vf", "vs"] if speed else ["-y", "-yf", "ys"]
-    junction = ct.summing_junction(["r", *fb], "e", name="feedback")
+    # speed mode: r + v_pos, the slow position hold on the measured residual z - y
+    junction = ct.summing_junction(["r", "vpos", *fb] if speed else ["r", *fb], "e",
+                                   name="feedback")
     pid, x_pid = _pid_block(ct, setup)
     blocks = [plant, line, fast, mline, slow, junction, pid]
     x0 = [drive.x_hold, np.full(line.nstates, hold), model.x_hold,
           np.full(mline.nstates, hold), model.x_hold, np.zeros(0), x_pid]
+    if speed:
+        blocks.append(_position_block(ct, setup))
+        x0.append(np.zeros(1))
     return blocks, x0
 
 
 _OUTPUTS = ["y", "v", "p", "u", "yf", "ys"]
 
 
-def closed_loop_system(setup: RunSetup) -> tuple[Any, np.ndarray]:
+def closed_loop_system(setup: RunSetup, z_name: str = "z") -> tuple[Any, np.ndarray]:
     """The engaged ``pid-smith`` loop as one python-control LTI system, and its state at t_on.
 
     Parameters
@@ -267,19 +283,23 @@ def closed_loop_system(setup: RunSetup) -> tuple[Any, np.ndarray]:
     Returns
     -------
     system : control.StateSpace
-        Discrete-time (dt = T_s), inputs (r, d, g0): the reference [m/s or m], the
-        drive's load g + a_P and the model copies' load g [m/s^2]; outputs
+        Discrete-time (dt = T_s), inputs (r, d, g0, z): the reference [m/s or m], the
+        drive's load g + a_P and the model copies' load g [m/s^2], the MRU sample
+        (speed mode's position hold) [m]; outputs
         (y, v, p, u, yf, ys) [m, m/s, Pa, -, m, m].
     x0 : np.ndarray
         State at engagement (see :func:`_loop_blocks`), in the order of ``system``'s states.
+    z_name : str
+        Name of the MRU input.
     """
     ct = _control()
     blocks, x0 = _loop_blocks(ct, setup)
-    loop = ct.interconnect(blocks, inplist=["r", "d", "g0"], outlist=_OUTPUTS,
+    loop = ct.interconnect(blocks, inplist=["r", "d", "g0", "z"], outlist=_OUTPUTS,
                            check_unused=False)
+    inputs = ["r", "d", "g0", z_name]
     # a plain StateSpace of the interconnection's matrices: a LinearICSystem would step
     # its subsystems one by one inside input_output_response
-    system = ct.ss(loop.A, loop.B, loop.C, loop.D, loop.dt, inputs=["r", "d", "g0"],
+    system = ct.ss(loop.A, loop.B, loop.C, loop.D, loop.dt, inputs=inputs,
                    outputs=_OUTPUTS, states=loop.state_labels, name="pid_smith_loop")
     return system, np.concatenate(x0)
 
@@ -300,14 +320,19 @@ def _whole_run_system(ct: ModuleType, setup: RunSetup) -> tuple[Any, np.ndarray]
         s = min(max((t - t_on) / ramp, 0.0), 1.0)  # AHCController.fade, smoothstep
         return s * s * (3.0 - 2.0 * s) * u
 
+    def engaged(t: float, x: np.ndarray, u: np.ndarray, params: dict) -> np.ndarray:
+        return u[:1] if t >= t_on else u[1:]  # before t_on z - y = 0: the hold waits
+
     gate = ct.nlsys(None, fade, inputs=["s"], outputs=["r"], dt=sc.dt, name="fade")
-    loop, x_loop = closed_loop_system(setup)
+    hold_gate = ct.nlsys(None, engaged, inputs=["z", "y"], outputs=["zg"], dt=sc.dt,
+                         name="engaged")
+    loop, x_loop = closed_loop_system(setup, z_name="zg")
     if sc.speed_mode:
         src = ct.ss(_differentiator(ct, setup), inputs=["z"], outputs=["s"], name="diff")
     else:
         src = ct.ss([], [], [], [[1.0]], sc.dt, inputs=["z"], outputs=["s"], name="mru")
-    system = ct.interconnect([src, gate, loop], inplist=["z", "d", "g0"], outlist=_OUTPUTS,
-                             check_unused=False, name="pid_smith_run")
+    system = ct.interconnect([src, gate, hold_gate, loop], inplist=["z", "d", "g0"],
+                             outlist=_OUTPUTS, check_unused=False, name="pid_smith_run")
     return system, np.concatenate([np.zeros(src.nstates), x_loop])
 
 
@@ -351,7 +376,7 @@ def python_control_forced(setup: RunSetup) -> ControlLoopResponse:
     r = w * src
     system, x0 = closed_loop_system(setup)
     k = setup.k_on
-    u_in = np.vstack([r[k:], d[k:], np.full(setup.n - k, GRAVITY)])
+    u_in = np.vstack([r[k:], d[k:], np.full(setup.n - k, GRAVITY), np.asarray(m.z_meas)[k:]])
     out = ct.forced_response(system, t[k:], u_in, X0=x0).outputs
     n = setup.n
     y, v, p, u, y_pred = (np.empty(n) for _ in range(5))
@@ -402,10 +427,11 @@ def linearity_report(
 ) -> dict[str, float]:
     """Check that no nonlinearity of the loop acted in ``traces``; raise if one did.
 
-    The loop is linear only while the command is inside the spool range and the
-    stroke guard's band (``traces.limited`` all False: no clip, no anti-windup
-    freeze), the load pressure stays below the relief setting (the supply pressure)
-    and the hook stays clear of the end stop. The guard acts where the predicted
+    The loop is linear only while no limit acts (``traces.flags`` all 0: no speed
+    clip or anti-windup freeze, no stroke guard, spool saturation, relief valve or
+    end stop), the load pressure stays below the supply pressure (the linear plant
+    is the paper's eq. (1), an orifice valve could not deliver above it) and the hook
+    stays clear of the end stop. The guard acts where the predicted
     stroke ``y_pred`` comes within ``stroke_margin`` of the limit, so that is checked
     too when ``y_pred`` (from the python-control run) is given.
 
@@ -434,8 +460,9 @@ def linearity_report(
     ctrl = setup.new_controller()
     guard_from = ctrl.stroke - ctrl.stroke_margin
     report = {
-        "limited_samples": int(np.count_nonzero(traces.limited)),
-        "max_abs_pressure_over_supply": float(np.max(np.abs(traces.p)) / w.supply_pressure),
+        "limited_samples": int(np.count_nonzero(traces.flags & np.uint8(0xFF ^ RELIEF))),
+        "relief_samples": int(np.count_nonzero(traces.flags & RELIEF)),
+        "max_abs_pressure_over_supply": float(np.max(traces.p_peak) / w.supply_pressure),
         "max_abs_stroke_m": float(np.max(np.abs(traces.y))),
         "max_abs_stroke_prediction_m": math.nan if y_pred is None
         else float(np.max(np.abs(y_pred))),
@@ -444,7 +471,7 @@ def linearity_report(
     problems = []
     if report["limited_samples"]:
         problems.append(f"the command was clipped at {report['limited_samples']} samples")
-    if report["max_abs_pressure_over_supply"] >= 1.0:
+    if report["relief_samples"] or report["max_abs_pressure_over_supply"] >= 1.0:
         problems.append("the relief valves capped the load pressure")
     if report["max_abs_stroke_m"] >= guard_from:
         problems.append(f"the hook came within {ctrl.stroke_margin:g} m of the stroke limit")

@@ -12,10 +12,10 @@ steady speed plus the measured excess of the real drive over the model,
 :func:`heavecomp.control.kernels.speed_limits`), and slowed to zero before the
 Smith model's predicted compensation displacement reaches the stroke limit. In
 speed mode a slow position correction keeps the load where the operator put it
-(:func:`heavecomp.control.kernels.position_hold`). Compensation is switched on and off without a bump: the PID's
-integral is preset to the command already applied, and the reference fades in
-(and out) over ``ramp`` seconds. An operator's hoisting/lowering speed is
-superimposed on the compensation.
+(:func:`heavecomp.control.kernels.position_hold`). Compensation is switched on
+and off without a bump: the PID's integral is preset to the command already
+applied, and the reference fades in (and out) over ``ramp`` seconds. An
+operator's hoisting/lowering speed is superimposed on the compensation.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ GAIN_MEMORY = 30.0  # [s] memory of the online gain-ratio estimate
 GAIN_PRIOR = 7.5  # [m^2/s^2] prior weight on ratio 1: 30 s of data at 0.05 m/s rms, so that
 # small seas (weak excitation, noise-dominated) keep the model gain
 GAIN_BOUNDS = (0.5, 2.0)  # the ratio estimate is clipped to this range
-SPEED_MARGIN = 0.01  # the hook speed is limited to 99 % of v_max
+SPEED_MARGIN = 0.02  # the hook speed is limited to 98 % of v_max (dynamic overshoot: <= 2 %)
 DISTURBANCE_TIME = 0.1  # [s] low-pass of the measured-minus-model hook speed
 POSITION_TIME = 30.0  # [s] speed mode: a drift of the load is paid back over this time
 POSITION_FILTER = 2.0 / 3.0  # the residual's low-pass time, a fraction of POSITION_TIME
@@ -55,7 +55,7 @@ GAIN_GATE = 0.05  # [m/s] only samples with |model speed| above this inform the 
 # (selecting on the regressor does not bias least squares; it keeps the noise-driven
 # motion of small seas out of the estimate)
 
-REFERENCES = ("measured", "ar", "kalman", "optimal", "oracle")
+REFERENCES = ("measured", "ar", "kalman", "wiener", "oracle")
 
 # bits of a command's limit flags (as in heavecomp.simulation.setup.Traces.flags)
 SPEED_LIMIT, STROKE_GUARD = 8, 16
@@ -73,7 +73,7 @@ class ControllerConfig:
         Close the loop through the Smith predictor (section 4.3).
     reference : str
         "measured", "ar" (section 4.4), "kalman" (Kalman filter on a multi-mode
-        model of the spectrum estimated from the training data), "optimal" (the
+        model of the spectrum estimated from the training data), "wiener" (the
         Wiener predictor on the true spectrum, handed in by the simulation like the
         oracle's preview: a prediction bound) or "oracle" (true future).
     feedforward : bool
@@ -167,10 +167,11 @@ CONTROLLERS: dict[str, ControllerConfig] = {
             adapt_gain=True,
         ),
         ControllerConfig(
-            "optimal", True, "optimal", True,
-            "the optimal linear (Wiener) predictor from the noisy MRU samples, which knows the"
-            " true spectrum, + feedforward + robust Smith-PID: a prediction bound",
-            robust=True,
+            "wiener", True, "wiener", True,
+            "the optimal linear (Wiener) forecast from the noisy MRU samples, which knows the"
+            " true spectrum, + feedforward + Smith-PID: not realisable (the spectrum is"
+            " unknown at sea), and not a bound (see information_limit); nominal Smith-PID"
+            " gains, which beat the robust ones on held-out seeds 5-7",
         ),
         ControllerConfig(
             "oracle", True, "oracle", True,
@@ -245,17 +246,22 @@ class AHCController:
         self.ramp = float(ramp)
         self.stroke_margin = float(stroke_margin)
         w = model.winch
-        self.u_min, self.u_max = w.command_limits()
         self.u_hold = w.hold_spool
         self.stroke = w.spec.stroke
         self.velocity_gain = w.velocity_gain
         self.speed_per_command = w.velocity_gain / w._friction_factor  # model, steady [m/s]
         self.speed_margin = float(speed_margin)
         self.v_limit = (1.0 - self.speed_margin) * w.spec.max_speed
+        # the nominal command range: the model's steady speed at rated load is v_limit
+        u_min, u_max = w.command_limits()
+        span = 1.0 - self.speed_margin
+        self.u_min = self.u_hold - span * (self.u_hold - u_min)
+        self.u_max = self.u_hold + span * (u_max - self.u_hold)
         self.position_time = float(position_time)
         self._alpha_d = lowpass_coefficient(model.dt, DISTURBANCE_TIME)
         self._alpha_pos = lowpass_coefficient(model.dt, POSITION_FILTER * self.position_time)
         self.disturbance = 0.0  # measured hook speed less the model's, low-passed [m/s]
+        self._d_slope = 0.0  # its rate of change [m/s^2]
         self._pos_lp = 0.0  # low-passed measured residual (speed mode) [m]
         self.pid = PID(gains, model.dt, self.u_min, self.u_max)
         self.smith = SmithPredictor(model, speed)
@@ -405,7 +411,7 @@ class AHCController:
             r_pos, r_vel = self.ar.predict(t, self.horizon)
         elif src == "kalman":
             r_pos, r_vel = self.kalman.predict(self.horizon)
-        else:  # oracle (true future) or optimal (Wiener forecast), both handed in
+        else:  # oracle (true future) or wiener (Wiener forecast), both handed in
             if preview is None:
                 raise ValueError(f"the {src} reference needs the preview (z, dz/dt) at t + tau")
             r_pos, r_vel = preview
@@ -421,13 +427,17 @@ class AHCController:
         g = self.gain_ratio
         # the real drive's excess speed over its (gain-scaled) delayed model
         v_model = g * self.model.output(self.smith.x_slow, True)
-        self.disturbance = disturbance_update(self.disturbance, v, v_model, self._alpha_d)
-        lo, hi = speed_limits(self.u_hold, self.v_limit, self.disturbance,
+        self.disturbance, self._d_slope = disturbance_update(
+            self.disturbance, self._d_slope, v, v_model, self._alpha_d, self._alpha_d,
+            self.model.dt)
+        # a command acts one dead time later: limit it for the disturbance then
+        d_ahead = self.disturbance + self.horizon * self._d_slope
+        lo, hi = speed_limits(self.u_hold, self.v_limit, d_ahead,
                               self.speed_per_command * g, self.u_min, self.u_max)
         if self.speed:
             self._pos_lp, v_pos = position_hold(self._pos_lp, z_meas - (y - operator_y),
                                                 self._alpha_pos, self.position_time)
-            r = w * (r_vel + v_pos) + operator_v
+            r = w * r_vel + v_pos + operator_v
             f = v
         else:
             r = w * r_pos + operator_y

@@ -59,7 +59,7 @@ __all__ = [
 REF_MEASURED, REF_AR, REF_PREVIEW, REF_KALMAN = 0, 1, 2, 3
 REF_CODE = {
     "measured": REF_MEASURED, "ar": REF_AR, "oracle": REF_PREVIEW,
-    "kalman": REF_KALMAN, "optimal": REF_PREVIEW,  # optimal: Wiener forecasts as preview
+    "kalman": REF_KALMAN, "wiener": REF_PREVIEW,  # wiener: Wiener forecasts as preview
 }
 
 # parameter vector ``p`` (floats; flags are 0/1, counts are whole numbers)
@@ -71,8 +71,9 @@ REF_CODE = {
 N_PARAMS = 43
 # state vector ``s``
 (S_INTEG, S_DERIV, S_E_PREV, S_HAVE_PREV, S_X1, S_X2, S_Y1, S_Y2, S_ACC, S_T_LAST,
- S_RATIO, S_G_NUM, S_G_DEN, S_IM, S_LAST_U, S_LIMITED, S_Z_LAST, S_DIST, S_POS_LP) = range(19)
-N_STATE = 19
+ S_RATIO, S_G_NUM, S_G_DEN, S_IM, S_LAST_U, S_LIMITED, S_Z_LAST, S_DIST, S_POS_LP,
+ S_DSLOPE) = range(20)
+N_STATE = 20
 NEVER = 1e18  # k_off while compensation has not been switched off
 
 
@@ -166,7 +167,7 @@ def load_state(s):
     """
     m = (s[S_Z_LAST], s[S_X1], s[S_X2], s[S_Y1], s[S_Y2], s[S_ACC], s[S_T_LAST])
     c = (s[S_INTEG], s[S_DERIV], s[S_E_PREV], s[S_HAVE_PREV], s[S_RATIO], s[S_G_NUM],
-         s[S_G_DEN], s[S_IM], s[S_LAST_U], s[S_LIMITED], s[S_DIST], s[S_POS_LP])
+         s[S_G_DEN], s[S_IM], s[S_LAST_U], s[S_LIMITED], s[S_DIST], s[S_POS_LP], s[S_DSLOPE])
     return m, c
 
 
@@ -175,7 +176,7 @@ def store_state(s, m, c):
     """Write the tuples of :func:`load_state` back into the state vector ``s``."""
     s[S_Z_LAST], s[S_X1], s[S_X2], s[S_Y1], s[S_Y2], s[S_ACC], s[S_T_LAST] = m
     (s[S_INTEG], s[S_DERIV], s[S_E_PREV], s[S_HAVE_PREV], s[S_RATIO], s[S_G_NUM],
-     s[S_G_DEN], s[S_IM], s[S_LAST_U], s[S_LIMITED], s[S_DIST], s[S_POS_LP]) = c
+     s[S_G_DEN], s[S_IM], s[S_LAST_U], s[S_LIMITED], s[S_DIST], s[S_POS_LP], s[S_DSLOPE]) = c
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -236,8 +237,8 @@ def measure(c, k, zk):
 def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x, kf_rowp,
              kf_rowv, k, zk, v_est, y, v, op_y, op_v, pz, pv):
     """:func:`command` on unpacked arrays and the state tuples; returns ``(u, cs)``."""
-    integ, deriv, e_prev, have_prev, ratio, g_num, g_den, im_f, last_u, limited, dist, pos_lp \
-        = cs
+    (integ, deriv, e_prev, have_prev, ratio, g_num, g_den, im_f, last_u, limited, dist, pos_lp,
+     d_slope) = cs
     t_last = m[6]
     dt = p[P_DT]
     t = k * dt
@@ -275,12 +276,14 @@ def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x,
             ratio = min(max((g_num + p[P_G_PRIOR]) / (g_den + p[P_G_PRIOR]), p[P_G_LO]),
                         p[P_G_HI])
         # the real drive's excess speed over its (gain-scaled) delayed model
-        dist = disturbance_update(dist, v, ratio * (cm_vel[3] * xs[3]), p[P_D_ALPHA])
-        u_min, u_max = speed_limits(u_hold, p[P_VLIM], dist, p[P_SPC] * ratio, p[P_U_MIN],
-                                    p[P_U_MAX])
+        dist, d_slope = disturbance_update(dist, d_slope, v, ratio * (cm_vel[3] * xs[3]),
+                                           p[P_D_ALPHA], p[P_D_ALPHA], dt)
+        # a command acts one dead time later: limit it for the disturbance then
+        u_min, u_max = speed_limits(u_hold, p[P_VLIM], dist + p[P_HORIZON] * d_slope,
+                                    p[P_SPC] * ratio, p[P_U_MIN], p[P_U_MAX])
         if p[P_SPEED] != 0.0:
             pos_lp, v_pos = position_hold(pos_lp, zk - (y - op_y), p[P_POS_ALPHA], p[P_POS_T])
-            r = w * (r_vel + v_pos) + op_v
+            r = w * r_vel + v_pos + op_v
             f = v
         else:
             r = w * r_pos + op_y
@@ -336,7 +339,7 @@ def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x,
         im = 0
     split_step(model, xs, u1, ring[im], GRAVITY, tmp)
     return u, (integ, deriv, e_prev, have_prev, ratio, g_num, g_den, float(im), u, limited,
-               dist, pos_lp)
+               dist, pos_lp, d_slope)
 
 
 @numba.njit(cache=True)
@@ -346,7 +349,7 @@ def command(c, k, zk, v_est, y, v, op_y, op_v, pz, pv):
     ``zk`` and ``v_est`` come from :func:`measure` of the same sample; ``y, v`` are
     the winch displacement [m] and speed [m/s]; ``op_y, op_v`` the operator's
     hoisting travel [m] and speed [m/s]; ``pz, pv`` the preview (z, dz/dt) at
-    t + tau for the oracle/optimal references [m, m/s] (ignored otherwise).
+    t + tau for the oracle/wiener references [m, m/s] (ignored otherwise).
     """
     m, cs = load_state(c.s)
     if not math.isfinite(zk):
@@ -523,7 +526,7 @@ class CompiledController:
         simulation: bool = False,
         **kwargs,
     ) -> None:
-        if config.reference in ("oracle", "optimal") and not simulation:
+        if config.reference in ("oracle", "wiener") and not simulation:
             from heavecomp._validation import HeavecompInputError
 
             raise HeavecompInputError(
@@ -546,7 +549,7 @@ class CompiledController:
         """A compiled twin of a fresh (not yet engaged) :class:`AHCController`.
 
         ``simulation=True`` admits the references that need the true future
-        (oracle, optimal), which the simulation engine hands in as a preview.
+        (oracle, wiener), which the simulation engine hands in as a preview.
         """
         return cls(ctrl.config, ctrl.model, ctrl.pid.gains, ctrl.speed, simulation=simulation,
                    ramp=ctrl.ramp, stroke_margin=ctrl.stroke_margin, ar=ctrl.ar,

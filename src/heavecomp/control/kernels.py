@@ -9,8 +9,9 @@ run the same arithmetic; the tests check the two controllers sample by sample.
   speed, from the drive model and the measured speed (what a winch PLC's speed
   limiter does), not from a steady-state spool span alone;
 - :func:`disturbance_update`: the measured hook speed less the Smith model's
-  (delayed) speed, low-passed: how much faster the real drive runs than its
-  model (load, valve nonlinearity, gain error);
+  (delayed) speed, low-passed, and its rate: how much faster the real drive runs
+  than its model (load, valve nonlinearity, gain error), extrapolated one dead
+  time ahead by the speed limiter, since a command acts only that much later;
 - :func:`position_hold`: the slow position correction that keeps a speed-mode
   compensation where the operator put the load.
 """
@@ -23,12 +24,16 @@ __all__ = ["speed_limits", "disturbance_update", "position_hold", "lowpass_coeff
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def disturbance_update(d: float, v: float, v_model: float, alpha: float) -> float:
-    """First-order low-pass of the speed disturbance v - v_model [m/s].
+def disturbance_update(d: float, slope: float, v: float, v_model: float, alpha: float,
+                       alpha_slope: float, dt: float) -> tuple[float, float]:
+    """The speed disturbance v - v_model, low-passed, and its rate of change.
 
-    ``alpha`` = dt / (T + dt) for a time constant T (:func:`lowpass_coefficient`).
+    ``alpha``, ``alpha_slope`` = dt / (T + dt) for the time constants of the two
+    low-passes (:func:`lowpass_coefficient`). Returns (d [m/s], dd/dt [m/s^2]).
     """
-    return d + alpha * ((v - v_model) - d)
+    d_new = d + alpha * ((v - v_model) - d)
+    slope = slope + alpha_slope * ((d_new - d) / dt - slope)
+    return d_new, slope
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")

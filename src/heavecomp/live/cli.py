@@ -31,7 +31,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--duration", type=float,
                    help="stop after S seconds [s] (default: run until Ctrl-C)")
     p.add_argument("--controller", default="recommended",
-                   help="controller (default recommended; oracle and optimal cannot run live)")
+                   help="controller (default recommended; oracle and wiener cannot run live)")
     p.add_argument("--mode", choices=("displacement", "speed"), default="displacement")
     p.add_argument("--delay", type=float, default=0.5,
                    help="loop dead time the controller is designed for (and simulated) [s]")

@@ -105,7 +105,7 @@ __all__ = [
 log = logging.getLogger("heavecomp.live")
 
 #: Controllers that can run live: every one whose reference comes from the MRU alone
-#: (``oracle`` and ``optimal`` need the true future or the true spectrum).
+#: (``oracle`` and ``wiener`` need the true future or the true spectrum).
 LIVE_CONTROLLERS = (
     "pid", "pid-smith", "pid-smith-ar", "pid-smith-ar-ff", "ar-ff-robust", "kalman", "recommended",
 )

@@ -265,12 +265,14 @@ class Simulator:
         command_port: int = 0,
     ) -> None:
         from heavecomp.delay import DeadTime
-        from heavecomp.plant import DiscreteDrive
+        from heavecomp.plant import Plant
 
         self.cfg = config
         sc = config.scenario
         self.mru_addr, self.winch_addr = tuple(mru_addr), tuple(winch_addr)
-        self.drive = DiscreteDrive.build(sc.winch, DeadTime(config.drive_delay, sc.dt))
+        # the true drive of every run (orifice valve, 1 ms sub-steps, limits at each one)
+        self.plant = Plant(sc.winch, DeadTime(config.drive_delay, sc.dt), kind=sc.plant,
+                           max_step=sc.plant_step, end_stop=sc.end_stop)
         self.u_min, self.u_max = sc.winch.command_limits()
         self.u_hold = sc.winch.hold_spool
         self.sea = _Sea(sc)
@@ -299,15 +301,16 @@ class Simulator:
         """Run from ``t0`` (:func:`time.perf_counter` clock) until ``stop()`` or ``duration``."""
         from heavecomp.delay import DelayLine
         from heavecomp.hydraulics import GRAVITY
+        from heavecomp.plant import plant_step
 
-        cfg, sc, drive = self.cfg, self.cfg.scenario, self.drive
+        cfg, sc, plant = self.cfg, self.cfg.scenario, self.plant
         dt = sc.dt
         faults, rng = cfg.faults, self.fault_rng
         n_max = None if cfg.duration is None else int(round(cfg.duration / dt))
-        w = drive.winch
-        r_eff, stroke, p_max = w.effective_radius, w.spec.stroke, w.supply_pressure
-        x = drive.x_hold.copy()
-        line = DelayLine(drive.dead_time, initial=self.u_hold)
+        r_eff = plant.winch.effective_radius
+        pp, lin = plant.params(), plant.linear_stack
+        x = plant.x_hold
+        line = DelayLine(plant.dead_time, initial=self.u_hold)
         tracker = StreamTracker(dt, late_after=10.0)
         sched = DeadlineSchedule(dt, t0, cfg.spin)
         jitter = RingStats(360_000)
@@ -386,7 +389,7 @@ class Simulator:
             cmd_stats["watchdog_periods"] += watchdog
             u_lo, u_hi = min(u_lo, u_app), max(u_hi, u_app)
             # 2. MRU sample k, through the fault injector
-            y, v = drive.output(x, False), drive.output(x, True)
+            y, v = r_eff * x[2], r_eff * x[3]
             cur["y"][j], cur["v"][j], cur["u"][j] = y, v, u_app
             t_k = k * dt
             if outage is not None and outage[0] <= t_k < outage[0] + outage[1]:
@@ -433,13 +436,7 @@ class Simulator:
             # 4. the drive, as in run_reference (no operator travel)
             first, second = line.push(u_app)
             accel = GRAVITY + 0.5 * (cur["az"][j] + cur["az"][j + 1])
-            x = drive.step(x, first, second, accel)
-            x[1] = min(max(x[1], -p_max), p_max)  # relief valves
-            y_c = r_eff * x[2]
-            if abs(y_c) > stroke:  # hard end stop
-                x[2] = math.copysign(stroke, y_c) / r_eff
-                if x[3] * y_c > 0.0:
-                    x[3] = 0.0
+            plant_step(pp, lin, x, first, second, accel, 0.0, 0.0)
             sched.finish()
             if nxt is None and j >= CHUNK // 2:  # synthesise the next chunk in the slack
                 nxt_k0 = k0 + CHUNK

@@ -55,6 +55,7 @@ def simulate(
     engine: str = "fast",
     keep_traces: bool = False,
     model: DiscreteDrive | None = None,
+    information_limit: bool = True,
 ) -> RunResult:
     """Run ``controller`` on ``scenario``.
 
@@ -63,13 +64,18 @@ def simulate(
     scenario : Scenario
         The run (sea, mode, seed, drive, delay, timeline).
     controller : str
-        "pid", "pid-smith", "pid-smith-ar" or "oracle".
+        A name of :data:`heavecomp.control.ahc.CONTROLLERS` ("pid", "pid-smith",
+        "pid-smith-ar", "pid-smith-ar-ff", "ar-ff-robust", "kalman", "recommended",
+        "wiener", "oracle").
     engine : str
         "fast" (compiled) or "reference" (readable Python).
     keep_traces : bool
         Keep the full-rate traces in the result.
     model : DiscreteDrive or None
         Controller's internal model (default: perfect).
+    information_limit : bool
+        Also compute the information limit of this sea and MRU
+        (:attr:`heavecomp.metrics.RunMetrics.information_limit`; NaN if False).
 
     Returns
     -------
@@ -88,7 +94,7 @@ def simulate(
     return RunResult(
         scenario=scenario,
         controller=controller,
-        metrics=metrics_of(setup, tr),
+        metrics=metrics_of(setup, tr, information_limit),
         gains=setup.gains,
         ar_order=tr.ar_order,
         traces=tr if keep_traces else None,

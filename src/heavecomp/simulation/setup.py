@@ -232,12 +232,12 @@ def prepare(
     motion = tip_motion(
         scenario.sea, scenario.seed, scenario.dt, n, scenario.noise_std, preview, scenario.vessel
     )
-    if config.reference == "optimal":  # the Wiener forecasts take the oracle's place
+    if config.reference == "wiener":  # the Wiener forecasts take the oracle's place
         motion = wiener_preview(scenario.sea, scenario.vessel, motion, scenario.noise_std)
     return RunSetup(scenario, config, drive, model, tuning, motion, plant)
 
 
-def metrics_of(setup: RunSetup, tr: Traces) -> RunMetrics:
+def metrics_of(setup: RunSetup, tr: Traces, information_limit: bool = True) -> RunMetrics:
     """AHC-Bench metrics of traces ``tr`` over the metric window.
 
     The same computation as a long run's, fed the whole run at once
@@ -245,6 +245,6 @@ def metrics_of(setup: RunSetup, tr: Traces) -> RunMetrics:
     """
     from heavecomp.simulation.stream import MetricSums
 
-    sums = MetricSums(setup)
+    sums = MetricSums(setup, information_limit)
     sums.add(0, tr, setup.motion)
     return sums.metrics()

@@ -167,7 +167,8 @@ def wiener_preview(
 
     The forecasts of z and dz/dt at t_k + preview from the MRU samples up to t_k
     (40 s of memory), by :class:`heavecomp.predict.wiener.WienerPredictor` on the
-    true crane-tip spectrum: the `optimal` controller's reference, a bound.
+    true crane-tip spectrum: the `wiener` controller's reference (not a bound: see
+    :attr:`heavecomp.metrics.RunMetrics.information_limit`).
     """
     from dataclasses import replace
 

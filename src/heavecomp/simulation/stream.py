@@ -185,7 +185,7 @@ def simulate_long(
     scenario : Scenario
         The run; ``t_end`` may be days.
     controller : str
-        A controller name; not ``optimal`` (its Wiener preview needs the whole record).
+        A controller name; not ``wiener`` (its Wiener preview needs the whole record).
     chunk_s : float
         Length of a piece [s]; memory is about 100 bytes per sample of a piece.
     model : DiscreteDrive or None
@@ -199,9 +199,9 @@ def simulate_long(
         With ``traces=None``.
     """
     require_positive("chunk_s [s]", chunk_s)
-    if controller == "optimal":
+    if controller == "wiener":
         raise HeavecompInputError(
-            "controller 'optimal' cannot run piecewise (its Wiener preview filters the whole"
+            "controller 'wiener' cannot run piecewise (its Wiener preview filters the whole"
             " record): use heavecomp.simulation.simulate for it"
         )
     from heavecomp.simulation.kernel import Engine

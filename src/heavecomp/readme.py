@@ -1,0 +1,101 @@
+"""The README's generated blocks: result tables written from ``results/``, never typed.
+
+A block is the text between ``<!-- BEGIN generated:NAME -->`` and
+``<!-- END generated:NAME -->``. :func:`blocks` renders every block from the
+files ``heavecomp reproduce`` and ``heavecomp compare`` write (and the drive's
+arithmetic from the code); :func:`update` rewrites them in a README, and
+``heavecomp readme --check`` (and a test) fail when the README and the results
+disagree.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from heavecomp._validation import HeavecompInputError
+
+__all__ = ["blocks", "update", "REPRODUCE_CONTROLLERS"]
+
+#: The controllers of Tables 1-2 (what ``heavecomp reproduce`` runs), in column order.
+REPRODUCE_CONTROLLERS = ("pid", "pid-smith", "pid-smith-ar", "recommended", "oracle")
+
+_BLOCK = re.compile(r"(<!-- BEGIN generated:(?P<name>[\w-]+) -->\n)(?P<body>.*?)"
+                    r"(\n<!-- END generated:(?P=name) -->)", re.S)
+
+
+def _csv(path: Path) -> list[dict[str, str]]:
+    from heavecomp.reporting import read_csv
+
+    if not path.is_file():
+        raise HeavecompInputError(
+            f"{path} is missing: run 'heavecomp reproduce' (and 'heavecomp compare') first")
+    return read_csv(path)
+
+
+def _sweep_table(rows: list[dict[str, str]]) -> str:
+    ctrls = list(dict.fromkeys(r["controller"] for r in rows))
+    delays = sorted({float(r["delay_s"]) for r in rows})
+    head = ["tau [s]", *ctrls]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for d in delays:
+        vals = {r["controller"]: float(r["mean_pct"]) for r in rows if float(r["delay_s"]) == d}
+        out.append("| " + " | ".join([f"{d:g}", *(f"{vals[c]:.1f}" for c in ctrls)]) + " |")
+    return "\n".join(out)
+
+
+def _robustness_table(rows: list[dict[str, str]]) -> str:
+    import numpy as np
+
+    head = ["model error", "controller", "mean Pc S1-S6 [%]", "worst [%]", "stable",
+            "delay margin [s]", "time at a limit [%]"]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for v in dict.fromkeys(r["variant"] for r in rows):
+        for c in dict.fromkeys(r["controller"] for r in rows):
+            sel = [r for r in rows if r["variant"] == v and r["controller"] == c]
+            acc = [float(r["accuracy_pct"]) for r in sel]
+            lim = [float(r["limit_fraction"]) for r in sel]
+            out.append("| " + " | ".join([
+                v, c, f"{np.mean(acc):.1f}", f"{np.min(acc):.1f}",
+                "yes" if sel[0]["stable"] == "True" else "NO",
+                f"{float(sel[0]['delay_margin_s']):.2f}", f"{100 * np.mean(lim):.1f}",
+            ]) + " |")
+    return "\n".join(out)
+
+
+def blocks(results: Path) -> dict[str, str]:
+    """Every generated block's text, from the results folder ``results``."""
+    from heavecomp.experiments import COMPARE_CONTROLLERS
+    from heavecomp.hydraulics import HydraulicWinch
+    from heavecomp.reporting import markdown_table
+
+    out = {"drive": HydraulicWinch().arithmetic().markdown()}
+    t1, t2 = _csv(results / "table1.csv"), _csv(results / "table2.csv")
+    out["table1"] = markdown_table(t1, "speed", REPRODUCE_CONTROLLERS)
+    out["table2"] = markdown_table(t2, "displacement", REPRODUCE_CONTROLLERS)
+    cmp = results / "compare"
+    rows = _csv(cmp / "compare.csv")
+    out["compare-speed"] = markdown_table(rows, "speed", COMPARE_CONTROLLERS)
+    out["compare-displacement"] = markdown_table(rows, "displacement", COMPARE_CONTROLLERS)
+    out["delay-sweep"] = _sweep_table(_csv(cmp / "delay_sweep.csv"))
+    out["robustness"] = _robustness_table(_csv(cmp / "robustness.csv"))
+    return out
+
+
+def update(text: str, rendered: dict[str, str]) -> str:
+    """``text`` with each generated block replaced by ``rendered[name]``."""
+    found = set()
+
+    def sub(m: re.Match[str]) -> str:
+        name = m.group("name")
+        if name not in rendered:
+            raise HeavecompInputError(f"README block 'generated:{name}' has no generator")
+        found.add(name)
+        return m.group(1) + rendered[name] + m.group(4)
+
+    new = _BLOCK.sub(sub, text)
+    missing = set(rendered) - found
+    if missing:
+        raise HeavecompInputError(
+            f"README lacks the generated block(s) {', '.join(sorted(missing))}")
+    return new
