@@ -43,7 +43,7 @@ def test_help_is_fast_and_light() -> None:
         (("reproduce", "--seeds", "0"), "--seeds"),
         (("simulate", "--mode", "speed", "--hs", "1", "--hours", "-1"), "--hours"),
         (("simulate", "--mode", "speed", "--hs", "1", "--hours", "1", "--controller",
-          "optimal"), "optimal"),
+          "wiener"), "wiener"),
     ],
 )
 def test_bad_input_one_line_exit_2(args: tuple[str, ...], needle: str) -> None:
@@ -131,7 +131,7 @@ def test_compare_quick(tmp_path: Path) -> None:
 
     rows = list(csv.DictReader((tmp_path / "compare.csv").open()))
     ctrls = {row["controller"] for row in rows}
-    assert {"pid", "pid-smith-ar", "recommended", "optimal", "oracle"} <= ctrls
+    assert {"pid", "pid-smith-ar", "recommended", "wiener", "oracle"} <= ctrls
     sweep = list(csv.DictReader((tmp_path / "delay_sweep.csv").open()))
     assert {float(row["delay_s"]) for row in sweep} == {0.0, 0.5, 1.0}
     robust = list(csv.DictReader((tmp_path / "robustness.csv").open()))

@@ -108,8 +108,8 @@ def test_piecewise_long_run_equals_the_whole_run(mode: str, name: str, op: float
 
 def test_long_run_refuses_the_whole_record_predictor() -> None:
     sc = bench_scenario(S4, "speed", 0, t_end=300.0)
-    with pytest.raises(HeavecompInputError, match="optimal"):
-        simulate_long(sc, "optimal")
+    with pytest.raises(HeavecompInputError, match="wiener"):
+        simulate_long(sc, "wiener")
 
 
 def test_recommended_prefilters_in_speed_mode_only() -> None:

@@ -165,8 +165,12 @@ def test_eq5_equals_state_space_subsystem(w: HydraulicWinch) -> None:
     scale = abs(nx[-1])
     np.testing.assert_allclose(d5, den_ss, rtol=1e-9, atol=1e-9 * np.max(np.abs(den_ss)))
     np.testing.assert_allclose(nx, num_ss, rtol=1e-9, atol=1e-9 * scale)
-    # load-torque input: domega/dt gets -T_L/J; eq. (5) has -N_T(s) T_L
-    num_ss_t, _ = _subsystem_tf(w, np.array([0.0, 0.0, -1.0 / w.inertia]))
+    # load-torque input: domega/dt gets -T_L/J, and eq. (1), written in deviations about
+    # the static load's pressure T_L/D_M, gets c K_c T_L/D_M in dp_L/dt (K_c: K_ce less
+    # the laminar leakage); eq. (5) has -N_T(s) T_L
+    kc = _kce(w) - w.leakage
+    num_ss_t, _ = _subsystem_tf(w, np.array([c * kc / w.motor_displacement, 0.0,
+                                             -1.0 / w.inertia]))
     nt, _ = _normalised(-num_t, den)
     np.testing.assert_allclose(nt, num_ss_t, rtol=1e-9, atol=1e-9 * np.max(np.abs(nt)))
 
@@ -229,9 +233,13 @@ def test_rhs_is_the_valve_and_eq1_to_eq3_written_out(w: HydraulicWinch) -> None:
         u, acc = rng.uniform(-1, 1), GRAVITY + rng.normal()
         tension = w.load_mass * acc / w.n_falls  # [N] per fall
         t_load = -tension * w.drum_radius / w.gear_ratio / w.n_motors  # pays rope out: < 0
+        p_load = t_load / dm  # the static load's pressure: eq. (1) in deviations about it
+        kc = kce - w.leakage  # the valve's flow-pressure coefficient, K_ce less leakage
         terms = [
             [u / w.valve_time_constant, -xv / w.valve_time_constant],  # servo valve
-            [c * w.flow_gain * xv, -c * kce * p, -c * dm * om],  # eq. (1) + (2)
+            # eq. (1) + (2): K_q x_v - K_c (p_L - p_load) - (C_v + C_tM) p_L - D_M omega
+            [c * w.flow_gain * xv, -c * kc * p, c * kc * p_load, -c * w.leakage * p,
+             -c * dm * om],
             [om],  # dtheta/dt
             [dm * p / j, -w.viscous_damping * om / j, -t_load / j],  # eq. (3), G = 0
         ]

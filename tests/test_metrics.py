@@ -83,7 +83,26 @@ def test_scale_invariance(data: np.ndarray, c: float) -> None:
         assert b == pytest.approx(a, rel=1e-9, abs=1e-9 * max(1.0, abs(1.0 - a)))
 
 
-def test_run_metrics_as_dict() -> None:
-    m = RunMetrics(0.9, 0.91, 0.1, 1.0, 0.5, 0.0, 2e7)
+def test_run_metrics_as_dict_and_report_units() -> None:
+    m = RunMetrics(accuracy=0.9, rms_efficiency=0.91, peak_residual=0.1,
+                   residual_significant=0.08, residual_drift=0.01, max_stroke=1.0,
+                   max_speed=0.5, max_pressure=2e7, relief_fraction=0.01,
+                   end_stop_fraction=0.0, spool_saturation_fraction=0.0,
+                   speed_limit_fraction=0.02, stroke_guard_fraction=0.0, limit_fraction=0.03,
+                   information_limit=0.95)
     d = m.as_dict()
-    assert d["accuracy"] == 0.9 and d["max_pressure"] == 2e7 and len(d) == 7
+    assert d["accuracy"] == 0.9 and d["max_pressure"] == 2e7 and len(d) == 15
+    r = m.report()  # engineering units: %, m/min, bar
+    assert r["accuracy_pct"] == pytest.approx(90.0) and r["max_speed_m_per_min"] == 30.0
+    assert r["max_pressure_bar"] == 200.0 and r["information_limit_pct"] == pytest.approx(95.0)
+
+
+def test_running_mean_extreme_by_hand() -> None:
+    from heavecomp.metrics import running_mean_extreme
+
+    x = np.array([0.0, 3.0, -1.0, 4.0, 0.0])
+    # windows of 2: 1.5, 1.0, 1.5, 2.0 -> 2.0; of 5: 6/5; longer than x: 0
+    assert running_mean_extreme(x, 2) == pytest.approx(2.0, rel=1e-15)
+    assert running_mean_extreme(x, 5) == pytest.approx(1.2, rel=1e-15)
+    assert running_mean_extreme(x, 6) == 0.0
+    assert running_mean_extreme(-x, 1) == pytest.approx(4.0, rel=1e-15)

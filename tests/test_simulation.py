@@ -17,6 +17,7 @@ from heavecomp._validation import HeavecompInputError
 from heavecomp.hydraulics import HydraulicWinch
 from heavecomp.scenarios import AHC_BENCH, CONTROLLER_NAMES, MODES, Scenario, bench_scenario
 from heavecomp.simulation import simulate
+from heavecomp.simulation.setup import prepare
 
 pytestmark = pytest.mark.usefixtures("tip_vessel")
 
@@ -129,8 +130,9 @@ def test_command_within_limits_and_finite(short_runs, mode: str, ctrl: str, op: 
         assert np.all(np.isfinite(tr.u)) and np.all(np.isfinite(tr.y))
         assert np.all(np.isfinite(tr.v)) and np.all(np.isfinite(tr.p))
         assert np.all(tr.u >= lo) and np.all(tr.u <= hi)
-        # relief valves and end stop
-        assert np.all(np.abs(tr.p) <= WINCH.supply_pressure)
+        # relief valves (at every plant sub-step) and end stop
+        assert np.all(tr.p_peak <= 1.1 * WINCH.relief_pressure)  # K_r: full flow at +10 %
+        assert np.all(np.abs(tr.p) <= tr.p_peak)
         t = tr.t
         op_y = np.where(t >= SHORT["t_on"], op * (t - SHORT["t_on"]), 0.0)
         assert np.all(np.abs(tr.y - op_y) <= WINCH.spec.stroke + 1e-9)
@@ -144,8 +146,16 @@ def test_engagement_is_bumpless(short_runs, mode: str, ctrl: str) -> None:
     # braked at the holding equilibrium before t_on
     np.testing.assert_allclose(tr.u[:k_on], WINCH.hold_spool, rtol=0, atol=0)
     assert np.max(np.abs(tr.y[: k_on + 1])) < 1e-12
-    # the first command is the holding command: PID preset, fade weight 0
-    assert tr.u[k_on] == pytest.approx(WINCH.hold_spool, abs=1e-12)
+    # the first command is the holding command: PID preset, fade weight 0; in speed mode
+    # the position hold's first output e = a z / T (a = dt/(T_f + dt) ~ 5e-4, T = 30 s)
+    # through the PI, K_P (1 + dt/T_I) e, is all that differs from it (~1e-7)
+    bump = 1e-12
+    if mode == "speed":
+        setup = prepare(_short(mode), ctrl)
+        c, g = setup.new_controller(), setup.gains
+        e = c._alpha_pos / c.position_time * abs(setup.motion.z_meas[k_on])
+        bump += g.kp * (1.0 + (tr.dt / g.ti if math.isfinite(g.ti) else 0.0)) * e * 1.001
+    assert tr.u[k_on] == pytest.approx(WINCH.hold_spool, abs=bump)
     # no jump in the first 0.5 s after engagement (the 0.5 s dead time alone keeps the
     # hook still; the 10 s fade keeps it gentle after that)
     first = slice(k_on, k_on + int(round(0.5 / tr.dt)) + 1)
@@ -239,7 +249,7 @@ def test_switching_off_is_bumpless_and_both_engines_agree(tip_vessel, mode: str)
 
 @pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize(
-    "ctrl", ["pid-smith-ar-ff", "ar-ff-robust", "kalman", "recommended", "optimal"]
+    "ctrl", ["pid-smith-ar-ff", "ar-ff-robust", "kalman", "recommended", "wiener"]
 )
 def test_beyond_paper_controllers_engines_agree(tip_vessel, mode: str, ctrl: str) -> None:
     # the Kalman filter, the prefiltered AR and the robust gains run in both engines alike

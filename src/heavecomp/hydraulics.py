@@ -122,7 +122,8 @@ class HydraulicWinch:
     supply_pressure : float
         System (supply) pressure p_s [Pa].
     relief_pressure : float
-        Cracking pressure of the cross-port relief valves, which cap |p_L| [Pa].
+        Cracking pressure of the cross-port relief valves [Pa]; above it they pass
+        :attr:`relief_coefficient` (|p_L| - p_relief).
     bulk_modulus : float
         Effective bulk modulus beta_e of oil, hoses and motor [Pa].
     chamber_volume : float
@@ -243,6 +244,15 @@ class HydraulicWinch:
         """|p_L| hoisting the load at top speed: holding plus viscous friction [Pa]."""
         friction = self.viscous_damping * self.spec.max_motor_speed / self.motor_displacement
         return abs(self.holding_pressure) + friction
+
+    @property
+    def relief_coefficient(self) -> float:
+        """K_r of a relief valve above its cracking pressure, per motor [m^3/(s Pa)].
+
+        Sized as relief valves are: they pass the drive's full flow (one motor's at top
+        speed) at 10 % over their setting, K_r = D_M omega_max / (0.1 p_relief).
+        """
+        return self.motor_displacement * self.spec.max_motor_speed / (0.1 * self.relief_pressure)
 
     @property
     def leakage(self) -> float:

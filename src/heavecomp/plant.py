@@ -136,6 +136,7 @@ class PlantParams(NamedTuple):
     orifice: float
     supply_pressure: float
     relief_pressure: float
+    relief_coefficient: float  # K_r [m^3/(s Pa)]
     c4: float  # 4 beta_e / V_t [Pa/m^3]
     motor_displacement: float
     leakage: float  # C_v + C_tM
@@ -192,7 +193,7 @@ class Plant:
         from heavecomp._validation import require_choice, require_range
 
         require_choice("plant", self.kind, PLANTS)
-        require_range("max_step [s]", self.max_step, 1e-6, self.dead_time.dt)
+        require_range("max_step [s]", self.max_step, 1e-6, 0.1)
 
     @property
     def substeps(self) -> tuple[int, int, float, float]:
@@ -213,6 +214,7 @@ class Plant:
             orifice=1.0 if self.kind == "orifice" else 0.0,
             supply_pressure=w.supply_pressure,
             relief_pressure=w.relief_pressure,
+            relief_coefficient=w.relief_coefficient,
             c4=4.0 * w.bulk_modulus / w.chamber_volume,
             motor_displacement=w.motor_displacement,
             leakage=w.leakage,
@@ -277,10 +279,18 @@ def _valve_flow(pp, xu, p):
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _rhs(pp, x0, x1, x3, ucmd, accel):
-    """d(x_v, p_L, omega)/dt of the orifice drive (theta' = omega)."""
+    """d(x_v, p_L, omega)/dt of the drive (theta' = omega), relief valves included."""
     d0 = (ucmd - x0) / pp.valve_time_constant
-    # valve, eq. (2): Q_L = D_M omega + C_tM p_L + V_t/(4 beta_e) dp_L/dt
-    d1 = pp.c4 * (_valve_flow(pp, x0, x1) - pp.leakage * x1 - pp.motor_displacement * x3)
+    if pp.orifice != 0.0:
+        q = _valve_flow(pp, x0, x1)
+    else:  # eq. (1) in deviations about the static load's pressure
+        q = pp.flow_gain * x0 - pp.valve_kc * (x1 - pp.p_load_per_accel * accel)
+    # cross-port relief valves pass K_r (|p_L| - p_relief) above their setting
+    excess = abs(x1) - pp.relief_pressure
+    if excess > 0.0:
+        q -= pp.relief_coefficient * excess if x1 > 0.0 else -pp.relief_coefficient * excess
+    # eq. (2): Q_L = D_M omega + C_tM p_L + V_t/(4 beta_e) dp_L/dt (valve leakage in C_l)
+    d1 = pp.c4 * (q - pp.leakage * x1 - pp.motor_displacement * x3)
     # eq. (3): D_M p_L = J domega/dt + B_M omega + T_L, T_L = -m r_eff (g + a_P) / n
     d3 = (pp.motor_displacement * x1 - pp.viscous_damping * x3 + pp.load_per_accel * accel) \
         / pp.inertia
@@ -289,7 +299,7 @@ def _rhs(pp, x0, x1, x3, ucmd, accel):
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _rk4(pp, x0, x1, x2, x3, ucmd, accel, h):
-    """One classical Runge-Kutta step of the orifice drive; returns the new state."""
+    """One classical Runge-Kutta step of the drive; returns the new state."""
     h2 = 0.5 * h
     a0, a1, a3 = _rhs(pp, x0, x1, x3, ucmd, accel)
     b0, b1, b3 = _rhs(pp, x0 + h2 * a0, x1 + h2 * a1, x3 + h2 * a3, ucmd, accel)
@@ -300,6 +310,17 @@ def _rk4(pp, x0, x1, x2, x3, ucmd, accel, h):
             x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1),
             x2 + h6 * (6.0 * x3 + h * (a3 + b3 + c3)),  # theta' = omega at each stage
             x3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3))
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _rk4_pieces(pp, x0, x1, x2, x3, ucmd, accel, h, lam_h):
+    """RK4 over ``h`` in pieces short enough for its stability region (rate x piece < 0.5)."""
+    n = max(1, int(math.ceil(lam_h / 0.5)))
+    p_peak = abs(x1)
+    for _ in range(n):
+        x0, x1, x2, x3 = _rk4(pp, x0, x1, x2, x3, ucmd, accel, h / n)
+        p_peak = max(p_peak, abs(x1))
+    return x0, x1, x2, x3, p_peak
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -325,9 +346,11 @@ def _substep(pp, lin, i_phi, x0, x1, x2, x3, dq_prev, u, accel, h):
     K_q x_v + K_c (p_L - p_load), held over the sub-step at its Adams-Bashforth
     extrapolation to the sub-step's middle, 1.5 dQ_n - 0.5 dQ_(n-1) (an exponential
     integrator: exact in the linear part, second order in dQ; first order after a
-    relief valve acts or when ``dq_prev`` is NaN). Where a metering edge nearly
-    closes against the load and the orifice's slope makes that explicit treatment
-    stiff, the sub-step is taken by RK4 in small pieces.
+    relief valve acted or when ``dq_prev`` is NaN). Two cases are stiff for that
+    explicit treatment and are taken by RK4 in pieces short enough for it instead:
+    a metering edge that nearly closes against the load (the orifice's slope grows
+    as 1/sqrt(dp)), and a relief valve that opens within the sub-step (its flow
+    relieves the line within a fraction of a millisecond).
     """
     flags = 0
     if pp.orifice != 0.0:
@@ -338,36 +361,34 @@ def _substep(pp, lin, i_phi, x0, x1, x2, x3, dq_prev, u, accel, h):
         elif u * pp.payout_gain >= 1.0:
             u = 1.0 / pp.payout_gain
             flags = 4
+    elif abs(u) >= 1.0:
+        flags = 4
+        u = min(max(u, -1.0), 1.0)
+    s0, s1, s2, s3 = x0, x1, x2, x3
+    kc_local = 0.0
+    if pp.orifice != 0.0:
         g = pp.payout_gain if x0 > 0.0 else 1.0
         dp = pp.supply_pressure - x1 if x0 >= 0.0 else pp.supply_pressure + x1
-        adp = max(abs(dp), pp.dp_laminar)
-        kc_local = pp.valve_coefficient * g * abs(x0) * 0.5 / math.sqrt(adp)
+        kc_local = pp.valve_coefficient * g * abs(x0) * 0.5 / math.sqrt(
+            max(abs(dp), pp.dp_laminar))
         lam_h = pp.c4 * abs(kc_local - pp.valve_kc) * h
         dq = _valve_flow(pp, x0, x1) - pp.flow_gain * x0 \
             + pp.valve_kc * (x1 - pp.p_load_per_accel * accel)
-        if lam_h > 0.5:  # stiff: RK4 in pieces short enough for its stability region
-            n = int(math.ceil(lam_h / 0.5))
-            for _ in range(n):
-                x0, x1, x2, x3 = _rk4(pp, x0, x1, x2, x3, u, accel, h / n)
+        if lam_h > 0.5:
+            x0, x1, x2, x3, _ = _rk4_pieces(pp, x0, x1, x2, x3, u, accel, h, lam_h)
             dq_prev = math.nan
         else:
             held = dq if math.isnan(dq_prev) else 1.5 * dq - 0.5 * dq_prev
             x0, x1, x2, x3 = _zoh(lin, i_phi, x0, x1, x2, x3, u, accel, held)
             dq_prev = dq
     else:
-        if abs(u) >= 1.0:
-            flags = 4
-            u = min(max(u, -1.0), 1.0)
         x0, x1, x2, x3 = _zoh(lin, i_phi, x0, x1, x2, x3, u, accel, 0.0)
-    # cross-port relief valves cap the load pressure
     p_r = pp.relief_pressure
-    if x1 > p_r:
-        x1 = p_r
-        flags |= 1  # RELIEF
-        dq_prev = math.nan  # the pressure jumped: no extrapolation across it
-    elif x1 < -p_r:
-        x1 = -p_r
-        flags |= 1
+    if abs(x1) > p_r or abs(s1) > p_r:  # a relief valve opens: the sub-step again, resolved
+        lam_h = pp.c4 * (pp.relief_coefficient + kc_local + pp.valve_kc) * h
+        x0, x1, x2, x3, p_peak = _rk4_pieces(pp, s0, s1, s2, s3, u, accel, h, lam_h)
+        if p_peak > p_r:
+            flags |= 1  # RELIEF
         dq_prev = math.nan
     return x0, x1, x2, x3, dq_prev, flags
 

@@ -171,7 +171,7 @@ class Scenario:
 
         require_choice("mode", self.mode, MODES)
         require_choice("plant", self.plant, PLANTS)
-        require_range("plant_step [s]", self.plant_step, 1e-6, self.dt)
+        require_range("plant_step [s]", self.plant_step, 1e-6, 0.1)
         if not isinstance(self.seed, int | np.integer) or self.seed < 0:
             raise HeavecompInputError(f"seed must be a whole number >= 0, got {self.seed!r}")
         require_range("delay [s]", self.delay, 0.0, 5.0)
