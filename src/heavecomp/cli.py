@@ -564,8 +564,8 @@ def _bench(args: argparse.Namespace) -> int:
     for row in headline(result):
         t.add_row(*row)
     Console(width=120).print(t)
-    print(f"bench: all figures in {result['suite_wall_s']:.0f} s; BLAS threads:"
-          f" {result['blas_threads']}")
+    print(f"bench: all figures in {result['suite_wall_s']:.0f} s on {result['cpu']}; BLAS"
+          f" threads: {result['blas_threads']}")
     return 0
 
 

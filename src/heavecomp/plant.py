@@ -241,18 +241,20 @@ class Plant:
 
     @cached_property
     def linear_stack(self) -> np.ndarray:
-        """(4, 4, 4): ZOH matrices phi, gam of one sub-step h_a, then of one of h_b.
+        """(8, 4, 4): ZOH matrices (phi, gam) of one sub-step h_a, of one of h_b, then of
+        the whole first part f dt of a period and of the rest (1 - f) dt.
 
         The input columns of gam are (u, g + a_P, a flow into the motor's lines dQ
         [m^3/s]): the last carries the orifice valve's deviation from the linear model.
+        The whole-part matrices step the linear plant in one go where no limit is near.
         """
         a, b = state_space(self.winch)
         b = np.column_stack([b, [0.0, 4.0 * self.winch.bulk_modulus / self.winch.chamber_volume,
                                  0.0, 0.0]])
-        _, _, h_a, h_b = self.substeps
-        out = np.zeros((4, 4, 4))
-        out[0], out[1][:, :3] = discretize(a, b, h_a)
-        out[2], out[3][:, :3] = discretize(a, b, h_b)
+        n_a, n_b, h_a, h_b = self.substeps
+        out = np.zeros((8, 4, 4))
+        for i, h in enumerate((h_a, h_b, n_a * h_a, n_b * h_b)):
+            out[2 * i], out[2 * i + 1][:, :3] = discretize(a, b, h)
         return out
 
     @property
@@ -367,13 +369,21 @@ def _substep(pp, lin, i_phi, x0, x1, x2, x3, dq_prev, u, accel, h):
     s0, s1, s2, s3 = x0, x1, x2, x3
     kc_local = 0.0
     if pp.orifice != 0.0:
-        g = pp.payout_gain if x0 > 0.0 else 1.0
+        # the orifice flow and its slope from one square root (as valve.orifice_flow:
+        # turbulent above dp_laminar, the laminar line below)
+        kv_g = pp.valve_coefficient * (pp.payout_gain if x0 > 0.0 else 1.0)
         dp = pp.supply_pressure - x1 if x0 >= 0.0 else pp.supply_pressure + x1
-        kc_local = pp.valve_coefficient * g * abs(x0) * 0.5 / math.sqrt(
-            max(abs(dp), pp.dp_laminar))
-        lam_h = pp.c4 * abs(kc_local - pp.valve_kc) * h
-        dq = _valve_flow(pp, x0, x1) - pp.flow_gain * x0 \
+        adp = abs(dp)
+        if adp >= pp.dp_laminar:
+            root = math.sqrt(adp)
+            sroot = root if dp > 0.0 else -root
+        else:
+            root = math.sqrt(pp.dp_laminar)
+            sroot = dp / root
+        dq = kv_g * x0 * sroot - pp.flow_gain * x0 \
             + pp.valve_kc * (x1 - pp.p_load_per_accel * accel)
+        kc_local = kv_g * abs(x0) * 0.5 / root
+        lam_h = pp.c4 * abs(kc_local - pp.valve_kc) * h
         if lam_h > 0.5:
             x0, x1, x2, x3, _ = _rk4_pieces(pp, x0, x1, x2, x3, u, accel, h, lam_h)
             dq_prev = math.nan
@@ -426,6 +436,16 @@ def plant_step(pp, lin, x, u1, u2, accel, op0, op1):
     flags = 0
     x0, x1, x2, x3, dq = x[0], x[1], x[2], x[3], x[4]
     n_a = int(pp.n_a)
+    if pp.orifice == 0.0 and abs(u1) < 1.0 and abs(u2) < 1.0:
+        # the linear plant, far from every limit: the exact step of the whole period
+        y0, y1, y2, y3 = x0, x1, x2, x3
+        if n_a:
+            y0, y1, y2, y3 = _zoh(lin, 4, y0, y1, y2, y3, u1, accel, 0.0)
+        y0, y1, y2, y3 = _zoh(lin, 6, y0, y1, y2, y3, u2, accel, 0.0)
+        if _far_from_limits(pp, x0, x1, x2, x3, y0, y1, y2, y3, u2, accel, op0, op1):
+            x[0], x[1], x[2], x[3] = y0, y1, y2, y3
+            x[5], x[6] = max(abs(x1), abs(y1)), max(abs(x3), abs(y3))
+            return 0
     n = n_a + int(pp.n_b)
     d_op = (op1 - op0) / n
     op = op0
@@ -445,3 +465,26 @@ def plant_step(pp, lin, x, u1, u2, accel, op0, op1):
         w_peak = max(w_peak, abs(x3))
     x[0], x[1], x[2], x[3], x[4], x[5], x[6] = x0, x1, x2, x3, dq, p_peak, w_peak
     return flags
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _far_from_limits(pp, x0, x1, x2, x3, y0, y1, y2, y3, u, accel, op0, op1):
+    """Whether no limit can act within a period from state x to state y (linear plant).
+
+    The pressure may not come within its largest rate at either end times the period,
+    plus 10 % of the setting, of the relief valves; the hook within a period's top
+    travel, plus 5 cm, of the end stop. Otherwise the period is re-taken in sub-steps.
+    """
+    dt = pp.n_a * pp.h_a + pp.n_b * pp.h_b
+    rate0 = pp.c4 * abs(pp.flow_gain * x0 - pp.valve_kc * (x1 - pp.p_load_per_accel * accel)
+                        - pp.leakage * x1 - pp.motor_displacement * x3)
+    rate1 = pp.c4 * abs(pp.flow_gain * y0 - pp.valve_kc * (y1 - pp.p_load_per_accel * accel)
+                        - pp.leakage * y1 - pp.motor_displacement * y3)
+    if max(abs(x1), abs(y1)) + max(rate0, rate1) * dt > 0.9 * pp.relief_pressure:
+        return False
+    if pp.end_stop != 0.0:
+        r = pp.effective_radius
+        travel = max(abs(x3), abs(y3)) * r * dt + 0.05
+        if max(abs(r * x2 - op0), abs(r * y2 - op1)) + travel > pp.stroke:
+            return False
+    return True

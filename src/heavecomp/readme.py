@@ -79,7 +79,23 @@ def blocks(results: Path) -> dict[str, str]:
     out["compare-displacement"] = markdown_table(rows, "displacement", COMPARE_CONTROLLERS)
     out["delay-sweep"] = _sweep_table(_csv(cmp / "delay_sweep.csv"))
     out["robustness"] = _robustness_table(_csv(cmp / "robustness.csv"))
+    out["bench"] = _bench_table(results / "bench.json")
     return out
+
+
+def _bench_table(path: Path) -> str:
+    import json
+
+    from heavecomp.bench.suite import headline
+
+    if not path.is_file():
+        raise HeavecompInputError(f"{path} is missing: run 'heavecomp bench --out {path.parent}'")
+    result = json.loads(path.read_text(encoding="utf-8"))
+    lines = [f"Measured on {result['cpu']} (BLAS threads: {result['blas_threads']}), all"
+             f" figures in one run of {result['suite_wall_s']:.0f} s:", "",
+             "| figure | value | target | met |", "|---|---|---|---|"]
+    lines += ["| " + " | ".join(row) + " |" for row in headline(result)]
+    return "\n".join(lines)
 
 
 def update(text: str, rendered: dict[str, str]) -> str:

@@ -22,11 +22,11 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["TARGETS", "run_suite", "headline"]
+__all__ = ["TARGETS", "run_suite", "headline", "cpu_model"]
 
-#: (key, comparison, target, unit, what): the targets of issue 4.
+#: (key, comparison, target, unit, what): the targets of issues 4 and 8.
 TARGETS = (
-    ("bench_wall_s", "<", 10.0, "s", "AHC-Bench ({runs} runs), wall time"),
+    ("bench_wall_s", "<", 5.0, "s", "AHC-Bench ({runs} runs), wall time"),
     ("ratio_vs_python_control", ">=", 100.0, "x", "faster than python-control, same loop"),
     ("ratio_vs_statsmodels", ">=", 10.0, "x", "faster than statsmodels, AIC order selection"),
     ("same_order_as_statsmodels", "==", True, "", "same AR order as statsmodels"),
@@ -99,6 +99,7 @@ def run_suite(
         "peak_memory_mb_24h": lg["peak_memory_mb"],
         "long_run_hours": lg["hours"],
         "blas_threads": blas,
+        "cpu": cpu_model(),
         "suite_wall_s": time.perf_counter() - t0,
         "details": {"ahc_bench": ahc, "python_control": pc, "statsmodels": sm, "step": st,
                     "long_run": lg},
@@ -110,6 +111,24 @@ def run_suite(
         for k, op, tgt, unit, what in TARGETS
     ]
     return out
+
+
+def cpu_model() -> str:
+    """The CPU the figures come from: its model name and the cores this process may use."""
+    import os
+    import platform
+
+    name = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    name = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return f"{name}, {cores} cores"
 
 
 def headline(result: dict[str, Any]) -> list[tuple[str, str, str, str]]:

@@ -32,6 +32,7 @@ from heavecomp.control.kernels import (
     lowpass_coefficient,
     position_hold,
     speed_limits,
+    stroke_guard,
 )
 from heavecomp.control.pid import PID, PIDGains
 from heavecomp.control.reference import ARHeavePredictor, FilteredDifferentiator
@@ -429,14 +430,14 @@ class AHCController:
         v_model = g * self.model.output(self.smith.x_slow, True)
         self.disturbance, self._d_slope = disturbance_update(
             self.disturbance, self._d_slope, v, v_model, self._alpha_d, self._alpha_d,
-            self.model.dt)
+            1.0 / self.model.dt)
         # a command acts one dead time later: limit it for the disturbance then
         d_ahead = self.disturbance + self.horizon * self._d_slope
         lo, hi = speed_limits(self.u_hold, self.v_limit, d_ahead,
                               self.speed_per_command * g, self.u_min, self.u_max)
         if self.speed:
             self._pos_lp, v_pos = position_hold(self._pos_lp, z_meas - (y - operator_y),
-                                                self._alpha_pos, self.position_time)
+                                                self._alpha_pos, 1.0 / self.position_time)
             r = w * r_vel + v_pos + operator_v
             f = v
         else:
@@ -467,11 +468,7 @@ class AHCController:
 
     def _guard(self, u: float, y_pred: float, u_lo: float, u_hi: float) -> float:
         """Clip to the speed range [u_lo, u_hi]; slow to zero before the stroke limit."""
-        room_out = min(max((self.stroke - y_pred) / self.stroke_margin, 0.0), 1.0)
-        room_in = min(max((self.stroke + y_pred) / self.stroke_margin, 0.0), 1.0)
-        hi = self.u_hold + (u_hi - self.u_hold) * room_out
-        lo = self.u_hold - (self.u_hold - u_lo) * room_in
-        speed = u >= u_hi or u <= u_lo  # the PID's output at the speed limit
-        stroke = u > hi or u < lo  # the stroke guard cuts deeper
-        self.limit_flags = (SPEED_LIMIT if speed else 0) | (STROKE_GUARD if stroke else 0)
-        return min(max(u, lo), hi)
+        u, code = stroke_guard(u, y_pred, self.u_hold, u_lo, u_hi, self.stroke,
+                               1.0 / self.stroke_margin)
+        self.limit_flags = code << 3  # SPEED_LIMIT 8, STROKE_GUARD 16
+        return u

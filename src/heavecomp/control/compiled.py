@@ -44,7 +44,12 @@ from heavecomp.control.ahc import (
     ControllerConfig,
     smoothstep,
 )
-from heavecomp.control.kernels import disturbance_update, position_hold, speed_limits
+from heavecomp.control.kernels import (
+    disturbance_update,
+    position_hold,
+    speed_limits,
+    stroke_guard,
+)
 from heavecomp.control.pid import PIDGains
 from heavecomp.hydraulics import GRAVITY
 from heavecomp.plant import DiscreteDrive
@@ -67,8 +72,8 @@ REF_CODE = {
  P_MARGIN, P_VGAIN, P_RAMP, P_KP, P_TI, P_TD, P_NF, P_DB0, P_DB1, P_DB2, P_DA1, P_DA2,
  P_LAM, P_DEC, P_HORIZON, P_USE_KF, P_PREFILTER, P_ADAPT, P_G_LAM, P_G_PRIOR, P_G_GATE,
  P_G_LO, P_G_HI, P_K_ON, P_K_OFF, P_K_BLK0, P_M_MODEL, P_W_OFF, P_VLIM, P_SPC, P_D_ALPHA,
- P_POS_ALPHA, P_POS_T) = range(43)
-N_PARAMS = 43
+ P_POS_ALPHA, P_INV_POS_T, P_M_SPLIT, P_INV_DT, P_INV_MARGIN) = range(46)
+N_PARAMS = 46
 # state vector ``s``
 (S_INTEG, S_DERIV, S_E_PREV, S_HAVE_PREV, S_X1, S_X2, S_Y1, S_Y2, S_ACC, S_T_LAST,
  S_RATIO, S_G_NUM, S_G_DEN, S_IM, S_LAST_U, S_LIMITED, S_Z_LAST, S_DIST, S_POS_LP,
@@ -113,20 +118,47 @@ class ControllerArrays(NamedTuple):
 
 
 @numba.njit(cache=True, inline="always")
+def _mat_vec(stack, i_phi, x0, x1, x2, x3, u, d):
+    """phi @ x + gam @ [u, d] for 4 states as a tuple (phi = stack[i_phi], gam = next).
+
+    Every product is read before anything is stored, so the compiler keeps the
+    state in registers; the sums run in the order of :func:`mat_step`'s loop.
+    """
+    p, g = stack[i_phi], stack[i_phi + 1]
+    o0 = g[0, 0] * u + g[0, 1] * d
+    o0 += p[0, 0] * x0
+    o0 += p[0, 1] * x1
+    o0 += p[0, 2] * x2
+    o0 += p[0, 3] * x3
+    o1 = g[1, 0] * u + g[1, 1] * d
+    o1 += p[1, 0] * x0
+    o1 += p[1, 1] * x1
+    o1 += p[1, 2] * x2
+    o1 += p[1, 3] * x3
+    o2 = g[2, 0] * u + g[2, 1] * d
+    o2 += p[2, 0] * x0
+    o2 += p[2, 1] * x1
+    o2 += p[2, 2] * x2
+    o2 += p[2, 3] * x3
+    o3 = g[3, 0] * u + g[3, 1] * d
+    o3 += p[3, 0] * x0
+    o3 += p[3, 1] * x1
+    o3 += p[3, 2] * x2
+    o3 += p[3, 3] * x3
+    return o0, o1, o2, o3
+
+
+@numba.njit(cache=True, inline="always")
 def mat_step(stack, i_phi, x, u, d, out):
     """out = phi @ x + gam @ [u, d] for 4 states; phi = stack[i_phi], gam = stack[i_phi + 1]."""
-    for i in range(4):
-        acc = stack[i_phi + 1, i, 0] * u + stack[i_phi + 1, i, 1] * d
-        for j in range(4):
-            acc += stack[i_phi, i, j] * x[j]
-        out[i] = acc
+    out[0], out[1], out[2], out[3] = _mat_vec(stack, i_phi, x[0], x[1], x[2], x[3], u, d)
 
 
 @numba.njit(cache=True, inline="always")
 def split_step(stack, x, u1, u2, d, tmp):
     """Split zero-order-hold step, in place: u1 over the first part of the period, u2 after."""
-    mat_step(stack, 0, x, u1, d, tmp)
-    mat_step(stack, 2, tmp, u2, d, x)
+    a0, a1, a2, a3 = _mat_vec(stack, 0, x[0], x[1], x[2], x[3], u1, d)
+    x[0], x[1], x[2], x[3] = _mat_vec(stack, 2, a0, a1, a2, a3, u2, d)
 
 
 @numba.njit(cache=True, inline="always")
@@ -154,7 +186,7 @@ def params_tuple(p):
     return (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12],
             p[13], p[14], p[15], p[16], p[17], p[18], p[19], p[20], p[21], p[22], p[23], p[24],
             p[25], p[26], p[27], p[28], p[29], p[30], p[31], p[32], p[33], p[34], p[35], p[36],
-            p[37], p[38], p[39], p[40], p[41], p[42])
+            p[37], p[38], p[39], p[40], p[41], p[42], p[43], p[44], p[45])
 
 
 @numba.njit(cache=True, inline="always")
@@ -277,12 +309,13 @@ def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x,
                         p[P_G_HI])
         # the real drive's excess speed over its (gain-scaled) delayed model
         dist, d_slope = disturbance_update(dist, d_slope, v, ratio * (cm_vel[3] * xs[3]),
-                                           p[P_D_ALPHA], p[P_D_ALPHA], dt)
+                                           p[P_D_ALPHA], p[P_D_ALPHA], p[P_INV_DT])
         # a command acts one dead time later: limit it for the disturbance then
         u_min, u_max = speed_limits(u_hold, p[P_VLIM], dist + p[P_HORIZON] * d_slope,
                                     p[P_SPC] * ratio, p[P_U_MIN], p[P_U_MAX])
         if p[P_SPEED] != 0.0:
-            pos_lp, v_pos = position_hold(pos_lp, zk - (y - op_y), p[P_POS_ALPHA], p[P_POS_T])
+            pos_lp, v_pos = position_hold(pos_lp, zk - (y - op_y), p[P_POS_ALPHA],
+                                          p[P_INV_POS_T])
             r = w * r_vel + v_pos + op_v
             f = v
         else:
@@ -315,29 +348,23 @@ def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x,
         u = min(max(u, u_min), u_max)
         # speed and stroke guard on the model-predicted displacement
         y_pred = y + corr_pos - op_y
-        margin = p[P_MARGIN]
-        stroke = p[P_STROKE]
-        room_out = min(max((stroke - y_pred) / margin, 0.0), 1.0)
-        room_in = min(max((stroke + y_pred) / margin, 0.0), 1.0)
-        hi = u_hold + (u_max - u_hold) * room_out
-        lo = u_hold - (u_hold - u_min) * room_in
-        # 1: the PID's output at the speed limit; 2: the stroke guard cuts deeper
-        limited = (1.0 if (u >= u_max or u <= u_min) else 0.0) \
-            + (2.0 if (u > hi or u < lo) else 0.0)
-        u = min(max(u, lo), hi)
+        u, code = stroke_guard(u, y_pred, u_hold, u_min, u_max, p[P_STROKE], p[P_INV_MARGIN])
+        limited = float(code)  # 1: the speed limit clipped it; 2: the stroke guard cut deeper
         if not math.isfinite(u):
             u = u_hold
     # Smith model copies: undelayed, and delayed by the model's dead time
-    mat_step(fast, 0, xf, u, GRAVITY, tmp)
-    for i in range(4):
-        xf[i] = tmp[i]
+    xf[0], xf[1], xf[2], xf[3] = _mat_vec(fast, 0, xf[0], xf[1], xf[2], xf[3], u, GRAVITY)
     im = int(im_f)
     u1 = ring[im]  # ring holds u[k-m-1] .. u[k-1]; im points at the oldest
     ring[im] = u
     im += 1
     if im == ring.shape[0]:
         im = 0
-    split_step(model, xs, u1, ring[im], GRAVITY, tmp)
+    if p[P_M_SPLIT] != 0.0:
+        split_step(model, xs, u1, ring[im], GRAVITY, tmp)
+    else:  # a whole number of periods of dead time: the first part is the identity
+        xs[0], xs[1], xs[2], xs[3] = _mat_vec(model, 2, xs[0], xs[1], xs[2], xs[3], ring[im],
+                                              GRAVITY)
     return u, (integ, deriv, e_prev, have_prev, ratio, g_num, g_den, float(im), u, limited,
                dist, pos_lp, d_slope)
 
@@ -475,9 +502,11 @@ def pack(
         cfg.adapt_gain, math.exp(-dt / GAIN_MEMORY), GAIN_PRIOR, GAIN_GATE, *GAIN_BOUNDS)
     params[[P_K_ON, P_K_OFF, P_K_BLK0, P_M_MODEL, P_W_OFF]] = (
         k_on, NEVER, k_blk0, model.dead_time.whole, 0.0)
-    params[[P_VLIM, P_SPC, P_D_ALPHA, P_POS_ALPHA, P_POS_T]] = (
+    params[[P_VLIM, P_SPC, P_D_ALPHA, P_POS_ALPHA, P_INV_POS_T, P_M_SPLIT, P_INV_DT,
+            P_INV_MARGIN]] = (
         ctrl.v_limit, ctrl.speed_per_command, ctrl._alpha_d, ctrl._alpha_pos,
-        ctrl.position_time)
+        1.0 / ctrl.position_time, model.dead_time.fraction > 0.0, 1.0 / dt,
+        1.0 / ctrl.stroke_margin)
     state = np.zeros(N_STATE)
     state[S_INTEG] = u_now  # bumpless transfer: the PID starts from the command in the valve
     state[S_ACC] = acc

@@ -13,26 +13,30 @@ run the same arithmetic; the tests check the two controllers sample by sample.
   than its model (load, valve nonlinearity, gain error), extrapolated one dead
   time ahead by the speed limiter, since a command acts only that much later;
 - :func:`position_hold`: the slow position correction that keeps a speed-mode
-  compensation where the operator put the load.
+  compensation where the operator put the load;
+- :func:`stroke_guard`: the clip to the speed range, slowed to the holding command
+  before the stroke limit.
 """
 
 from __future__ import annotations
 
 import numba
 
-__all__ = ["speed_limits", "disturbance_update", "position_hold", "lowpass_coefficient"]
+__all__ = ["speed_limits", "disturbance_update", "position_hold", "stroke_guard",
+           "lowpass_coefficient"]
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def disturbance_update(d: float, slope: float, v: float, v_model: float, alpha: float,
-                       alpha_slope: float, dt: float) -> tuple[float, float]:
+                       alpha_slope: float, inv_dt: float) -> tuple[float, float]:
     """The speed disturbance v - v_model, low-passed, and its rate of change.
 
     ``alpha``, ``alpha_slope`` = dt / (T + dt) for the time constants of the two
-    low-passes (:func:`lowpass_coefficient`). Returns (d [m/s], dd/dt [m/s^2]).
+    low-passes (:func:`lowpass_coefficient`); ``inv_dt`` = 1 / dt [1/s]. Returns
+    (d [m/s], dd/dt [m/s^2]).
     """
     d_new = d + alpha * ((v - v_model) - d)
-    slope = slope + alpha_slope * ((d_new - d) / dt - slope)
+    slope = slope + alpha_slope * ((d_new - d) * inv_dt - slope)
     return d_new, slope
 
 
@@ -47,15 +51,16 @@ def speed_limits(u_hold: float, v_limit: float, d: float, speed_per_command: flo
     only ever narrows the drive's nominal one [u_min, u_max] (whatever the
     speed measurement says, the command stays within it) and always contains u_hold.
     """
-    span_out = (v_limit - d) / speed_per_command
-    span_in = (v_limit + d) / speed_per_command
+    inv = 1.0 / speed_per_command
+    span_out = (v_limit - d) * inv
+    span_in = (v_limit + d) * inv
     hi = min(max(u_hold + span_out, u_hold), u_max)
     lo = max(min(u_hold - span_in, u_hold), u_min)
     return lo, hi
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def position_hold(lp: float, residual: float, alpha: float, time_constant: float
+def position_hold(lp: float, residual: float, alpha: float, inv_time: float
                   ) -> tuple[float, float]:
     """Slow position correction of a speed-mode compensation.
 
@@ -63,11 +68,28 @@ def position_hold(lp: float, residual: float, alpha: float, time_constant: float
     measured (MRU crane-tip displacement less the winch's compensation) [m]; it is
     low-passed (``alpha`` = dt / (T_f + dt)) so that the wave-frequency residual
     and the MRU noise stay out, and returned as a speed that pays the drift back
-    over ``time_constant`` [s]: v = lp / T. Returns (new low-pass state [m],
-    correction speed [m/s], positive pays out).
+    over a time T (``inv_time`` = 1 / T [1/s]): v = lp / T. Returns (new low-pass
+    state [m], correction speed [m/s], positive pays out).
     """
     lp = lp + alpha * (residual - lp)
-    return lp, lp / time_constant
+    return lp, lp * inv_time
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def stroke_guard(u: float, y_pred: float, u_hold: float, u_lo: float, u_hi: float,
+                 stroke: float, inv_margin: float) -> tuple[float, int]:
+    """Clip ``u`` to the speed range [u_lo, u_hi], narrowed to the holding command over
+    the last ``1 / inv_margin`` metres before the stroke limit.
+
+    ``y_pred`` is the Smith model's displacement one dead time ahead [m]. Returns
+    (the command, 1 if the speed limit clipped it | 2 if the stroke guard cut deeper).
+    """
+    room_out = min(max((stroke - y_pred) * inv_margin, 0.0), 1.0)
+    room_in = min(max((stroke + y_pred) * inv_margin, 0.0), 1.0)
+    hi = u_hold + (u_hi - u_hold) * room_out
+    lo = u_hold - (u_hold - u_lo) * room_in
+    code = (1 if (u >= u_hi or u <= u_lo) else 0) + (2 if (u > hi or u < lo) else 0)
+    return min(max(u, lo), hi), code
 
 
 def lowpass_coefficient(dt: float, time_constant: float) -> float:

@@ -1,0 +1,42 @@
+"""The README's result tables are generated from ``results/``: they must agree."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from heavecomp import readme
+from heavecomp.reporting import read_csv
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "results"
+
+
+def test_readme_tables_equal_the_results() -> None:
+    # every generated block (drive arithmetic from the code, Tables 1-2, compare, sweep,
+    # robustness, bench from results/) is exactly what `heavecomp readme` would write
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert readme.update(text, readme.blocks(RESULTS)) == text
+
+
+def test_results_keep_the_hook_within_one_percent_of_its_rated_speed() -> None:
+    # every run of reproduce and compare: at most 63.1 m/min (62.5 + 1 %)
+    for path in (RESULTS / "table1.csv", RESULTS / "table2.csv",
+                 RESULTS / "compare" / "compare.csv"):
+        rows = read_csv(path)
+        assert rows
+        for r in rows:
+            assert float(r["max_speed_m_per_min"]) <= 63.1, (path.name, r["controller"])
+
+
+def test_update_refuses_a_block_without_generator_and_a_missing_block() -> None:
+    from heavecomp._validation import HeavecompInputError
+
+    with pytest.raises(HeavecompInputError, match="no generator"):
+        readme.update("<!-- BEGIN generated:nope -->\nx\n<!-- END generated:nope -->", {})
+    with pytest.raises(HeavecompInputError, match="lacks"):
+        readme.update("nothing here", {"table1": "x"})
+    out = readme.update("a\n<!-- BEGIN generated:t -->\nold\n<!-- END generated:t -->\nb",
+                        {"t": "new"})
+    assert out == "a\n<!-- BEGIN generated:t -->\nnew\n<!-- END generated:t -->\nb"
