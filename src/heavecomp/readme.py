@@ -20,8 +20,8 @@ __all__ = ["blocks", "update", "REPRODUCE_CONTROLLERS"]
 #: The controllers of Tables 1-2 (what ``heavecomp reproduce`` runs), in column order.
 REPRODUCE_CONTROLLERS = ("pid", "pid-smith", "pid-smith-ar", "recommended", "oracle")
 
-_BLOCK = re.compile(r"(<!-- BEGIN generated:(?P<name>[\w-]+) -->\n)(?P<body>.*?)"
-                    r"(\n<!-- END generated:(?P=name) -->)", re.S)
+_BLOCK = re.compile(r"<!-- BEGIN generated:(?P<name>[\w-]+) -->\n(?P<body>.*?)\n?"
+                    r"<!-- END generated:(?P=name) -->", re.S)
 
 
 def _csv(path: Path) -> list[dict[str, str]]:
@@ -107,7 +107,8 @@ def update(text: str, rendered: dict[str, str]) -> str:
         if name not in rendered:
             raise HeavecompInputError(f"README block 'generated:{name}' has no generator")
         found.add(name)
-        return m.group(1) + rendered[name] + m.group(4)
+        return (f"<!-- BEGIN generated:{name} -->\n{rendered[name]}\n"
+                f"<!-- END generated:{name} -->")
 
     new = _BLOCK.sub(sub, text)
     missing = set(rendered) - found

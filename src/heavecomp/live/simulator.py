@@ -273,6 +273,12 @@ class Simulator:
         # the true drive of every run (orifice valve, 1 ms sub-steps, limits at each one)
         self.plant = Plant(sc.winch, DeadTime(config.drive_delay, sc.dt), kind=sc.plant,
                            max_step=sc.plant_step, end_stop=sc.end_stop)
+        from heavecomp.hydraulics import GRAVITY
+        from heavecomp.plant import plant_step
+
+        # compile (or load) the plant step now, not in the first real-time period
+        plant_step(self.plant.params(), self.plant.linear_stack, self.plant.x_hold,
+                   sc.winch.hold_spool, sc.winch.hold_spool, GRAVITY, 0.0, 0.0)
         self.u_min, self.u_max = sc.winch.command_limits()
         self.u_hold = sc.winch.hold_spool
         self.sea = _Sea(sc)
