@@ -314,7 +314,7 @@ def _rk4(pp, x0, x1, x2, x3, ucmd, accel, h):
             x3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3))
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, error_model="numpy")
 def _rk4_pieces(pp, x0, x1, x2, x3, ucmd, accel, h, lam_h):
     """RK4 over ``h`` in pieces short enough for its stability region (rate x piece < 0.5)."""
     n = max(1, int(math.ceil(lam_h / 0.5)))
@@ -416,7 +416,7 @@ def _end_stop(pp, x2, x3, op):
     return x2, x3, 0
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, error_model="numpy")
 def plant_step(pp, lin, x, u1, u2, accel, op0, op1):
     """Advance the true drive over one controller period, in place.
 
@@ -452,12 +452,10 @@ def plant_step(pp, lin, x, u1, u2, accel, op0, op1):
     p_peak = 0.0
     w_peak = 0.0
     for i in range(n):
-        if i < n_a:
-            x0, x1, x2, x3, dq, f = _substep(pp, lin, 0, x0, x1, x2, x3, dq, u1, accel,
-                                             pp.h_a)
-        else:
-            x0, x1, x2, x3, dq, f = _substep(pp, lin, 2, x0, x1, x2, x3, dq, u2, accel,
-                                             pp.h_b)
+        first = i < n_a  # the dead time's fraction of the period: the older command
+        x0, x1, x2, x3, dq, f = _substep(pp, lin, 0 if first else 2, x0, x1, x2, x3, dq,
+                                         u1 if first else u2, accel,
+                                         pp.h_a if first else pp.h_b)
         op += d_op
         x2, x3, f_e = _end_stop(pp, x2, x3, op)
         flags |= f | f_e

@@ -118,47 +118,20 @@ class ControllerArrays(NamedTuple):
 
 
 @numba.njit(cache=True, inline="always")
-def _mat_vec(stack, i_phi, x0, x1, x2, x3, u, d):
-    """phi @ x + gam @ [u, d] for 4 states as a tuple (phi = stack[i_phi], gam = next).
-
-    Every product is read before anything is stored, so the compiler keeps the
-    state in registers; the sums run in the order of :func:`mat_step`'s loop.
-    """
-    p, g = stack[i_phi], stack[i_phi + 1]
-    o0 = g[0, 0] * u + g[0, 1] * d
-    o0 += p[0, 0] * x0
-    o0 += p[0, 1] * x1
-    o0 += p[0, 2] * x2
-    o0 += p[0, 3] * x3
-    o1 = g[1, 0] * u + g[1, 1] * d
-    o1 += p[1, 0] * x0
-    o1 += p[1, 1] * x1
-    o1 += p[1, 2] * x2
-    o1 += p[1, 3] * x3
-    o2 = g[2, 0] * u + g[2, 1] * d
-    o2 += p[2, 0] * x0
-    o2 += p[2, 1] * x1
-    o2 += p[2, 2] * x2
-    o2 += p[2, 3] * x3
-    o3 = g[3, 0] * u + g[3, 1] * d
-    o3 += p[3, 0] * x0
-    o3 += p[3, 1] * x1
-    o3 += p[3, 2] * x2
-    o3 += p[3, 3] * x3
-    return o0, o1, o2, o3
-
-
-@numba.njit(cache=True, inline="always")
 def mat_step(stack, i_phi, x, u, d, out):
     """out = phi @ x + gam @ [u, d] for 4 states; phi = stack[i_phi], gam = stack[i_phi + 1]."""
-    out[0], out[1], out[2], out[3] = _mat_vec(stack, i_phi, x[0], x[1], x[2], x[3], u, d)
+    for i in range(4):
+        acc = stack[i_phi + 1, i, 0] * u + stack[i_phi + 1, i, 1] * d
+        for j in range(4):
+            acc += stack[i_phi, i, j] * x[j]
+        out[i] = acc
 
 
 @numba.njit(cache=True, inline="always")
 def split_step(stack, x, u1, u2, d, tmp):
     """Split zero-order-hold step, in place: u1 over the first part of the period, u2 after."""
-    a0, a1, a2, a3 = _mat_vec(stack, 0, x[0], x[1], x[2], x[3], u1, d)
-    x[0], x[1], x[2], x[3] = _mat_vec(stack, 2, a0, a1, a2, a3, u2, d)
+    mat_step(stack, 0, x, u1, d, tmp)
+    mat_step(stack, 2, tmp, u2, d, x)
 
 
 @numba.njit(cache=True, inline="always")
@@ -353,7 +326,9 @@ def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x,
         if not math.isfinite(u):
             u = u_hold
     # Smith model copies: undelayed, and delayed by the model's dead time
-    xf[0], xf[1], xf[2], xf[3] = _mat_vec(fast, 0, xf[0], xf[1], xf[2], xf[3], u, GRAVITY)
+    mat_step(fast, 0, xf, u, GRAVITY, tmp)
+    for i in range(4):
+        xf[i] = tmp[i]
     im = int(im_f)
     u1 = ring[im]  # ring holds u[k-m-1] .. u[k-1]; im points at the oldest
     ring[im] = u
@@ -363,8 +338,9 @@ def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x,
     if p[P_M_SPLIT] != 0.0:
         split_step(model, xs, u1, ring[im], GRAVITY, tmp)
     else:  # a whole number of periods of dead time: the first part is the identity
-        xs[0], xs[1], xs[2], xs[3] = _mat_vec(model, 2, xs[0], xs[1], xs[2], xs[3], ring[im],
-                                              GRAVITY)
+        mat_step(model, 2, xs, ring[im], GRAVITY, tmp)
+        for i in range(4):
+            xs[i] = tmp[i]
     return u, (integ, deriv, e_prev, have_prev, ratio, g_num, g_den, float(im), u, limited,
                dist, pos_lp, d_slope)
 
