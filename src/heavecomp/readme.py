@@ -94,7 +94,8 @@ def _bench_table(path: Path) -> str:
     lines = [f"Measured on {result['cpu']} (BLAS threads: {result['blas_threads']}), all"
              f" figures in one run of {result['suite_wall_s']:.0f} s:", "",
              "| figure | value | target | met |", "|---|---|---|---|"]
-    lines += ["| " + " | ".join(row) + " |" for row in headline(result)]
+    lines += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |"
+              for row in headline(result)]
     return "\n".join(lines)
 
 
