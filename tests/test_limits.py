@@ -10,6 +10,8 @@ from heavecomp.sea import SeaState
 from heavecomp.simulation import simulate
 
 S4 = AHC_BENCH.cases[3]
+AHC_BENCH_WINCH_RELIEF = bench_scenario(S4, "speed", 0).winch.relief_pressure  # [Pa]
+AHC_BENCH_STROKE = bench_scenario(S4, "speed", 0).winch.spec.stroke  # [m]
 
 
 @pytest.mark.parametrize(("hs", "tp", "mode", "name"), [
@@ -39,8 +41,6 @@ def test_limit_fractions_are_separate_and_any_covers_them() -> None:
     assert AHC_BENCH_WINCH_RELIEF < m.max_pressure <= 1.1 * AHC_BENCH_WINCH_RELIEF
 
 
-AHC_BENCH_WINCH_RELIEF = bench_scenario(S4, "speed", 0).winch.relief_pressure
-
 
 @pytest.mark.parametrize("name", ["pid", "pid-smith-ar", "recommended", "oracle"])
 def test_hook_speed_stays_within_one_percent_of_the_rating_at_hs_6m(name: str) -> None:
@@ -66,8 +66,6 @@ def test_the_stroke_guard_alone_keeps_the_hook_within_the_stroke() -> None:
         assert m.end_stop_fraction == 0.0
         assert m.max_stroke < AHC_BENCH_STROKE + 0.05, (mode, m.max_stroke)
 
-
-AHC_BENCH_STROKE = bench_scenario(S4, "speed", 0).winch.spec.stroke
 
 
 @pytest.mark.parametrize("name", ["pid", "pid-smith", "pid-smith-ar", "recommended", "oracle"])
