@@ -24,6 +24,38 @@ def test_autocovariance_of_a_single_mode_closed_form() -> None:
     np.testing.assert_allclose(r, closed, rtol=0, atol=2e-4 * modes.variance())
 
 
+@pytest.mark.parametrize("derivative", [0, 1])
+@pytest.mark.parametrize("lag0", [0.0, 0.637])
+def test_chirp_z_autocovariance_equals_the_direct_sum(derivative: int, lag0: float) -> None:
+    # uniform grids take the chirp-z route; the direct cosine sum is the reference.
+    # 1e-9 of the largest value: the chirp's phase reaches ~5e2 rad, so its rounding
+    # is ~1e-13 per term, summed over 6000 terms
+    from heavecomp.predict.wiener import _autocovariance_direct
+
+    omega = np.linspace(0.01, 6.0, 6000)
+    s = omega**-5 * np.exp(-1.25 * (0.6 / omega) ** 4)  # a Pierson-Moskowitz shape
+    lags = lag0 + np.arange(3000) * 0.01
+    fast = autocovariance(omega, s, lags, derivative)
+    direct = _autocovariance_direct(omega, s * np.gradient(omega), lags, derivative)
+    np.testing.assert_allclose(fast, direct, rtol=0, atol=1e-9 * np.max(np.abs(direct)))
+    # and the closed form of a damped mode on the fast route, R and R'
+    w0, zeta = 0.8, 0.1
+    modes = ModeSet(np.array([w0]), np.array([zeta]), np.array([1.0]))
+    omega = np.linspace(1e-4, 40.0, 400_000)
+    lags = np.linspace(0.0, 30.0, 301)
+    r = autocovariance(omega, modes.density(omega), lags, derivative)
+    wd = w0 * np.sqrt(1 - zeta**2)
+    a = zeta * w0
+    if derivative == 0:
+        closed = np.exp(-a * lags) * (np.cos(wd * lags) + a / wd * np.sin(wd * lags))
+    else:  # d/ds of the above: -(a^2 + wd^2) / wd e^{-a s} sin(wd s)
+        closed = -(a**2 + wd**2) / wd * np.exp(-a * lags) * np.sin(wd * lags)
+    # the omega^-4 tail beyond 40 rad/s and the grid: measured 8e-6 of the variance for
+    # both, asserted at 5e-5
+    np.testing.assert_allclose(r, modes.variance() * closed, rtol=0,
+                               atol=5e-5 * modes.variance())
+
+
 @pytest.mark.parametrize("horizon", [0.5, 1.0])
 def test_wiener_equals_the_kalman_bound_for_a_single_mode(horizon: float) -> None:
     # two independent routes to the same optimum for a Gauss-Markov process: the

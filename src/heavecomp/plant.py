@@ -255,6 +255,12 @@ class Plant:
         out = np.zeros((8, 4, 4))
         for i, h in enumerate((h_a, h_b, n_a * h_a, n_b * h_b)):
             out[2 * i], out[2 * i + 1][:, :3] = discretize(a, b, h)
+        # the structure the sub-step relies on (plant._segment): the spool's lag decoupled,
+        # theta a pure integral of omega
+        phi, gam = out[0::2], out[1::2]
+        if (np.any(phi[:, 0, 1:] != 0.0) or np.any(gam[:, 0, 1:] != 0.0)
+                or np.any(phi[:, :, 2] != np.array([0.0, 0.0, 1.0, 0.0]))):
+            raise RuntimeError("the drive's state space lost the structure plant_step assumes")
         return out
 
     @property
@@ -340,67 +346,109 @@ def _zoh(m, i, x0, x1, x2, x3, u, accel, dq):
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _substep(pp, lin, i_phi, x0, x1, x2, x3, dq_prev, u, accel, h):
-    """Advance the drive one sub-step under command ``u``: (state, dQ, limit flags).
+def _clip_spool(pp, u):
+    """The command as the spool takes it, and the SPOOL_SATURATION flag (4) if it clips.
 
-    Linear plant: exact zero-order hold. Orifice plant: the same exact step of the
-    linear model plus the orifice's deviation from it, dQ = Q_orifice(x_v, p_L) -
-    K_q x_v + K_c (p_L - p_load), held over the sub-step at its Adams-Bashforth
-    extrapolation to the sub-step's middle, 1.5 dQ_n - 0.5 dQ_(n-1) (an exponential
-    integrator: exact in the linear part, second order in dQ; first order after a
-    relief valve acted or when ``dq_prev`` is NaN). Two cases are stiff for that
-    explicit treatment and are taken by RK4 in pieces short enough for it instead:
-    a metering edge that nearly closes against the load (the orifice's slope grows
-    as 1/sqrt(dp)), and a relief valve that opens within the sub-step (its flow
-    relieves the line within a fraction of a millisecond).
+    Orifice drive: the amplifier's opening saturates at the spool's end, |g u| <= 1;
+    the linear drive at |u| <= 1.
     """
-    flags = 0
     if pp.orifice != 0.0:
-        # the amplifier's opening saturates at the spool's end: |g u| <= 1
         if u <= -1.0:
-            u = -1.0
-            flags = 4  # SPOOL_SATURATION
-        elif u * pp.payout_gain >= 1.0:
-            u = 1.0 / pp.payout_gain
-            flags = 4
-    elif abs(u) >= 1.0:
-        flags = 4
-        u = min(max(u, -1.0), 1.0)
-    s0, s1, s2, s3 = x0, x1, x2, x3
-    kc_local = 0.0
-    if pp.orifice != 0.0:
-        # the orifice flow and its slope from one square root (as valve.orifice_flow:
-        # turbulent above dp_laminar, the laminar line below)
-        kv_g = pp.valve_coefficient * (pp.payout_gain if x0 > 0.0 else 1.0)
-        dp = pp.supply_pressure - x1 if x0 >= 0.0 else pp.supply_pressure + x1
-        adp = abs(dp)
-        if adp >= pp.dp_laminar:
-            root = math.sqrt(adp)
-            sroot = root if dp > 0.0 else -root
-        else:
-            root = math.sqrt(pp.dp_laminar)
-            sroot = dp / root
-        dq = kv_g * x0 * sroot - pp.flow_gain * x0 \
-            + pp.valve_kc * (x1 - pp.p_load_per_accel * accel)
-        kc_local = kv_g * abs(x0) * 0.5 / root
-        lam_h = pp.c4 * abs(kc_local - pp.valve_kc) * h
-        if lam_h > 0.5:
-            x0, x1, x2, x3, _ = _rk4_pieces(pp, x0, x1, x2, x3, u, accel, h, lam_h)
-            dq_prev = math.nan
-        else:
-            held = dq if math.isnan(dq_prev) else 1.5 * dq - 0.5 * dq_prev
-            x0, x1, x2, x3 = _zoh(lin, i_phi, x0, x1, x2, x3, u, accel, held)
-            dq_prev = dq
-    else:
-        x0, x1, x2, x3 = _zoh(lin, i_phi, x0, x1, x2, x3, u, accel, 0.0)
+            return -1.0, 4
+        if u * pp.payout_gain >= 1.0:
+            return 1.0 / pp.payout_gain, 4
+        return u, 0
+    if abs(u) >= 1.0:
+        return min(max(u, -1.0), 1.0), 4
+    return u, 0
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _segment(pp, lin, i_phi, n, h, x0, x1, x2, x3, dq_prev, u, accel, op, d_op, p_peak,
+             w_peak):
+    """``n`` sub-steps of length ``h`` under one command ``u`` (the spool's, clipped).
+
+    Each sub-step: the exact step of the linear model, phi = lin[i_phi], gam =
+    lin[i_phi + 1] (inputs u, g + a_P, dQ), plus, on the orifice drive, the orifice's
+    deviation from it, dQ = Q_orifice(x_v, p_L) - K_q x_v + K_c (p_L - p_load), held
+    over the sub-step at its Adams-Bashforth extrapolation to the sub-step's middle,
+    1.5 dQ_n - 0.5 dQ_(n-1) (an exponential integrator: exact in the linear part,
+    second order in dQ; first order after a relief valve acted or when ``dq_prev``
+    is NaN). Two cases are stiff for that explicit treatment and are taken by RK4 in
+    pieces short enough for it instead: a metering edge that nearly closes against
+    the load (the orifice's slope grows as 1/sqrt(dp)), and a relief valve that
+    opens within the sub-step (its flow relieves the line within a fraction of a
+    millisecond). Then the end stop.
+
+    The drive's structure is used (and checked by :attr:`Plant.linear_stack`): the
+    spool's lag is decoupled (row 0 of phi and gam holds only its own terms) and
+    theta is a pure integral of omega (column 2 of phi is e_2), so a sub-step costs
+    13 products; the inputs u and g + a_P, constant over the segment, are folded
+    once.
+
+    Returns the state, dQ, the relief (1) and end stop (2) flags, the operator's
+    travel reached and the peaks of |p_L| and |omega|.
+    """
+    phi, gam = lin[i_phi], lin[i_phi + 1]
+    c0 = gam[0, 0] * u
+    c1 = gam[1, 0] * u + gam[1, 1] * accel
+    c2 = gam[2, 0] * u + gam[2, 1] * accel
+    c3 = gam[3, 0] * u + gam[3, 1] * accel
+    p00 = phi[0, 0]
+    p10, p11, p13 = phi[1, 0], phi[1, 1], phi[1, 3]
+    p20, p21, p23 = phi[2, 0], phi[2, 1], phi[2, 3]
+    p30, p31, p33 = phi[3, 0], phi[3, 1], phi[3, 3]
+    g12, g22, g32 = gam[1, 2], gam[2, 2], gam[3, 2]
     p_r = pp.relief_pressure
-    if abs(x1) > p_r or abs(s1) > p_r:  # a relief valve opens: the sub-step again, resolved
-        lam_h = pp.c4 * (pp.relief_coefficient + kc_local + pp.valve_kc) * h
-        x0, x1, x2, x3, p_peak = _rk4_pieces(pp, s0, s1, s2, s3, u, accel, h, lam_h)
-        if p_peak > p_r:
-            flags |= 1  # RELIEF
-        dq_prev = math.nan
-    return x0, x1, x2, x3, dq_prev, flags
+    orifice = pp.orifice != 0.0
+    p_load = pp.p_load_per_accel * accel
+    flags = 0
+    for _ in range(n):
+        s0, s1, s2, s3 = x0, x1, x2, x3
+        kc_local = 0.0
+        held = 0.0
+        stiff = False
+        if orifice:
+            # the orifice flow and its slope from one square root (as valve.orifice_flow:
+            # turbulent above dp_laminar, the laminar line below)
+            kv_g = pp.valve_coefficient * (pp.payout_gain if x0 > 0.0 else 1.0)
+            dp = pp.supply_pressure - x1 if x0 >= 0.0 else pp.supply_pressure + x1
+            adp = abs(dp)
+            if adp >= pp.dp_laminar:
+                root = math.sqrt(adp)
+                sroot = root if dp > 0.0 else -root
+            else:
+                root = math.sqrt(pp.dp_laminar)
+                sroot = dp / root
+            dq = kv_g * x0 * sroot - pp.flow_gain * x0 + pp.valve_kc * (x1 - p_load)
+            kc_local = kv_g * abs(x0) * 0.5 / root
+            lam_h = pp.c4 * abs(kc_local - pp.valve_kc) * h
+            if lam_h > 0.5:
+                x0, x1, x2, x3, _ = _rk4_pieces(pp, x0, x1, x2, x3, u, accel, h, lam_h)
+                dq_prev = math.nan
+                stiff = True
+            else:
+                held = dq if math.isnan(dq_prev) else 1.5 * dq - 0.5 * dq_prev
+                dq_prev = dq
+        if not stiff:
+            x0, x1, x2, x3 = (
+                p00 * s0 + c0,
+                p10 * s0 + p11 * s1 + p13 * s3 + c1 + g12 * held,
+                s2 + p20 * s0 + p21 * s1 + p23 * s3 + c2 + g22 * held,
+                p30 * s0 + p31 * s1 + p33 * s3 + c3 + g32 * held,
+            )
+        if abs(x1) > p_r or abs(s1) > p_r:  # a relief valve opens: the sub-step again, resolved
+            lam_h = pp.c4 * (pp.relief_coefficient + kc_local + pp.valve_kc) * h
+            x0, x1, x2, x3, pk = _rk4_pieces(pp, s0, s1, s2, s3, u, accel, h, lam_h)
+            if pk > p_r:
+                flags |= 1  # RELIEF
+            dq_prev = math.nan
+        op += d_op
+        x2, x3, f_e = _end_stop(pp, x2, x3, op)
+        flags |= f_e
+        p_peak = max(p_peak, abs(x1))
+        w_peak = max(w_peak, abs(x3))
+    return x0, x1, x2, x3, dq_prev, flags, op, p_peak, w_peak
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -446,21 +494,20 @@ def plant_step(pp, lin, x, u1, u2, accel, op0, op1):
             x[0], x[1], x[2], x[3] = y0, y1, y2, y3
             x[5], x[6] = max(abs(x1), abs(y1)), max(abs(x3), abs(y3))
             return 0
-    n = n_a + int(pp.n_b)
-    d_op = (op1 - op0) / n
+    n_b = int(pp.n_b)
+    d_op = (op1 - op0) / (n_a + n_b)
     op = op0
     p_peak = 0.0
     w_peak = 0.0
-    for i in range(n):
-        first = i < n_a  # the dead time's fraction of the period: the older command
-        x0, x1, x2, x3, dq, f = _substep(pp, lin, 0 if first else 2, x0, x1, x2, x3, dq,
-                                         u1 if first else u2, accel,
-                                         pp.h_a if first else pp.h_b)
-        op += d_op
-        x2, x3, f_e = _end_stop(pp, x2, x3, op)
-        flags |= f | f_e
-        p_peak = max(p_peak, abs(x1))
-        w_peak = max(w_peak, abs(x3))
+    if n_a:  # the dead time's fraction of the period: the older command
+        u, f = _clip_spool(pp, u1)
+        x0, x1, x2, x3, dq, f_s, op, p_peak, w_peak = _segment(
+            pp, lin, 0, n_a, pp.h_a, x0, x1, x2, x3, dq, u, accel, op, d_op, p_peak, w_peak)
+        flags |= f | f_s
+    u, f = _clip_spool(pp, u2)
+    x0, x1, x2, x3, dq, f_s, op, p_peak, w_peak = _segment(
+        pp, lin, 2, n_b, pp.h_b, x0, x1, x2, x3, dq, u, accel, op, d_op, p_peak, w_peak)
+    flags |= f | f_s
     x[0], x[1], x[2], x[3], x[4], x[5], x[6] = x0, x1, x2, x3, dq, p_peak, w_peak
     return flags
 

@@ -31,6 +31,13 @@ def autocovariance(
 ) -> np.ndarray:
     """R(lag) (derivative 0) or dR/dlag (derivative 1) of a one-sided spectrum.
 
+    R(s) = sum_j w_j S(omega_j) cos(omega_j s), with the weights w = gradient(omega)
+    (trapezoid-like, on any grid). When both ``omega`` and ``lags`` are uniform grids
+    (the usual case: thousands of lags on thousands of frequencies) the sum over j is
+    a chirp-z transform, O((n + m) log(n + m)) instead of n m cosines
+    (:class:`scipy.signal.CZT`; the same sum to ~1e-10 relative, tested against the
+    direct one).
+
     Parameters
     ----------
     omega : np.ndarray
@@ -42,8 +49,23 @@ def autocovariance(
     derivative : int
         0 for R, 1 for R'.
     """
-    w = np.gradient(omega)  # trapezoid-like weights on any grid
-    ws = s * w
+    omega = np.asarray(omega, dtype=float)
+    lags = np.asarray(lags, dtype=float)
+    ws = np.asarray(s, dtype=float) * np.gradient(omega)
+    if len(lags) >= 64 and len(omega) >= 64 and _uniform(omega) and _uniform(lags):
+        return _autocovariance_czt(omega, ws, lags, derivative)
+    return _autocovariance_direct(omega, ws, lags, derivative)
+
+
+def _uniform(x: np.ndarray) -> bool:
+    """Whether ``x`` is an increasing uniform grid (to 1e-9 of its step)."""
+    d = np.diff(x)
+    return bool(d[0] > 0.0 and np.all(np.abs(d - d[0]) <= 1e-9 * d[0]))
+
+
+def _autocovariance_direct(omega: np.ndarray, ws: np.ndarray, lags: np.ndarray,
+                           derivative: int) -> np.ndarray:
+    """The sum over frequencies for each lag, in blocks of lags."""
     out = np.empty(len(lags))
     for i0 in range(0, len(lags), 512):  # blocks keep the lag x frequency product small
         lag = lags[i0 : i0 + 512, None]
@@ -52,6 +74,24 @@ def autocovariance(
         else:
             out[i0 : i0 + 512] = -(np.sin(omega[None, :] * lag) * omega[None, :]) @ ws
     return out
+
+
+def _autocovariance_czt(omega: np.ndarray, ws: np.ndarray, lags: np.ndarray,
+                        derivative: int) -> np.ndarray:
+    """The same sum on uniform grids omega_j = omega_0 + j d_omega, s_k = s_0 + k d_s.
+
+    R(s_k) = Re sum_j c_j exp(i omega_j s_k) with c_j = w_j S_j (times i omega_j for R'),
+    and exp(i omega_j s_k) = exp(i omega_0 s_k) exp(i j d_omega s_0) W^(j k),
+    W = exp(i d_omega d_s): a chirp-z transform of c_j exp(i j d_omega s_0).
+    """
+    from scipy.signal import CZT
+
+    d_w = (omega[-1] - omega[0]) / (len(omega) - 1)
+    d_s = (lags[-1] - lags[0]) / (len(lags) - 1)
+    c = ws.astype(complex) if derivative == 0 else ws * (1j * omega)
+    c = c * np.exp(1j * d_w * lags[0] * np.arange(len(omega)))
+    out = CZT(len(omega), len(lags), w=np.exp(1j * d_w * d_s), a=1.0)(c)
+    return (out * np.exp(1j * omega[0] * lags)).real
 
 
 @dataclass(frozen=True)
