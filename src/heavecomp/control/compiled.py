@@ -14,6 +14,14 @@ period split into two compiled functions:
   (9)-(10) with anti-windup, the feedforward, the speed and stroke guard, and
   the update of the Smith predictor's two model copies.
 
+Both are compositions of small kernels: the ones without arrays (``differentiate_``,
+``law_``, ``smith_update`` on the Smith model as a tuple of floats) and the ones
+that need arrays (``acquire_``, ``forecast_``: the predictors; ``delay_push``: the
+model's delay line, not inlined). The engine's loop calls the same kernels, the
+array ones only where the controller has a predictor: every array handed to an
+inlined numba function costs two atomic reference-count operations per period,
+which made up 40 % of the loop's time before this split.
+
 The simulation engine (:mod:`heavecomp.simulation.kernel`) calls the same two
 functions inside its compiled loop, so the controller that is simulated is the
 controller that runs a winch; a test checks both against the readable
@@ -57,7 +65,8 @@ from heavecomp.predict._kernels import ar_forecast, rls_update
 
 __all__ = [
     "ControllerArrays", "CompiledController", "measure", "command", "measure_", "command_",
-    "step", "REF_CODE",
+    "differentiate_", "acquire_", "forecast_", "law_", "delay_push", "smith_update", "step",
+    "REF_CODE",
 ]
 
 # reference codes
@@ -86,24 +95,21 @@ class ControllerArrays(NamedTuple):
     """Everything :func:`measure` and :func:`command` read and write (float64 arrays).
 
     ``p`` are the parameters and ``s`` the scalar state (indices ``P_*`` and
-    ``S_*`` of this module); ``model`` and ``fast`` the Smith model's split ZOH
-    matrices (stacks of phi_a, gam_a, phi_b, gam_b, the ``gam`` padded to 4
-    columns) for the delayed and the delay-free copy, ``xf``/``xs`` their states
-    and ``ring`` the model's dead-time delay line; ``a, P, hist, fc`` the AR
+    ``S_*`` of this module); ``smith`` the Smith model as a tuple of floats
+    (:func:`smith_tuple`: the delay-free copy's period step, the delayed copy's
+    split steps, the output rows), ``xf``/``xs`` the two copies' states (the
+    compiled functions carry them as tuples, in registers) and ``ring`` the
+    model's dead-time delay line; ``a, P, hist, fc`` the AR
     model (size 0: none) and its forecasts; ``kf_*`` the steady-state Kalman
     filter (size 1, unused, when the controller has none).
     """
 
     p: np.ndarray
     s: np.ndarray
-    model: np.ndarray
-    fast: np.ndarray
-    cm_pos: np.ndarray
-    cm_vel: np.ndarray
+    smith: tuple
     xf: np.ndarray
     xs: np.ndarray
     ring: np.ndarray
-    tmp: np.ndarray
     a: np.ndarray
     P: np.ndarray
     hist: np.ndarray
@@ -117,21 +123,51 @@ class ControllerArrays(NamedTuple):
     kf_tmp: np.ndarray
 
 
-@numba.njit(cache=True, inline="always")
-def mat_step(stack, i_phi, x, u, d, out):
-    """out = phi @ x + gam @ [u, d] for 4 states; phi = stack[i_phi], gam = stack[i_phi + 1]."""
-    for i in range(4):
-        acc = stack[i_phi + 1, i, 0] * u + stack[i_phi + 1, i, 1] * d
-        for j in range(4):
-            acc += stack[i_phi, i, j] * x[j]
-        out[i] = acc
+# layout of the Smith model tuple (smith_tuple): three ZOH steps of 24 floats (phi
+# row-major, then gam's rows (u, g)), then the output rows' entries that the law reads
+SM_FAST, SM_A, SM_B, SM_CPOS, SM_CVEL = 0, 24, 48, 72, 73
 
 
 @numba.njit(cache=True, inline="always")
-def split_step(stack, x, u1, u2, d, tmp):
-    """Split zero-order-hold step, in place: u1 over the first part of the period, u2 after."""
-    mat_step(stack, 0, x, u1, d, tmp)
-    mat_step(stack, 2, tmp, u2, d, x)
+def zoh4(m, o, x, u, d):
+    """phi @ x + gam @ (u, d) for 4 states; phi = m[o:o+16] row-major, gam = m[o+16:o+24].
+
+    ``m`` is a tuple of floats and ``x`` a 4-tuple: no arrays, so the compiled loop
+    keeps both in registers (an array handed to an inlined function costs reference
+    counting in every period).
+    """
+    x0, x1, x2, x3 = x
+    return (m[o + 16] * u + m[o + 17] * d + m[o] * x0 + m[o + 1] * x1 + m[o + 2] * x2
+            + m[o + 3] * x3,
+            m[o + 18] * u + m[o + 19] * d + m[o + 4] * x0 + m[o + 5] * x1 + m[o + 6] * x2
+            + m[o + 7] * x3,
+            m[o + 20] * u + m[o + 21] * d + m[o + 8] * x0 + m[o + 9] * x1 + m[o + 10] * x2
+            + m[o + 11] * x3,
+            m[o + 22] * u + m[o + 23] * d + m[o + 12] * x0 + m[o + 13] * x1 + m[o + 14] * x2
+            + m[o + 15] * x3)
+
+
+@numba.njit(cache=True, inline="always")
+def smith_update(sm, xf, xs, u, u1, u2, split):
+    """Both Smith model copies one period on: the delay-free one under ``u``, the
+    delayed one under ``u1`` for the dead time's fraction, then ``u2`` (``split``
+    False: a whole number of periods of dead time, the first part is the identity)."""
+    xf = zoh4(sm, SM_FAST, xf, u, GRAVITY)
+    if split:
+        xs = zoh4(sm, SM_A, xs, u1, GRAVITY)
+    xs = zoh4(sm, SM_B, xs, u2, GRAVITY)
+    return xf, xs
+
+
+def smith_tuple(model: DiscreteDrive) -> tuple[float, ...]:
+    """The Smith model of :func:`smith_update` and the law (layout ``SM_*``) as floats."""
+    def step(phi, gam):
+        return [*np.asarray(phi, dtype=float).ravel(), *np.asarray(gam, dtype=float).ravel()]
+
+    fast = step(model.phi_b @ model.phi_a, model.phi_b @ model.gam_a + model.gam_b)
+    out = (fast + step(model.phi_a, model.gam_a) + step(model.phi_b, model.gam_b)
+           + [float(model.c_pos[2]), float(model.c_vel[3])])
+    return tuple(float(v) for v in out)
 
 
 @numba.njit(cache=True, inline="always")
@@ -164,7 +200,7 @@ def params_tuple(p):
 
 @numba.njit(cache=True, inline="always")
 def load_state(s):
-    """The state vector as two tuples of locals (measurement, controller).
+    """The state vector as locals: (measurement tuple, controller tuple, ring index).
 
     The compiled loops carry the state in these tuples, i.e. in registers: a state
     kept in an array element must be re-read after every store to any array (they
@@ -172,33 +208,53 @@ def load_state(s):
     """
     m = (s[S_Z_LAST], s[S_X1], s[S_X2], s[S_Y1], s[S_Y2], s[S_ACC], s[S_T_LAST])
     c = (s[S_INTEG], s[S_DERIV], s[S_E_PREV], s[S_HAVE_PREV], s[S_RATIO], s[S_G_NUM],
-         s[S_G_DEN], s[S_IM], s[S_LAST_U], s[S_LIMITED], s[S_DIST], s[S_POS_LP], s[S_DSLOPE])
-    return m, c
+         s[S_G_DEN], s[S_LAST_U], s[S_LIMITED], s[S_DIST], s[S_POS_LP], s[S_DSLOPE])
+    return m, c, int(s[S_IM])
 
 
 @numba.njit(cache=True, inline="always")
-def store_state(s, m, c):
-    """Write the tuples of :func:`load_state` back into the state vector ``s``."""
+def store_state(s, m, c, im):
+    """Write the locals of :func:`load_state` back into the state vector ``s``."""
     s[S_Z_LAST], s[S_X1], s[S_X2], s[S_Y1], s[S_Y2], s[S_ACC], s[S_T_LAST] = m
     (s[S_INTEG], s[S_DERIV], s[S_E_PREV], s[S_HAVE_PREV], s[S_RATIO], s[S_G_NUM],
-     s[S_G_DEN], s[S_IM], s[S_LAST_U], s[S_LIMITED], s[S_DIST], s[S_POS_LP], s[S_DSLOPE]) = c
+     s[S_G_DEN], s[S_LAST_U], s[S_LIMITED], s[S_DIST], s[S_POS_LP], s[S_DSLOPE]) = c
+    s[S_IM] = float(im)
+
+
+@numba.njit(cache=True, inline="always")
+def load_smith(xf, xs):
+    """The Smith model copies' states as two 4-tuples (see :func:`load_state`)."""
+    return (xf[0], xf[1], xf[2], xf[3]), (xs[0], xs[1], xs[2], xs[3])
+
+
+@numba.njit(cache=True, inline="always")
+def store_smith(xf_arr, xs_arr, xf, xs):
+    """Write the tuples of :func:`load_smith` back."""
+    xf_arr[0], xf_arr[1], xf_arr[2], xf_arr[3] = xf
+    xs_arr[0], xs_arr[1], xs_arr[2], xs_arr[3] = xs
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def measure_(p, m, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk, acquire=True):
-    """:func:`measure` on unpacked arrays and the measurement state tuple ``m``.
+def differentiate_(p, m, zk):
+    """The MRU sample's part of a period without arrays: the filtered differentiator.
 
     Returns ``(v_est, zk, m)``: the speed estimate [m/s], the sample used [m] (the
-    last good one if ``zk`` is not finite) and the new state tuple. ``acquire=False``
-    (a compile-time constant where inlined) leaves out the Kalman filter and the AR
-    acquisition, for controllers that have neither.
+    last good one if ``zk`` is not finite) and the new measurement tuple.
     """
     z_last, x1, x2, y1, y2, acc, t_last = m
     if not math.isfinite(zk):  # a lost or corrupt sample: hold the last good one
         zk = z_last
     v_est = p[P_DB0] * zk + p[P_DB1] * x1 + p[P_DB2] * x2 - p[P_DA1] * y1 - p[P_DA2] * y2
+    return v_est, zk, (zk, zk, x1, v_est, y1, acc, t_last)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def acquire_(p, m, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk):
+    """The predictors' part of a period: the steady-state Kalman filter and the AR data
+    acquisition (block means, RLS update eq. 24-25, forecast eq. 28); returns ``m``."""
+    z_last, x1, x2, y1, y2, acc, t_last = m
     nk = kf_x.shape[0]
-    if acquire and p[P_USE_KF] != 0.0 and k >= p[P_K_ON]:  # steady-state Kalman filter
+    if p[P_USE_KF] != 0.0 and k >= p[P_K_ON]:  # steady-state Kalman filter
         innov = zk
         tmp = kf_tmp
         for i in range(nk):
@@ -209,7 +265,7 @@ def measure_(p, m, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk, a
             innov -= kf_c[i] * acc_i
         for i in range(nk):
             kf_x[i] = tmp[i] + kf_gain[i] * innov
-    if acquire and a.shape[0] > 0 and k >= p[P_K_BLK0]:  # AR data acquisition: block means
+    if a.shape[0] > 0 and k >= p[P_K_BLK0]:  # AR data acquisition: block means
         if p[P_PREFILTER] != 0.0:  # the AR sees the Kalman-filtered motion
             zf = 0.0
             for i in range(nk):
@@ -225,26 +281,62 @@ def measure_(p, m, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk, a
             rls_update(a, P, hist, value, p[P_LAM])  # eq. (24)-(25)
             fc[0] = value
             ar_forecast(a, hist, fc.shape[0] - 1, fc[1:])  # eq. (28)
-    return v_est, zk, (zk, zk, x1, v_est, y1, acc, t_last)
+    return (z_last, x1, x2, y1, y2, acc, t_last)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def measure_(p, m, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk):
+    """:func:`measure` on unpacked arrays: :func:`differentiate_` then :func:`acquire_`.
+
+    Returns ``(v_est, zk, m)``. (The engine's loop calls the two parts itself, the
+    second only for controllers with a predictor.)
+    """
+    v_est, zk, m = differentiate_(p, m, zk)
+    return v_est, zk, acquire_(p, m, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk)
 
 
 @numba.njit(cache=True)
 def measure(c, k, zk):
     """Take MRU sample ``zk`` [m] at sample index ``k``; returns the speed estimate [m/s]."""
-    m, cs = load_state(c.s)
+    m, cs, im = load_state(c.s)
     v_est, _, m = measure_(params_tuple(c.p), m, c.a, c.P, c.hist, c.fc, c.kf_phi, c.kf_gain,
                            c.kf_c, c.kf_x, c.kf_tmp, k, zk)
-    store_state(c.s, m, cs)
+    store_state(c.s, m, cs, im)
     return v_est
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x, kf_rowp,
-             kf_rowv, k, zk, v_est, y, v, op_y, op_v, pz, pv):
-    """:func:`command` on unpacked arrays and the state tuples; returns ``(u, cs)``."""
-    (integ, deriv, e_prev, have_prev, ratio, g_num, g_den, im_f, last_u, limited, dist, pos_lp,
+def forecast_(p, m, fc, kf_x, kf_rowp, kf_rowv, k):
+    """The predictor's reference (z, dz/dt) at t + tau: the AR forecast (eq. 28,
+    interpolated between block means) or the Kalman preview; (0, 0) for the others."""
+    ref = int(p[P_REF])
+    if ref == REF_AR:
+        dt = p[P_DT]
+        dec = p[P_DEC]
+        hh = (k * dt + p[P_HORIZON] - m[6]) / (dt * dec)
+        return _interp(fc, hh), (_interp(fc, hh + 0.5) - _interp(fc, hh - 0.5)) / (dt * dec)
+    if ref == REF_KALMAN:
+        r_pos = 0.0
+        r_vel = 0.0
+        for i in range(kf_x.shape[0]):
+            r_pos += kf_rowp[i] * kf_x[i]
+            r_vel += kf_rowv[i] * kf_x[i]
+        return r_pos, r_vel
+    return 0.0, 0.0
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def law_(p, cs, sm, xf, xs, k, zk, v_est, y, v, op_y, op_v, fc_ref, pz, pv):
+    """The control law of one period, without arrays: ``(u, cs)``.
+
+    The reference (measured ``zk``/``v_est``, the predictor's ``fc_ref`` from
+    :func:`forecast_`, or the preview ``pz``/``pv``), the fade, the online
+    valve-gain estimate, the speed limits, the position hold, the Smith correction
+    (eq. 11-14) from the model copies' states ``xf``/``xs``, the feedforward, the
+    PID of eq. (9)-(10) with anti-windup and the stroke guard.
+    """
+    (integ, deriv, e_prev, have_prev, ratio, g_num, g_den, last_u, limited, dist, pos_lp,
      d_slope) = cs
-    t_last = m[6]
     dt = p[P_DT]
     t = k * dt
     u_hold = p[P_U_HOLD]
@@ -256,17 +348,8 @@ def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x,
         if ref == REF_MEASURED:
             r_pos = zk
             r_vel = v_est
-        elif ref == REF_AR:
-            dec = p[P_DEC]
-            hh = (t + p[P_HORIZON] - t_last) / (dt * dec)
-            r_pos = _interp(fc, hh)
-            r_vel = (_interp(fc, hh + 0.5) - _interp(fc, hh - 0.5)) / (dt * dec)
-        elif ref == REF_KALMAN:
-            r_pos = 0.0
-            r_vel = 0.0
-            for i in range(kf_x.shape[0]):
-                r_pos += kf_rowp[i] * kf_x[i]
-                r_vel += kf_rowv[i] * kf_x[i]
+        elif ref == REF_AR or ref == REF_KALMAN:
+            r_pos, r_vel = fc_ref
         else:
             r_pos = pz
             r_vel = pv
@@ -274,14 +357,14 @@ def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x,
         if k >= p[P_K_OFF]:  # fading out from the weight reached at k_off
             w = p[P_W_OFF] * (1.0 - smooth((t - p[P_K_OFF] * dt) / p[P_RAMP]))
         if p[P_ADAPT] != 0.0:  # EWLS gain ratio: hook speed on the delayed model's speed
-            phi = cm_vel[3] * xs[3]
+            phi = sm[SM_CVEL] * xs[3]
             if abs(phi) > p[P_G_GATE]:
                 g_num = p[P_G_LAM] * g_num + phi * v
                 g_den = p[P_G_LAM] * g_den + phi * phi
             ratio = min(max((g_num + p[P_G_PRIOR]) / (g_den + p[P_G_PRIOR]), p[P_G_LO]),
                         p[P_G_HI])
         # the real drive's excess speed over its (gain-scaled) delayed model
-        dist, d_slope = disturbance_update(dist, d_slope, v, ratio * (cm_vel[3] * xs[3]),
+        dist, d_slope = disturbance_update(dist, d_slope, v, ratio * (sm[SM_CVEL] * xs[3]),
                                            p[P_D_ALPHA], p[P_D_ALPHA], p[P_INV_DT])
         # a command acts one dead time later: limit it for the disturbance then
         u_min, u_max = speed_limits(u_hold, p[P_VLIM], dist + p[P_HORIZON] * d_slope,
@@ -294,10 +377,10 @@ def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x,
         else:
             r = w * r_pos + op_y
             f = y
-        corr_pos = ratio * (cm_pos[2] * (xf[2] - xs[2]))
+        corr_pos = ratio * (sm[SM_CPOS] * (xf[2] - xs[2]))
         if p[P_SMITH] != 0.0:  # eq. (11)-(14)
             if p[P_SPEED] != 0.0:
-                f += ratio * (cm_vel[3] * (xf[3] - xs[3]))
+                f += ratio * (sm[SM_CVEL] * (xf[3] - xs[3]))
             else:
                 f += corr_pos
         u_ff = w * r_vel / (p[P_VGAIN] * ratio) if p[P_FF] != 0.0 else 0.0
@@ -325,24 +408,38 @@ def command_(p, m, cs, model, fast, cm_pos, cm_vel, xf, xs, ring, tmp, fc, kf_x,
         limited = float(code)  # 1: the speed limit clipped it; 2: the stroke guard cut deeper
         if not math.isfinite(u):
             u = u_hold
-    # Smith model copies: undelayed, and delayed by the model's dead time
-    mat_step(fast, 0, xf, u, GRAVITY, tmp)
-    for i in range(4):
-        xf[i] = tmp[i]
-    im = int(im_f)
-    u1 = ring[im]  # ring holds u[k-m-1] .. u[k-1]; im points at the oldest
+    return u, (integ, deriv, e_prev, have_prev, ratio, g_num, g_den, u, limited, dist, pos_lp,
+               d_slope)
+
+
+@numba.njit(cache=True)
+def delay_push(ring, im, u):
+    """Push ``u`` into the Smith model's dead-time line: ``(u1, u2, im)``.
+
+    ``ring`` holds u[k-m-1] .. u[k-1] with ``im`` at the oldest: u1 = u[k-m-1] acts
+    for the dead time's fraction of the period, u2 = u[k-m] for the rest. (Not
+    inlined: an array handed to an inlined function costs reference counting in
+    every period of the loop around it.)
+    """
+    u1 = ring[im]
     ring[im] = u
     im += 1
     if im == ring.shape[0]:
         im = 0
-    if p[P_M_SPLIT] != 0.0:
-        split_step(model, xs, u1, ring[im], GRAVITY, tmp)
-    else:  # a whole number of periods of dead time: the first part is the identity
-        mat_step(model, 2, xs, ring[im], GRAVITY, tmp)
-        for i in range(4):
-            xs[i] = tmp[i]
-    return u, (integ, deriv, e_prev, have_prev, ratio, g_num, g_den, float(im), u, limited,
-               dist, pos_lp, d_slope)
+    return u1, ring[im], im
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def command_(p, m, cs, im, sm, xf, xs, ring, fc, kf_x, kf_rowp, kf_rowv, k, zk, v_est, y, v,
+             op_y, op_v, pz, pv):
+    """:func:`command` on unpacked arrays and the state tuples: the reference
+    (:func:`forecast_`), the law (:func:`law_`), the delay line and the Smith model
+    copies (:func:`smith_update`). Returns ``(u, cs, im, xf, xs)``."""
+    fc_ref = forecast_(p, m, fc, kf_x, kf_rowp, kf_rowv, k)
+    u, cs = law_(p, cs, sm, xf, xs, k, zk, v_est, y, v, op_y, op_v, fc_ref, pz, pv)
+    u1, u2, im = delay_push(ring, im, u)
+    xf, xs = smith_update(sm, xf, xs, u, u1, u2, p[P_M_SPLIT] != 0.0)
+    return u, cs, im, xf, xs
 
 
 @numba.njit(cache=True)
@@ -354,13 +451,15 @@ def command(c, k, zk, v_est, y, v, op_y, op_v, pz, pv):
     hoisting travel [m] and speed [m/s]; ``pz, pv`` the preview (z, dz/dt) at
     t + tau for the oracle/wiener references [m, m/s] (ignored otherwise).
     """
-    m, cs = load_state(c.s)
+    m, cs, im = load_state(c.s)
     if not math.isfinite(zk):
         zk = m[0]
-    u, cs = command_(params_tuple(c.p), m, cs, c.model, c.fast, c.cm_pos, c.cm_vel, c.xf,
-                     c.xs, c.ring, c.tmp, c.fc, c.kf_x, c.kf_rowp, c.kf_rowv, k, zk, v_est, y,
-                     v, op_y, op_v, pz, pv)
-    store_state(c.s, m, cs)
+    xf, xs = load_smith(c.xf, c.xs)
+    u, cs, im, xf, xs = command_(params_tuple(c.p), m, cs, im, c.smith, xf, xs, c.ring, c.fc,
+                                 c.kf_x, c.kf_rowp, c.kf_rowv, k, zk, v_est, y, v, op_y, op_v,
+                                 pz, pv)
+    store_state(c.s, m, cs, im)
+    store_smith(c.xf, c.xs, xf, xs)
     return u
 
 
@@ -368,13 +467,14 @@ def command(c, k, zk, v_est, y, v, op_y, op_v, pz, pv):
 def step(c, k, zk, y, v, op_y, op_v):
     """:func:`measure` then :func:`command` for one period without preview."""
     p = params_tuple(c.p)
-    m, cs = load_state(c.s)
+    m, cs, im = load_state(c.s)
     v_est, zk, m = measure_(p, m, c.a, c.P, c.hist, c.fc, c.kf_phi, c.kf_gain, c.kf_c, c.kf_x,
                             c.kf_tmp, k, zk)
-    u, cs = command_(p, m, cs, c.model, c.fast, c.cm_pos, c.cm_vel, c.xf, c.xs, c.ring, c.tmp,
-                     c.fc, c.kf_x, c.kf_rowp, c.kf_rowv, k, zk, v_est, y, v, op_y, op_v, 0.0,
-                     0.0)
-    store_state(c.s, m, cs)
+    xf, xs = load_smith(c.xf, c.xs)
+    u, cs, im, xf, xs = command_(p, m, cs, im, c.smith, xf, xs, c.ring, c.fc, c.kf_x,
+                                 c.kf_rowp, c.kf_rowv, k, zk, v_est, y, v, op_y, op_v, 0.0, 0.0)
+    store_state(c.s, m, cs, im)
+    store_smith(c.xf, c.xs, xf, xs)
     return u
 
 
@@ -383,10 +483,10 @@ def replay(c, z):
     """:func:`measure` for samples ``z`` at k = 0, 1, ... (the data before engaging)."""
     p, a, P, hist, fc = params_tuple(c.p), c.a, c.P, c.hist, c.fc
     kf_phi, kf_gain, kf_c, kf_x, kf_tmp = c.kf_phi, c.kf_gain, c.kf_c, c.kf_x, c.kf_tmp
-    m, cs = load_state(c.s)
+    m, cs, im = load_state(c.s)
     for k in range(z.shape[0]):
         _, _, m = measure_(p, m, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, z[k])
-    store_state(c.s, m, cs)
+    store_state(c.s, m, cs, im)
 
 
 @numba.njit(cache=True)
@@ -401,21 +501,6 @@ def block_means(z, d):
             acc += z[b * d + i]
         out[b] = acc / d
     return out
-
-
-def stack(phi_a, gam_a, phi_b, gam_b) -> np.ndarray:
-    """(4, 4, 4) array: phi_a, gam_a (padded to 4 columns), phi_b, gam_b (padded)."""
-    out = np.zeros((4, 4, 4))
-    out[0] = phi_a
-    out[1][:, :2] = gam_a
-    out[2] = phi_b
-    out[3][:, :2] = gam_b
-    return out
-
-
-def drive_stack(drive: DiscreteDrive) -> np.ndarray:
-    """:func:`stack` of a drive's split ZOH matrices."""
-    return stack(drive.phi_a, drive.gam_a, drive.phi_b, drive.gam_b)
 
 
 def pack(
@@ -438,9 +523,6 @@ def pack(
     """
     cfg, model, g = ctrl.config, ctrl.model, ctrl.pid.gains
     dt = model.dt
-    fast = np.zeros((4, 4, 4))
-    fast[0] = model.phi_b @ model.phi_a
-    fast[1][:, :2] = model.phi_b @ model.gam_a + model.gam_b
     a = np.zeros(0)
     P = np.zeros((0, 0))
     hist = np.zeros(0)
@@ -490,9 +572,9 @@ def pack(
     state[S_RATIO] = 1.0
     state[S_LAST_U] = u_now
     return ControllerArrays(
-        params, state, drive_stack(model), fast, model.c_pos.astype(float),
-        model.c_vel.astype(float), model.x_hold.astype(float), model.x_hold.astype(float),
-        np.full(model.dead_time.whole + 1, float(u_now)), np.zeros(4), a, P, hist, fc, *kf,
+        params, state, smith_tuple(model), model.x_hold.astype(float),
+        model.x_hold.astype(float), np.full(model.dead_time.whole + 1, float(u_now)), a, P,
+        hist, fc, *kf,
         np.zeros(kf[3].shape[0]),
     )
 

@@ -1,8 +1,12 @@
 """The compiled engine: the loop of :mod:`heavecomp.simulation.reference` in numba.
 
-The controller's period is :func:`heavecomp.control.compiled.measure` and
-:func:`~heavecomp.control.compiled.command`, the same compiled functions that
-:class:`~heavecomp.control.compiled.CompiledController` runs on a real winch;
+The controller's period is that of :func:`heavecomp.control.compiled.measure` and
+:func:`~heavecomp.control.compiled.command`, which
+:class:`~heavecomp.control.compiled.CompiledController` runs on a real winch, called
+here in their parts (the same kernels: ``differentiate_``, ``acquire_``,
+``forecast_``, ``law_``, ``delay_push``, ``smith_update``) so that the parts that
+take arrays run only for controllers with a predictor: an array handed to an
+inlined numba function costs reference counting (atomic operations) in every period;
 the plant is :func:`heavecomp.plant.plant_step` (orifice or linear drive in
 sub-steps of <= 1 ms, relief valves, end stop, spool saturation) behind the
 loop's dead time, its arrays in :class:`PlantArrays`. A test checks the engine
@@ -22,13 +26,20 @@ import numba
 import numpy as np
 
 from heavecomp.control.compiled import (
+    P_M_SPLIT,
     P_USE_KF,
     CompiledController,
     ControllerArrays,
-    command_,
+    acquire_,
+    delay_push,
+    differentiate_,
+    forecast_,
+    law_,
+    load_smith,
     load_state,
-    measure_,
     params_tuple,
+    smith_update,
+    store_smith,
     store_state,
 )
 from heavecomp.hydraulics import GRAVITY
@@ -98,12 +109,13 @@ def _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out, pk_
     ring = pl.ring
     # the controller's arrays, unpacked once (member access inside the loop costs refcounts)
     cp, ca, cP, chist, cfc = params_tuple(c.p), c.a, c.P, c.hist, c.fc
-    m, cst = load_state(c.s)  # the state as locals for the whole chunk (see load_state)
+    m, cst, im = load_state(c.s)  # the state as locals for the whole chunk (see load_state)
     ip = int(q[Q_IP])
     kf_phi, kf_gain, kf_c, kf_x, kf_tmp = c.kf_phi, c.kf_gain, c.kf_c, c.kf_x, c.kf_tmp
-    model, fast, cm_pos, cm_vel, xf, xs, cring, ctmp = (
-        c.model, c.fast, c.cm_pos, c.cm_vel, c.xf, c.xs, c.ring, c.tmp)
+    sm, cring = c.smith, c.ring
+    xf, xs = load_smith(c.xf, c.xs)
     kf_rowp, kf_rowv = c.kf_rowp, c.kf_rowv
+    split = cp[P_M_SPLIT] != 0.0
     for j in range(zm.shape[0]):
         k = k0 + j
         t = k * dt
@@ -113,14 +125,20 @@ def _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out, pk_
         v_out[j] = v
         p_out[j] = x[1]
         zk = zm[j]
-        v_est, zk, m = measure_(cp, m, ca, cP, chist, cfc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp,
-                                k, zk, acquire)
+        # the period of compiled.measure_ and command_, in their parts: the parts that
+        # take arrays only where the controller has a predictor (``acquire``)
+        v_est, zk, m = differentiate_(cp, m, zk)
+        fc_ref = (0.0, 0.0)
+        if acquire:
+            m = acquire_(cp, m, ca, cP, chist, cfc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk)
+            fc_ref = forecast_(cp, m, cfc, kf_x, kf_rowp, kf_rowv, k)
         op_y = op_speed * (t - t_on) if op_speed != 0.0 else 0.0
-        u, cst = command_(cp, m, cst, model, fast, cm_pos, cm_vel, xf, xs, cring, ctmp, cfc,
-                          kf_x, kf_rowp, kf_rowv, k, zk, v_est, y, v, op_y, op_speed, pz[j],
-                          pv[j])
+        u, cst = law_(cp, cst, sm, xf, xs, k, zk, v_est, y, v, op_y, op_speed, fc_ref, pz[j],
+                      pv[j])
+        u1c, u2c, im = delay_push(cring, im, u)
+        xf, xs = smith_update(sm, xf, xs, u, u1c, u2c, split)
         u_out[j] = u
-        ctrl_flags = int(cst[9]) << 3  # the controller's speed limit (8), stroke guard (16)
+        ctrl_flags = int(cst[8]) << 3  # the controller's speed limit (8), stroke guard (16)
         if k == n - 1:
             flag_out[j] = ctrl_flags
             pk_out[j] = abs(x[1])
@@ -140,7 +158,8 @@ def _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out, pk_
         flag_out[j] = f | ctrl_flags
         pk_out[j] = max(x[5], abs(p_out[j]))
         vk_out[j] = max(r_eff * x[6], abs(v))
-    store_state(c.s, m, cst)
+    store_state(c.s, m, cst, im)
+    store_smith(c.xf, c.xs, xf, xs)
     q[Q_IP] = ip
 
 
