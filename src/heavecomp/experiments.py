@@ -65,8 +65,11 @@ def run_bench(
     controllers = tuple(controllers)
     for name in controllers:
         controller_config(name)  # one clear error before anything runs
-    groups = [(c, m, s) for c in cases for m in modes for s in seeds]
-    total = len(groups) * len(controllers)
+    modes = tuple(modes)
+    seeds = tuple(seeds)
+    # one task per (case, seed): both modes share its sea synthesis and the Wiener design
+    groups = [(c, modes, s) for c in cases for s in seeds]
+    total = len(groups) * len(modes) * len(controllers)
     n_workers = (os.cpu_count() or 1) if workers is None else int(workers)
     n_workers = max(1, min(n_workers, len(groups)))
     rows: list[BenchRow] = []
@@ -79,13 +82,13 @@ def run_bench(
                          f"{row.case.case} {row.mode} {row.controller} seed {row.seed}")
 
     if n_workers == 1:
-        for case, mode, seed in groups:
-            collect(_bench_group(case, mode, seed, controllers))
-        return rows
+        for case, group_modes, seed in groups:
+            collect(_bench_group(case, group_modes, seed, controllers))
+        return _in_order(rows, modes)
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    _warm_up(groups[0][0], {m for _, m, _ in groups}, controllers)  # inherited by the workers
+    _warm_up(groups[0][0], set(modes), controllers)  # inherited by the workers
 
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
     ctx = multiprocessing.get_context(method)
@@ -93,7 +96,16 @@ def run_bench(
         futures = [ex.submit(_bench_group, c, m, s, controllers) for c, m, s in groups]
         for fut in futures:  # in submission order: deterministic row order
             collect(fut.result())
-    return rows
+    return _in_order(rows, modes)
+
+
+def _in_order(rows: list[BenchRow], modes: tuple[str, ...]) -> list[BenchRow]:
+    """Rows ordered case, mode, seed, controller (the order of the tables and CSVs)."""
+    rank = {m: i for i, m in enumerate(modes)}
+    cases = {}
+    for r in rows:
+        cases.setdefault(r.case.case, len(cases))
+    return sorted(rows, key=lambda r: (cases[r.case.case], rank[r.mode]))  # stable: seeds
 
 
 def _one_blas_thread() -> None:
@@ -121,25 +133,26 @@ def _warm_up(case: BenchCase, modes: set[str], controllers: tuple[str, ...]) -> 
             simulate(bench_scenario(case, mode, 0, t_end=b.t_on + 2.0, t_metric=b.t_on), name)
 
 
-def _bench_group(case: BenchCase, mode: str, seed: int, controllers: tuple[str, ...]
-                 ) -> list[BenchRow]:
-    """Every controller on one (case, mode, seed): one sea synthesis (cached).
+def _bench_group(case: BenchCase, modes: tuple[str, ...], seed: int,
+                 controllers: tuple[str, ...]) -> list[BenchRow]:
+    """Every controller in every mode on one (case, seed): one sea synthesis (cached).
 
-    The information limit depends on the sea, the MRU and the dead time only: it is
-    computed with the first run and shared by the group's rows.
+    The information limit depends on the sea, the MRU, the dead time and the mode
+    only: it is computed with the first run of each mode and shared by its rows.
     """
     from dataclasses import replace
 
-    sc = bench_scenario(case, mode, seed)
     rows = []
-    info = None
-    for k in controllers:
-        res = simulate(sc, k, information_limit=info is None)
-        if info is None:
-            info = res.metrics.information_limit
-        else:
-            res = replace(res, metrics=replace(res.metrics, information_limit=info))
-        rows.append(BenchRow(case, mode, k, seed, res))
+    for mode in modes:
+        sc = bench_scenario(case, mode, seed)
+        info = None
+        for k in controllers:
+            res = simulate(sc, k, information_limit=info is None)
+            if info is None:
+                info = res.metrics.information_limit
+            else:
+                res = replace(res, metrics=replace(res.metrics, information_limit=info))
+            rows.append(BenchRow(case, mode, k, seed, res))
     return rows
 
 

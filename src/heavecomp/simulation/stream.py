@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numba
 import numpy as np
 
 from heavecomp._validation import HeavecompInputError, require_positive
@@ -75,34 +76,30 @@ class MetricSums:
         hi = min(self.k1, k0 + n_piece)
         if hi <= lo:
             return
-        j = slice(lo - k0, hi - k0)
-        t = np.arange(lo, hi) * sc.dt - sc.delay  # operator's travel as delivered
-        op_y = np.where(t >= sc.t_on, sc.operator_speed * (t - sc.t_on), 0.0)
-        op_v = np.where(t >= sc.t_on, sc.operator_speed, 0.0)
-        y_c = tr.y[j] - op_y
-        v_c = tr.v[j] - op_v
-        z, vz = motion.z[j], motion.vz[j]
-        out, ref = (v_c, vz) if sc.speed_mode else (y_c, z)
-        err = out - ref
-        self.abs_err += float(np.sum(np.abs(err)))
-        self.abs_ref += float(np.sum(np.abs(ref)))
-        self.sq_err += float(np.dot(err, err))
-        self.sq_ref += float(np.dot(ref, ref))
+        j0, j1 = lo - k0, hi - k0
+        (abs_err, abs_ref, sq_err, sq_ref, peak, res_sum, res_sq, stroke, speed, pressure,
+         residual) = _piece_sums(tr.y, tr.v, motion.z, motion.vz, tr.v_peak, tr.p_peak, j0, j1,
+                                 lo, sc.dt, sc.delay, sc.t_on, sc.operator_speed, sc.speed_mode)
+        self.abs_err += abs_err
+        self.abs_ref += abs_ref
+        self.sq_err += sq_err
+        self.sq_ref += sq_ref
         self.count += hi - lo
-        flags = tr.flags[j]
+        flags = tr.flags[j0:j1]
         for bit in self.limits:
             self.limits[bit] += int(np.count_nonzero(flags & bit))
         self.any_limit += int(np.count_nonzero(flags))
-        residual = z - y_c  # the load's displacement (both modes)
-        self.peak = max(self.peak, float(np.max(np.abs(residual))))
-        self.res_sum += float(np.sum(residual))
-        self.res_sq += float(np.dot(residual, residual))
+        self.peak = max(self.peak, peak)
+        self.res_sum += res_sum
+        self.res_sq += res_sq
         both = np.concatenate([self.res_tail, residual])
         self.drift = max(self.drift, running_mean_extreme(both, self.window))
         self.res_tail = both[-(self.window - 1):] if self.window > 1 else np.zeros(0)
-        self.stroke = max(self.stroke, float(np.max(np.abs(y_c))))
-        self.speed = max(self.speed, float(np.max(tr.v_peak[j])))
-        self.pressure = max(self.pressure, float(np.max(tr.p_peak[j])))
+        self.stroke = max(self.stroke, stroke)
+        self.speed = max(self.speed, speed)
+        self.pressure = max(self.pressure, pressure)
+        j = slice(j0, j1)
+        ref = motion.vz[j] if sc.speed_mode else motion.z[j]
         if fc is not None:
             est = fc[0][j] if not sc.speed_mode else fc[1][j]
             self.info_err += float(np.sum(np.abs(est - ref)))
@@ -154,6 +151,50 @@ class MetricSums:
             information_limit=(1.0 - self.info_err / self.abs_ref) if self.wiener is not None
             else float("nan"),
         )
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _piece_sums(y, v, z, vz, v_peak, p_peak, j0, j1, k_lo, dt, delay, t_on, op_speed,
+                speed_mode):
+    """One pass over samples j0 .. j1 - 1 of a piece (sample index k_lo at j0).
+
+    The compensation output (y or v less the operator's travel as delivered, i.e.
+    tau late) against the crane tip (z or dz/dt): sums of |error|, |reference| and
+    their squares (eq. 29-30), the load's residual displacement z - y_c (peak, sum,
+    sum of squares, and the samples, for the drift), the largest stroke |y_c|, hook
+    speed and load pressure.
+    """
+    n = j1 - j0
+    residual = np.empty(n)
+    abs_err = abs_ref = sq_err = sq_ref = 0.0
+    peak = res_sum = res_sq = stroke = speed = pressure = 0.0
+    for i in range(n):
+        j = j0 + i
+        t = (k_lo + i) * dt - delay  # the operator's travel as delivered
+        op_y = op_speed * (t - t_on) if t >= t_on else 0.0
+        op_v = op_speed if t >= t_on else 0.0
+        y_c = y[j] - op_y
+        if speed_mode:
+            out = v[j] - op_v
+            ref = vz[j]
+        else:
+            out = y_c
+            ref = z[j]
+        err = out - ref
+        abs_err += abs(err)
+        abs_ref += abs(ref)
+        sq_err += err * err
+        sq_ref += ref * ref
+        r = z[j] - y_c
+        residual[i] = r
+        peak = max(peak, abs(r))
+        res_sum += r
+        res_sq += r * r
+        stroke = max(stroke, abs(y_c))
+        speed = max(speed, v_peak[j])
+        pressure = max(pressure, p_peak[j])
+    return (abs_err, abs_ref, sq_err, sq_ref, peak, res_sum, res_sq, stroke, speed, pressure,
+            residual)
 
 
 def information_limit_predictor(scenario: Scenario):
