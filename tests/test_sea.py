@@ -196,6 +196,20 @@ def test_synthesize_memory_groups(monkeypatch: pytest.MonkeyPatch) -> None:
     assert np.max(np.abs(x - ref)) <= 1e-9 * np.sum(np.abs(c) * w)
 
 
+def test_synthesize_derivatives_match_the_direct_sums(monkeypatch: pytest.MonkeyPatch) -> None:
+    # all orders in one product (several memory groups), each row against the direct sum
+    rng = np.random.default_rng(9)
+    w = rng.uniform(0.1, 3.0, 50)
+    c = rng.normal(size=50) + 1j * rng.normal(size=50)
+    monkeypatch.setattr(sea, "_MEMORY_BUDGET", 60_000)
+    x = sea.synthesize_derivatives(w, c, 7.0, 0.1, 1501, (2, 0, 1))
+    assert x.shape == (3, 1501)
+    for row, d in zip(x, (2, 0, 1), strict=True):
+        ref = _direct(w, c, 7.0 + 0.1 * np.arange(1501), d)
+        assert np.max(np.abs(row - ref)) <= 1e-9 * np.sum(np.abs(c) * w**d)
+    assert sea.synthesize_derivatives(w, c, 0.0, 0.1, 10, ()).shape == (0, 10)
+
+
 def test_synthesize_empty() -> None:
     assert sea.synthesize([1.0], [1.0], 0.0, 0.1, 0).shape == (0,)
     np.testing.assert_array_equal(sea.synthesize([], [], 0.0, 0.1, 5), np.zeros(5))

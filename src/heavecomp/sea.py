@@ -402,6 +402,26 @@ def synthesize(
     numpy.ndarray
         Real array of length n [U s^-d].
     """
+    return synthesize_derivatives(omega, complex_amplitude, t0, dt, n, (derivative,),
+                                  block_length=block_length)[0]
+
+
+def synthesize_derivatives(
+    omega: npt.ArrayLike,
+    complex_amplitude: npt.ArrayLike,
+    t0: float,
+    dt: float,
+    n: int,
+    derivatives: tuple[int, ...],
+    *,
+    block_length: int = 1024,
+) -> np.ndarray:
+    """:func:`synthesize` for several derivative orders at once: shape (len(derivatives), n).
+
+    The same sums as separate calls (the same operations on each row), but the block
+    matrix E and the block phases are computed once and all orders go through one
+    matrix product: about half the time of three calls for (0, 1, 2).
+    """
     w = require_finite_array("omega", omega)
     c = np.asarray(complex_amplitude, dtype=complex)
     if w.ndim != 1 or c.shape != w.shape:
@@ -412,24 +432,27 @@ def synthesize(
         raise HeavecompInputError("complex_amplitude contains NaN or infinite value(s)")
     t0, dt = require_finite("t0", t0), require_positive("dt", dt)
     n = _require_int("n", n, 0)
-    derivative = _require_int("derivative", derivative, 0)
+    orders = [_require_int("derivative", d, 0) for d in derivatives]
     block_length = _require_int("block_length", block_length, 1)
-    if n == 0 or w.size == 0:
-        return np.zeros(n)
+    n_d = len(orders)
+    if n == 0 or w.size == 0 or n_d == 0:
+        return np.zeros((n_d, n))
     m = w.size
     length = max(1, min(block_length, n, _MEMORY_BUDGET // (32 * m)))  # E: 2m x L floats
     n_blocks = -(-n // length)
-    if derivative:
-        c = c * (1j * w) ** derivative
+    cd = [c * (1j * w) ** d if d else c for d in orders]
     phase_in_block = np.outer(w, np.arange(length) * dt)
     e = np.concatenate([np.cos(phase_in_block), np.sin(phase_in_block)])  # (2m, L)
-    out = np.empty((n_blocks, length))
-    group = max(1, _MEMORY_BUDGET // (48 * m))  # per block: phases, C (complex), [Re, -Im]
+    out = np.empty((n_d, n_blocks, length))
+    group = max(1, _MEMORY_BUDGET // (48 * m * n_d))  # per block: phases, C, [Re, -Im]
     for b0 in range(0, n_blocks, group):
         b1 = min(n_blocks, b0 + group)
-        cb = c * np.exp(1j * np.outer(t0 + np.arange(b0, b1) * (length * dt), w))  # (G, m)
-        np.matmul(np.concatenate([cb.real, -cb.imag], axis=1), e, out=out[b0:b1])
-    return out.reshape(-1)[:n]
+        ph = np.exp(1j * np.outer(t0 + np.arange(b0, b1) * (length * dt), w))  # (G, m)
+        rows = np.concatenate(
+            [np.concatenate([(ci * ph).real, -(ci * ph).imag], axis=1) for ci in cd])
+        prod = rows @ e  # (n_d G, L): every order in one product
+        out[:, b0:b1] = prod.reshape(n_d, b1 - b0, length)
+    return out.reshape(n_d, -1)[:, :n]
 
 
 def elevation(

@@ -8,7 +8,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from heavecomp.sea import SeaState, synthesize, wave_components
+from heavecomp.sea import SeaState, synthesize, synthesize_derivatives, wave_components
 from heavecomp.vessel import CraneVessel
 
 __all__ = [
@@ -106,16 +106,15 @@ def _motion(omega, c, noise_rng, k0, dt, n, noise_std, preview, with_preview=Tru
     m = int(round(shift))
     if with_preview and abs(shift - m) < 1e-9 and m <= n:
         # a whole number of samples ahead: the preview is the motion itself, m samples on
-        z = synthesize(omega, c, t0, dt, n + m, derivative=0)
-        vz = synthesize(omega, c, t0, dt, n + m, derivative=1)
-        az = synthesize(omega, c, t0, dt, n, derivative=2)
+        z, vz, az = synthesize_derivatives(omega, c, t0, dt, n + m, (0, 1, 2))
+        az = az[:n].copy()
         z, pz = z[:n].copy(), z[m:].copy()
         vz, pv = vz[:n].copy(), vz[m:].copy()
     else:
-        z, vz, az = (synthesize(omega, c, t0, dt, n, derivative=d) for d in (0, 1, 2))
+        z, vz, az = (a.copy() for a in synthesize_derivatives(omega, c, t0, dt, n, (0, 1, 2)))
         if with_preview:
-            pz = synthesize(omega, c, t0 + preview, dt, n, derivative=0)
-            pv = synthesize(omega, c, t0 + preview, dt, n, derivative=1)
+            pz, pv = (a.copy() for a in
+                      synthesize_derivatives(omega, c, t0 + preview, dt, n, (0, 1)))
         else:
             pz = pv = np.zeros(n)
     z_meas = z + noise_std * noise_rng.standard_normal(n)
