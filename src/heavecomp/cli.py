@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from heavecomp import __version__
-from heavecomp._validation import HeavecompInputError
+from heavecomp._validation import HeavecompInputError, require_finite
 from heavecomp.live import cli as live_cli  # standard library only: --help stays fast
 from heavecomp.readme import REPRODUCE_CONTROLLERS
 
@@ -46,13 +46,30 @@ def _build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("reproduce", help="run AHC-Bench, print Tables 1 and 2, write figures")
     r.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     r.add_argument("--seeds", type=int, default=5, help="number of seeds, 1..5 (default 5)")
+    r.add_argument("--rig", type=Path, help="your rig (TOML, see `heavecomp init`): its drive,"
+                   " vessel, MRU and loop replace AHC-Bench's")
+
+    i = sub.add_parser("init", help="write the default rig as a commented TOML file")
+    i.add_argument("file", type=Path, help="the rig file to write, e.g. rig.toml")
+    i.add_argument("--force", action="store_true", help="overwrite an existing file")
 
     s = sub.add_parser("simulate", help="one closed-loop run")
     s.add_argument("--mode", choices=("speed", "displacement"), required=True)
     s.add_argument("--hs", type=float, required=True, help="significant wave height [m]")
     s.add_argument("--tp", type=float, help="peak period [s] (default: AHC-Bench Tp for Hs)")
-    s.add_argument("--delay", type=float, default=0.5, help="loop dead time [s]")
-    s.add_argument("--controller", default="pid-smith-ar", help=", ".join(CONTROLLERS))
+    s.add_argument("--rig", type=Path, help="your rig (TOML, see `heavecomp init`); the"
+                   " options below override it")
+    s.add_argument("--delay", type=float, help="loop dead time [s] (default: the rig's, 0.5)")
+    s.add_argument("--controller", help="default: the rig's, pid-smith-ar; one of "
+                   + ", ".join(CONTROLLERS))
+    s.add_argument("--mru-noise", type=float,
+                   help="MRU noise std [m] (default: the rig's, 0.02; 0 allowed)")
+    s.add_argument("--heading", type=float,
+                   help="wave heading relative to the bow [deg] (180 head seas; default 150)")
+    s.add_argument("--spectrum", choices=("jonswap", "pm"), default="jonswap",
+                   help="wave spectrum: JONSWAP (default) or Pierson-Moskowitz")
+    s.add_argument("--gamma", type=float,
+                   help="JONSWAP peak enhancement factor (default 3.3; not with --spectrum pm)")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--operator-speed", type=float, default=0.0,
                    help="operator's lowering (+) / lifting (-) speed [m/min]")
@@ -61,14 +78,15 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--hours", type=float,
                    help="compensate this many hours after the 100 s of training (a long run"
                    " in flat memory; default: the AHC-Bench timeline, 700 s)")
-    s.add_argument("--plant", choices=("orifice", "linear"), default="orifice",
-                   help="the true drive's valve: the orifice valve (default) or the paper's"
-                   " linear eq. (1)-(4)")
+    s.add_argument("--plant", choices=("orifice", "linear"),
+                   help="the true drive's valve: the orifice valve (the rig's default) or the"
+                   " paper's linear eq. (1)-(4)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
 
     c = sub.add_parser("compare", help="every controller on AHC-Bench, delay sweep, robustness")
     c.add_argument("--out", type=Path, default=Path("results/compare"), help="output folder")
     c.add_argument("--seeds", type=int, default=5, help="number of seeds, 1..5 (default 5)")
+    c.add_argument("--rig", type=Path, help="your rig (TOML, see `heavecomp init`)")
     c.add_argument("--quick", action="store_true",
                    help="a smoke run: S2 and S4 only, tau in {0, 0.5, 1} s")
 
@@ -129,6 +147,8 @@ def main(argv: list[str] | None = None) -> int:
             return _bench(args)
         if args.command == "readme":
             return _readme(args)
+        if args.command == "init":
+            return _init(args)
         return _predict(args)
     except HeavecompInputError as exc:
         print(f"heavecomp: error: {exc}", file=sys.stderr)
@@ -142,52 +162,95 @@ def main(argv: list[str] | None = None) -> int:
 
 
 # --- simulate -------------------------------------------------------------
+def _rig(args: argparse.Namespace):
+    """The rig of ``--rig`` (the built-in one without it)."""
+    from heavecomp.rig import Rig, load_rig
+
+    return Rig.default() if getattr(args, "rig", None) is None else load_rig(args.rig)
+
+
+def _init(args: argparse.Namespace) -> int:
+    from heavecomp._files import write_text_atomic
+    from heavecomp.rig import Rig
+
+    path: Path = args.file
+    if path.exists() and not args.force:
+        raise HeavecompInputError(f"{path} exists; give --force to overwrite it")
+    write_text_atomic(path, Rig.default().to_toml())
+    print(f"wrote the default rig to {path}; edit it and pass --rig {path}")
+    return 0
+
+
 def _simulate(args: argparse.Namespace) -> int:
-    from heavecomp._validation import require_choice, require_positive
+    from heavecomp._validation import require_choice, require_nonnegative, require_positive
     from heavecomp.scenarios import AHC_BENCH, Scenario, bench_tp
     from heavecomp.sea import SeaState
     from heavecomp.simulation import simulate
 
-    require_choice("controller", args.controller, CONTROLLERS)
+    rig = _rig(args)
+    controller = rig.controller.name if args.controller is None else args.controller
+    require_choice("controller", controller, CONTROLLERS)
     hs = require_positive("--hs [m]", args.hs)
     tp = bench_tp(hs) if args.tp is None else require_positive("--tp [s]", args.tp)
-    sea = SeaState(hs=hs, tp=tp, heading=AHC_BENCH.heading)
+    heading = AHC_BENCH.heading if args.heading is None else math.radians(
+        require_finite("--heading [deg]", args.heading))
+    if args.spectrum == "pm" and args.gamma is not None:
+        raise HeavecompInputError("--gamma is JONSWAP's; leave it out with --spectrum pm")
+    gamma = AHC_BENCH.gamma if args.gamma is None else args.gamma
+    if not (math.isfinite(gamma) and gamma >= 1.0):
+        raise HeavecompInputError(f"--gamma must be >= 1 (1 is Pierson-Moskowitz), got {gamma}")
+    sea = SeaState(hs=hs, tp=tp, gamma=gamma, heading=heading, spectrum=args.spectrum)
     if args.seed < 0:
         raise HeavecompInputError(f"--seed must be >= 0, got {args.seed}")
-    vessel = None
+    fields = rig.scenario_fields()
     if args.rao_csv is not None:
         from dataclasses import replace
 
         from heavecomp.vessel import CraneVessel, load_rao_csv
 
-        vessel = replace(CraneVessel.default(), name=str(args.rao_csv),
-                         raos=load_rao_csv(args.rao_csv))
+        base = fields["vessel"] or CraneVessel.default()
+        fields["vessel"] = replace(base, name=str(args.rao_csv), raos=load_rao_csv(args.rao_csv))
+    if args.delay is not None:
+        fields["delay"] = require_finite("--delay [s]", args.delay)
+    if args.mru_noise is not None:
+        fields["noise_std"] = require_nonnegative("--mru-noise [m]", args.mru_noise)
+    if args.plant is not None:
+        fields["plant"] = args.plant
+    vessel = fields["vessel"]
     timeline = {}
     if args.hours is not None:
         hours = require_positive("--hours", args.hours)
         timeline = {"t_end": AHC_BENCH.t_on + 3600.0 * hours}
-    sc = Scenario(sea=sea, mode=args.mode, seed=args.seed, delay=args.delay,
-                  operator_speed=args.operator_speed / 60.0, vessel=vessel, plant=args.plant,
-                  **timeline)
+    max_speed = fields["winch"].spec.max_speed * 60.0
+    if not abs(require_finite("--operator-speed [m/min]", args.operator_speed)) <= max_speed:
+        raise HeavecompInputError(
+            f"--operator-speed must be within +-{max_speed:g} m/min (the winch's top speed),"
+            f" got {args.operator_speed:g} m/min")
+    sc = Scenario(sea=sea, mode=args.mode, seed=args.seed,
+                  operator_speed=args.operator_speed / 60.0, **fields, **timeline)
     if args.hours is not None:  # long run: piecewise, metrics streamed, flat memory
         from heavecomp.simulation.stream import simulate_long
 
-        res = simulate_long(sc, args.controller)
+        res = simulate_long(sc, controller)
     else:
-        res = simulate(sc, args.controller)
+        res = simulate(sc, controller)
     out = {
         "mode": sc.mode, "hs_m": hs, "tp_s": tp, "delay_s": sc.delay,
-        "controller": args.controller, "seed": sc.seed, "t_end_s": sc.t_end,
+        "heading_deg": math.degrees(sea.heading), "spectrum": sea.spectrum,
+        "gamma": sea.gamma if sea.spectrum == "jonswap" else None,
+        "mru_noise_m": sc.noise_std,
+        "controller": controller, "seed": sc.seed, "t_end_s": sc.t_end,
         "plant": sc.plant, **res.metrics.report(), "ar_order": res.ar_order,
         "kp": res.gains.kp, "ti_s": res.gains.ti if math.isfinite(res.gains.ti) else None,
         "td_s": res.gains.td, "vessel": "default" if vessel is None else vessel.name,
         "benchmark": AHC_BENCH.version, "heavecomp_version": res.version,
+        "rig": rig.summary(),
     }
     if args.json:
         print(json.dumps(out))
     else:
         name = "Hc (eq. 29)" if sc.mode == "speed" else "Pc (eq. 30)"
-        print(f"{args.controller} {sc.mode} Hs={hs:g} m Tp={tp:g} s tau={sc.delay:g} s"
+        print(f"{controller} {sc.mode} Hs={hs:g} m Tp={tp:g} s tau={sc.delay:g} s"
               f" seed={sc.seed}: {name} = {out['accuracy_pct']:.2f} %"
               f" (information limit {out['information_limit_pct']:.2f} %)")
         for k in ("rms_efficiency_pct", "peak_residual_m", "residual_significant_m",
@@ -325,6 +388,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     from heavecomp import experiments, reporting
     from heavecomp.scenarios import AHC_BENCH
 
+    rig = _rig(args)
     out, seeds = _output_and_seeds(args)
     t0 = time.perf_counter()
     with Progress(transient=True) as bar:
@@ -334,7 +398,8 @@ def _reproduce(args: argparse.Namespace) -> int:
             bar.update(task, completed=done, total=total, description=label)
 
         rows = experiments.run_bench(
-            seeds=seeds, controllers=REPRODUCE, progress=tick, workers=None
+            seeds=seeds, controllers=REPRODUCE, progress=tick, workers=None,
+            rig_fields=rig.scenario_fields(),
         )
     wall = time.perf_counter() - t0
     summary = experiments.summarise(rows)
@@ -346,10 +411,10 @@ def _reproduce(args: argparse.Namespace) -> int:
          **r.result.metrics.as_dict(), "ar_order": r.result.ar_order}
         for r in rows
     ]
-    tuning = _tuning_records()
+    tuning = _tuning_records(rig)
     reporting.write_json(out / "summary.json", {
         "benchmark": AHC_BENCH.version, "seeds": list(seeds), "wall_time_s": wall,
-        "tuning": tuning, "tables": summary, "runs": runs,
+        "rig": rig.summary(), "tuning": tuning, "tables": summary, "runs": runs,
     })
     for t in tuning:
         ti = "inf" if t["ti_s"] is None else f"{t['ti_s']:.4g} s"
@@ -366,16 +431,15 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def _tuning_records() -> list[dict[str, object]]:
-    """The section-4.2 tuning of each loop AHC-Bench uses, with its reasoning."""
-    from heavecomp.hydraulics import HydraulicWinch
-    from heavecomp.scenarios import AHC_BENCH
+def _tuning_records(rig) -> list[dict[str, object]]:
+    """The section-4.2 tuning of each loop the rig's runs use, with its reasoning."""
     from heavecomp.simulation.setup import tuned
 
+    f = rig.scenario_fields()
     recs = []
     for mode in ("speed", "displacement"):
         for smith in (False, True):
-            r = tuned(HydraulicWinch(), AHC_BENCH.delay, AHC_BENCH.dt, mode == "speed", smith)
+            r = tuned(f["winch"], f["delay"], f["dt"], mode == "speed", smith)
             g = r.gains
             recs.append({
                 "mode": mode, "loop": "inside the Smith predictor" if smith else "plain PID",
@@ -462,6 +526,8 @@ def _compare(args: argparse.Namespace) -> int:
     from heavecomp import experiments, reporting
     from heavecomp.scenarios import AHC_BENCH
 
+    rig = _rig(args)
+    fields = rig.scenario_fields()
     out, seeds = _output_and_seeds(args)
     ctrls = experiments.COMPARE_CONTROLLERS
     t0 = time.perf_counter()
@@ -474,16 +540,18 @@ def _compare(args: argparse.Namespace) -> int:
         cases = AHC_BENCH.cases[1:4:2] if args.quick else AHC_BENCH.cases
         delays = (0.0, 0.5, 1.0) if args.quick else experiments.SWEEP_DELAYS
         rows = experiments.run_bench(
-            seeds=seeds, controllers=ctrls, cases=cases, progress=tick, workers=None
+            seeds=seeds, controllers=ctrls, cases=cases, progress=tick, workers=None,
+            rig_fields=fields,
         )
         summary = experiments.summarise(rows)
         cols = reporting.TABLE_COLUMNS
         reporting.write_csv(out / "compare.csv", summary, ("mode", "case", *cols[:-2]))
         reporting.plot_compare_bars(summary, ctrls, out / "compare.png")
-        sweep = experiments.delay_sweep(delays=delays, seeds=seeds, progress=tick)
+        sweep = experiments.delay_sweep(delays=delays, seeds=seeds, progress=tick,
+                                        rig_fields=fields)
         reporting.write_csv(out / "delay_sweep.csv", sweep, list(sweep[0]))
         reporting.plot_delay_sweep(sweep, out / "delay_sweep.png")
-        robust = experiments.robustness(cases=cases, progress=tick)
+        robust = experiments.robustness(cases=cases, progress=tick, rig_fields=fields)
         reporting.write_csv(out / "robustness.csv", robust, list(robust[0]))
     wall = time.perf_counter() - t0
     for mode, title in (("speed", "Hc (eq. 29)"), ("displacement", "Pc (eq. 30)")):

@@ -47,6 +47,7 @@ def run_bench(
     cases: Iterable[BenchCase] = AHC_BENCH.cases,
     progress: Callable[[int, int, str], None] | None = None,
     workers: int | None = 1,
+    rig_fields: dict[str, object] | None = None,
 ) -> list[BenchRow]:
     """Run AHC-Bench: every case x mode x controller x seed.
 
@@ -61,8 +62,13 @@ def run_bench(
         of one (case, mode, seed) stay together, so each worker synthesises a sea
         once; the rows come back in the same order and with the same numbers
         whatever the number of workers.
+    rig_fields : dict or None
+        :class:`heavecomp.scenarios.Scenario` fields of a user's rig
+        (:meth:`heavecomp.rig.Rig.scenario_fields`: drive, vessel, MRU noise, dead time,
+        period, plant) that replace AHC-Bench's in every run.
     """
     controllers = tuple(controllers)
+    fields_ = dict(rig_fields or {})
     for name in controllers:
         controller_config(name)  # one clear error before anything runs
     modes = tuple(modes)
@@ -83,17 +89,18 @@ def run_bench(
 
     if n_workers == 1:
         for case, group_modes, seed in groups:
-            collect(_bench_group(case, group_modes, seed, controllers))
+            collect(_bench_group(case, group_modes, seed, controllers, fields_))
         return _in_order(rows, modes)
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    _warm_up(groups[0][0], set(modes), controllers)  # inherited by the workers
+    _warm_up(groups[0][0], set(modes), controllers, fields_)  # inherited by the workers
 
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
     ctx = multiprocessing.get_context(method)
     with ProcessPoolExecutor(n_workers, mp_context=ctx, initializer=_one_blas_thread) as ex:
-        futures = [ex.submit(_bench_group, c, m, s, controllers) for c, m, s in groups]
+        futures = [ex.submit(_bench_group, c, m, s, controllers, fields_)
+                   for c, m, s in groups]
         for fut in futures:  # in submission order: deterministic row order
             collect(fut.result())
     return _in_order(rows, modes)
@@ -120,7 +127,8 @@ def _one_blas_thread() -> None:
 _BLAS_LIMIT = None
 
 
-def _warm_up(case: BenchCase, modes: set[str], controllers: tuple[str, ...]) -> None:
+def _warm_up(case: BenchCase, modes: set[str], controllers: tuple[str, ...],
+             rig_fields: dict[str, object]) -> None:
     """Fill the tuning caches and load the compiled functions once, before forking.
 
     A short run of each controller in each mode: the section-4.2 tuning and the
@@ -130,11 +138,13 @@ def _warm_up(case: BenchCase, modes: set[str], controllers: tuple[str, ...]) -> 
     b = AHC_BENCH
     for mode in sorted(modes):
         for name in controllers:
-            simulate(bench_scenario(case, mode, 0, t_end=b.t_on + 2.0, t_metric=b.t_on), name)
+            simulate(bench_scenario(case, mode, 0, t_end=b.t_on + 2.0, t_metric=b.t_on,
+                                    **rig_fields), name)
 
 
 def _bench_group(case: BenchCase, modes: tuple[str, ...], seed: int,
-                 controllers: tuple[str, ...]) -> list[BenchRow]:
+                 controllers: tuple[str, ...], rig_fields: dict[str, object]
+                 ) -> list[BenchRow]:
     """Every controller in every mode on one (case, seed): one sea synthesis (cached).
 
     The information limit depends on the sea, the MRU, the dead time and the mode
@@ -144,7 +154,7 @@ def _bench_group(case: BenchCase, modes: tuple[str, ...], seed: int,
 
     rows = []
     for mode in modes:
-        sc = bench_scenario(case, mode, seed)
+        sc = bench_scenario(case, mode, seed, **rig_fields)
         info = None
         for k in controllers:
             res = simulate(sc, k, information_limit=info is None)
@@ -327,6 +337,7 @@ def delay_sweep(
     mode: str = "displacement",
     seeds: Iterable[int] = AHC_BENCH.seeds,
     progress: Callable[[int, int, str], None] | None = None,
+    rig_fields: dict[str, object] | None = None,
 ) -> list[dict[str, object]]:
     """Accuracy of each controller against the loop dead time tau (mean over seeds).
 
@@ -336,7 +347,8 @@ def delay_sweep(
     jobs = [(d, c, s) for d in delays for c in controllers for s in seeds]
     acc: dict[tuple[float, str], list[float]] = {}
     for i, (d, c, s) in enumerate(jobs):
-        res = simulate(bench_scenario(case, mode, s, delay=float(d)), c)
+        res = simulate(bench_scenario(case, mode, s, **{**(rig_fields or {}), "delay": float(d)}),
+                       c)
         acc.setdefault((float(d), c), []).append(res.metrics.accuracy)
         if progress is not None:
             progress(i + 1, len(jobs), f"tau={d:g} s {c} seed {s}")
@@ -354,6 +366,7 @@ def robustness(
     mode: str = "displacement",
     seeds: Iterable[int] = (0,),
     progress: Callable[[int, int, str], None] | None = None,
+    rig_fields: dict[str, object] | None = None,
 ) -> list[dict[str, object]]:
     """How the controllers degrade when their internal model is wrong, or the MRU noisier.
 
@@ -367,7 +380,8 @@ def robustness(
     from heavecomp.simulation.setup import _drive as drive_of
     from heavecomp.simulation.setup import prepare
 
-    base = bench_scenario(AHC_BENCH.cases[0], mode, 0)
+    rig_fields = dict(rig_fields or {})
+    base = bench_scenario(AHC_BENCH.cases[0], mode, 0, **rig_fields)
     nominal = drive_of(base.winch, base.delay, base.dt)  # no sea needed for the models
     variants: list[tuple[str, object, float]] = [("nominal", None, 1.0)]
     variants += [(k, m, 1.0) for k, m in model_errors(nominal, spread).items()]
@@ -378,7 +392,8 @@ def robustness(
     rows: list[dict[str, object]] = []
     margins_cache: dict[tuple[str, str], object] = {}
     for i, ((name, model, noise_factor), ctrl, case, seed) in enumerate(jobs):
-        sc = bench_scenario(case, mode, seed, noise_std=AHC_BENCH.noise_std * noise_factor)
+        sc = bench_scenario(case, mode, seed, **{
+            **rig_fields, "noise_std": base.noise_std * noise_factor})
         res = simulate(sc, ctrl, model=model)
         key = (name, ctrl)
         if key not in margins_cache:

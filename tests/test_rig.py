@@ -1,0 +1,151 @@
+"""The rig file (heavecomp.rig): defaults equal the built-in system, values reach the run,
+and every bad file gets one line with its key path and exit status 2."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from heavecomp.cli import main
+from heavecomp.hydraulics import HydraulicWinch
+from heavecomp.rig import Rig, load_rig, parse_rig
+from heavecomp.scenarios import AHC_BENCH, Scenario
+from heavecomp.vessel import CraneVessel
+
+
+def test_default_rig_round_trips_and_is_the_built_in_system() -> None:
+    rig = Rig.default()
+    back = parse_rig(tomllib.loads(rig.to_toml()))
+    assert back == rig
+    f = back.scenario_fields()
+    assert f["winch"] == HydraulicWinch()
+    assert f["vessel"] is None  # the built-in barge, not a copy of it
+    defaults = Scenario(sea=None)  # type: ignore[arg-type]  # fields only
+    for name in ("delay", "dt", "noise_std", "plant", "plant_step", "end_stop"):
+        assert f[name] == getattr(defaults, name), name
+
+
+def _json(capsys: pytest.CaptureFixture[str], argv: list[str]) -> dict:
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_simulate_with_the_default_file_equals_the_run_without(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rig = tmp_path / "r.toml"
+    assert main(["init", str(rig)]) == 0
+    capsys.readouterr()
+    run = ["simulate", "--mode", "displacement", "--hs", "2", "--json"]
+    with_rig = _json(capsys, [*run, "--rig", str(rig)])
+    without = _json(capsys, run)
+    assert with_rig.pop("rig")["source"] == str(rig)
+    assert without.pop("rig")["source"] == "built-in"
+    assert with_rig == without  # every number, exactly
+
+
+def test_a_users_rig_reaches_the_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rig = tmp_path / "mine.toml"
+    rig.write_text("[vessel]\ntip_position = [-30.0, 18.0, 40.0]\n"
+                   "[winch]\nn_motors = 8\nload_mass = 150000.0\n"
+                   "[mru]\nnoise_std = 0.01\n", encoding="utf-8")
+    r = load_rig(rig)
+    assert r.crane_vessel().tip_position == (-30.0, 18.0, 40.0)
+    assert r.winch.hydraulic_winch().load_mass == 150000.0
+    run = ["simulate", "--mode", "displacement", "--hs", "2", "--json"]
+    mine = _json(capsys, [*run, "--rig", str(rig)])
+    assert mine["rig"]["vessel"]["tip_position"] == [-30.0, 18.0, 40.0]
+    assert mine["rig"]["winch"]["load_mass"] == 150000.0
+    assert mine["rig"]["winch"]["n_motors"] == 8
+    assert mine["mru_noise_m"] == 0.01
+    base = _json(capsys, run)
+    # a lighter load holds at a lower pressure; another tip, another motion and limit
+    assert mine["information_limit_pct"] != base["information_limit_pct"]
+    assert mine["accuracy_pct"] != base["accuracy_pct"]
+
+
+def test_command_line_options_override_the_rig(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rig = tmp_path / "r.toml"
+    rig.write_text('[controller]\nname = "pid"\n[loop]\ndead_time = 0.3\n', encoding="utf-8")
+    out = _json(capsys, ["simulate", "--mode", "speed", "--hs", "1", "--rig", str(rig),
+                         "--json", "--mru-noise", "0", "--heading", "180", "--spectrum", "pm"])
+    assert out["controller"] == "pid" and out["delay_s"] == 0.3
+    assert out["mru_noise_m"] == 0.0 and out["heading_deg"] == pytest.approx(180.0)
+    assert out["spectrum"] == "pm" and out["gamma"] is None
+    out = _json(capsys, ["simulate", "--mode", "speed", "--hs", "1", "--rig", str(rig),
+                         "--json", "--controller", "pid-smith", "--delay", "0.5"])
+    assert out["controller"] == "pid-smith" and out["delay_s"] == 0.5
+
+
+BAD_RIGS = [
+    ("[winch]\nn_motors = 0\n", "winch.n_motors: must be a positive whole number, got 0"),
+    ("[winch]\nn_motors = 2.5\n", "winch.n_motors: must be a positive whole number"),
+    ("[winch]\nn_motrs = 8\n", "winch.n_motrs: unknown key; did you mean 'n_motors'?"),
+    ("[wench]\nn_motors = 8\n", "unknown section [wench]; did you mean 'winch'?"),
+    ("[winch]\nload_mass = -5.0\n", "winch.load_mass: must be > 0 kg, got -5.0"),
+    ('[winch]\nsupply_pressure = "350 bar"\n', "winch.supply_pressure: must be a finite number"
+     " in Pa"),
+    ("[winch]\nrelief_pressure = 3.0e7\n", "winch.relief_pressure: must be in"),
+    ("[winch]\nload_mass = 1.9e6\n", "winch: load_mass 1.9e+06 kg needs 2066 bar to hoist"),
+    ("[vessel]\ntip_position = [1.0, 2.0]\n", "vessel.tip_position: must be [x, y, z] in m"),
+    ('[vessel]\nraos = "nowhere.csv"\n', "nowhere.csv"),
+    ("[mru]\nnoise_std = -0.01\n", "mru.noise_std: must be >= 0 m, got -0.01"),
+    ("[mru]\nrate = 50.0\n", "mru.rate: must equal 1 / loop.period = 100 Hz"),
+    ("[loop]\ndead_time = 9.0\n", "loop.dead_time: must be in [0, 5] s, got 9.0"),
+    ('[loop]\nplant = "exact"\n', 'loop.plant: must be "orifice" or "linear"'),
+    ("[loop]\nend_stop = 1\n", "loop.end_stop: must be true or false, got 1"),
+    ('[controller]\nname = "best"\n', "controller.name: must be one of pid, "),
+    ("[winch\n", "not valid TOML"),
+]
+
+
+@pytest.mark.parametrize(("text", "message"), BAD_RIGS)
+def test_bad_rig_files_get_one_line_and_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, message: str
+) -> None:
+    rig = tmp_path / "bad.toml"
+    rig.write_text(text, encoding="utf-8")
+    assert main(["simulate", "--mode", "speed", "--hs", "2", "--rig", str(rig)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "Traceback" not in err
+    assert message in err, err
+
+
+def test_missing_rig_file_and_init_refusing_to_overwrite(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    missing = tmp_path / "none.toml"
+    assert main(["simulate", "--mode", "speed", "--hs", "2", "--rig", str(missing)]) == 2
+    assert f"heavecomp init {missing}" in capsys.readouterr().err
+    rig = tmp_path / "r.toml"
+    assert main(["init", str(rig)]) == 0
+    assert main(["init", str(rig)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert main(["init", str(rig), "--force"]) == 0
+    assert main(["init", str(tmp_path / "no" / "such" / "r.toml")]) == 2
+    assert "cannot write" in capsys.readouterr().err
+
+
+def test_every_key_of_the_written_file_carries_its_unit(tmp_path: Path) -> None:
+    text = Rig.default().to_toml()
+    keys = [ln for ln in text.splitlines() if ln and not ln.startswith(("#", "["))]
+    assert len(keys) == 30
+    assert all("  # [" in ln for ln in keys)
+
+
+def test_rig_changes_the_benchmark_runs() -> None:
+    from heavecomp.experiments import run_bench
+
+    rig = parse_rig({"winch": {"load_mass": 150000.0}, "mru": {"noise_std": 0.01}})
+    kw = {"seeds": (0,), "controllers": ("pid-smith",), "modes": ("displacement",),
+          "cases": AHC_BENCH.cases[3:4]}
+    base = run_bench(**kw)[0].result
+    mine = run_bench(**kw, rig_fields=rig.scenario_fields())[0].result
+    assert mine.scenario.winch.load_mass == 150000.0 and mine.scenario.noise_std == 0.01
+    assert mine.metrics.accuracy != base.metrics.accuracy
+    assert CraneVessel.default().tip_position == (-40.0, 22.0, 45.0)
