@@ -55,7 +55,8 @@ def _build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("simulate", help="one closed-loop run")
     s.add_argument("--mode", choices=("speed", "displacement"), required=True)
-    s.add_argument("--hs", type=float, required=True, help="significant wave height [m]")
+    s.add_argument("--hs", type=float, help="significant wave height [m] (a synthetic sea;"
+                   " required unless --motion)")
     s.add_argument("--tp", type=float, help="peak period [s] (default: AHC-Bench Tp for Hs)")
     s.add_argument("--rig", type=Path, help="your rig (TOML, see `heavecomp init`); the"
                    " options below override it")
@@ -81,6 +82,18 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--plant", choices=("orifice", "linear"),
                    help="the true drive's valve: the orifice valve (the rig's default) or the"
                    " paper's linear eq. (1)-(4)")
+    s.add_argument("--motion", type=Path,
+                   help="a measured record (CSV, CDIP netCDF, Spotter CSV) as the motion instead"
+                   " of a synthetic sea: its first 100 s train, metrics run to its end")
+    s.add_argument("--motion-column", default="heave",
+                   help="heave column of a generic CSV record [m] (default: heave)")
+    s.add_argument("--motion-time-column", default="time",
+                   help="time column of a generic CSV record [s] (default: time)")
+    s.add_argument("--motion-scale", type=float, default=1.0,
+                   help="factor on the record (e.g. 0.001 for mm; default 1)")
+    s.add_argument("--motion-kind", choices=("tip", "vessel"), default="tip",
+                   help="the record is the crane tip's vertical motion (default) or the"
+                   " vessel's heave at its origin")
     s.add_argument("--json", action="store_true", help="print one JSON object")
 
     c = sub.add_parser("compare", help="every controller on AHC-Bench, delay sweep, robustness")
@@ -182,7 +195,7 @@ def _init(args: argparse.Namespace) -> int:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from heavecomp._validation import require_choice, require_nonnegative, require_positive
+    from heavecomp._validation import require_choice, require_positive
     from heavecomp.scenarios import AHC_BENCH, Scenario, bench_tp
     from heavecomp.sea import SeaState
     from heavecomp.simulation import simulate
@@ -190,6 +203,13 @@ def _simulate(args: argparse.Namespace) -> int:
     rig = _rig(args)
     controller = rig.controller.name if args.controller is None else args.controller
     require_choice("controller", controller, CONTROLLERS)
+    if args.motion is not None:
+        if args.hs is not None or args.tp is not None or args.hours is not None:
+            raise HeavecompInputError("--motion replaces the synthetic sea: leave out --hs,"
+                                      " --tp and --hours")
+        return _simulate_record(args, rig, controller)
+    if args.hs is None:
+        raise HeavecompInputError("give --hs [m] (a synthetic sea) or --motion FILE (a record)")
     hs = require_positive("--hs [m]", args.hs)
     tp = bench_tp(hs) if args.tp is None else require_positive("--tp [s]", args.tp)
     heading = AHC_BENCH.heading if args.heading is None else math.radians(
@@ -200,32 +220,12 @@ def _simulate(args: argparse.Namespace) -> int:
     if not (math.isfinite(gamma) and gamma >= 1.0):
         raise HeavecompInputError(f"--gamma must be >= 1 (1 is Pierson-Moskowitz), got {gamma}")
     sea = SeaState(hs=hs, tp=tp, gamma=gamma, heading=heading, spectrum=args.spectrum)
-    if args.seed < 0:
-        raise HeavecompInputError(f"--seed must be >= 0, got {args.seed}")
-    fields = rig.scenario_fields()
-    if args.rao_csv is not None:
-        from dataclasses import replace
-
-        from heavecomp.vessel import CraneVessel, load_rao_csv
-
-        base = fields["vessel"] or CraneVessel.default()
-        fields["vessel"] = replace(base, name=str(args.rao_csv), raos=load_rao_csv(args.rao_csv))
-    if args.delay is not None:
-        fields["delay"] = require_finite("--delay [s]", args.delay)
-    if args.mru_noise is not None:
-        fields["noise_std"] = require_nonnegative("--mru-noise [m]", args.mru_noise)
-    if args.plant is not None:
-        fields["plant"] = args.plant
+    fields = _run_fields(args, rig)
     vessel = fields["vessel"]
     timeline = {}
     if args.hours is not None:
         hours = require_positive("--hours", args.hours)
         timeline = {"t_end": AHC_BENCH.t_on + 3600.0 * hours}
-    max_speed = fields["winch"].spec.max_speed * 60.0
-    if not abs(require_finite("--operator-speed [m/min]", args.operator_speed)) <= max_speed:
-        raise HeavecompInputError(
-            f"--operator-speed must be within +-{max_speed:g} m/min (the winch's top speed),"
-            f" got {args.operator_speed:g} m/min")
     sc = Scenario(sea=sea, mode=args.mode, seed=args.seed,
                   operator_speed=args.operator_speed / 60.0, **fields, **timeline)
     if args.hours is not None:  # long run: piecewise, metrics streamed, flat memory
@@ -246,26 +246,120 @@ def _simulate(args: argparse.Namespace) -> int:
         "benchmark": AHC_BENCH.version, "heavecomp_version": res.version,
         "rig": rig.summary(),
     }
+    heading = (f"{controller} {sc.mode} Hs={hs:g} m Tp={tp:g} s tau={sc.delay:g} s"
+               f" seed={sc.seed}")
+    return _print_run(args, out, heading, res.ar_order)
+
+
+def _run_fields(args: argparse.Namespace, rig) -> dict:
+    """The rig's scenario fields with the command line's overrides, checked."""
+    from heavecomp._validation import require_nonnegative
+
+    fields = rig.scenario_fields()
+    if args.seed < 0:
+        raise HeavecompInputError(f"--seed must be >= 0, got {args.seed}")
+    if args.rao_csv is not None:
+        from dataclasses import replace
+
+        from heavecomp.vessel import CraneVessel, load_rao_csv
+
+        base = fields["vessel"] or CraneVessel.default()
+        fields["vessel"] = replace(base, name=str(args.rao_csv), raos=load_rao_csv(args.rao_csv))
+    if args.delay is not None:
+        fields["delay"] = require_finite("--delay [s]", args.delay)
+    if args.mru_noise is not None:
+        fields["noise_std"] = require_nonnegative("--mru-noise [m]", args.mru_noise)
+    if args.plant is not None:
+        fields["plant"] = args.plant
+    max_speed = fields["winch"].spec.max_speed * 60.0
+    if not abs(require_finite("--operator-speed [m/min]", args.operator_speed)) <= max_speed:
+        raise HeavecompInputError(
+            f"--operator-speed must be within +-{max_speed:g} m/min (the winch's top speed),"
+            f" got {args.operator_speed:g} m/min")
+    return fields
+
+
+def _json_safe(obj: object) -> object:
+    """NaN and infinities as null: the output stays valid JSON."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_safe(v) for v in obj]
+    return obj
+
+
+def _print_run(args: argparse.Namespace, out: dict, heading: str, ar_order: int) -> int:
+    """A run's figures: one JSON object (--json) or lines for a person."""
     if args.json:
-        print(json.dumps(out))
-    else:
-        name = "Hc (eq. 29)" if sc.mode == "speed" else "Pc (eq. 30)"
-        print(f"{controller} {sc.mode} Hs={hs:g} m Tp={tp:g} s tau={sc.delay:g} s"
-              f" seed={sc.seed}: {name} = {out['accuracy_pct']:.2f} %"
-              f" (information limit {out['information_limit_pct']:.2f} %)")
-        for k in ("rms_efficiency_pct", "peak_residual_m", "residual_significant_m",
-                  "residual_drift_m", "max_stroke_m", "max_speed_m_per_min",
-                  "max_pressure_bar", "relief_fraction", "end_stop_fraction",
-                  "spool_saturation_fraction", "speed_limit_fraction", "stroke_guard_fraction",
-                  "limit_fraction"):
-            print(f"  {k} = {out[k]:.4g}")
-        ti = "inf" if out["ti_s"] is None else f"{out['ti_s']:.4g} s"
-        print(f"  PID (tuned by 4.2): K_P = {out['kp']:.4g}, T_I = {ti}, T_D = {out['td_s']:.4g} s")
-        if res.ar_order:
-            print(f"  AR order (AIC, eq. 27) = {res.ar_order}")
+        print(json.dumps(_json_safe(out)))
+        return 0
+    name = "Hc (eq. 29)" if out["mode"] == "speed" else "Pc (eq. 30)"
+    info = out["information_limit_pct"]
+    limit = "" if not math.isfinite(info) else f" (information limit {info:.2f} %)"
+    print(f"{heading}: {name} = {out['accuracy_pct']:.2f} %{limit}")
+    for k in ("rms_efficiency_pct", "peak_residual_m", "residual_significant_m",
+              "residual_drift_m", "max_stroke_m", "max_speed_m_per_min",
+              "max_pressure_bar", "relief_fraction", "end_stop_fraction",
+              "spool_saturation_fraction", "speed_limit_fraction", "stroke_guard_fraction",
+              "limit_fraction"):
+        print(f"  {k} = {out[k]:.4g}")
+    ti = "inf" if out["ti_s"] is None else f"{out['ti_s']:.4g} s"
+    print(f"  PID (tuned by 4.2): K_P = {out['kp']:.4g}, T_I = {ti}, T_D = {out['td_s']:.4g} s")
+    if ar_order:
+        print(f"  AR order (AIC, eq. 27) = {ar_order}")
+    for note in out.get("motion_notes", ()):
+        print(f"  record: {note}")
     return 0
 
 
+def _simulate_record(args: argparse.Namespace, rig, controller: str) -> int:
+    """``simulate --motion FILE``: a measured record through the closed loop."""
+    import numpy as np
+    from scipy.signal import welch
+
+    from heavecomp.io import read_record
+    from heavecomp.scenarios import AHC_BENCH, Scenario
+    from heavecomp.sea import SeaState
+    from heavecomp.simulation import simulate
+    from heavecomp.simulation.measured import record_motion
+
+    fields = _run_fields(args, rig)
+    record = read_record(args.motion, args.motion_time_column, args.motion_column)
+    mm = record_motion(record, fields["dt"], fields["noise_std"], fields["delay"], args.seed,
+                       kind=args.motion_kind, scale=args.motion_scale)
+    t_on, t_metric = AHC_BENCH.t_on, AHC_BENCH.t_metric
+    if mm.duration < t_metric + 60.0:
+        raise HeavecompInputError(
+            f"{args.motion}: {mm.duration:.0f} s of record; a run needs at least"
+            f" {t_metric + 60.0:.0f} s ({t_on:g} s of training, metrics from {t_metric:g} s)")
+    z = mm.motion.z
+    hs = 4.0 * float(np.std(z))
+    nper = min(z.size, int(round(256.0 / fields["dt"])))
+    f, pxx = welch(z, fs=1.0 / fields["dt"], nperseg=nper)
+    band = f > 0.02
+    tp = 1.0 / float(f[band][np.argmax(pxx[band])])
+    sea = SeaState(hs=hs, tp=tp)  # nominal: what the record measures (not used to synthesise)
+    sc = Scenario(sea=sea, mode=args.mode, seed=args.seed, t_end=mm.duration,
+                  operator_speed=args.operator_speed / 60.0, **fields)
+    res = simulate(sc, controller, motion=mm.motion)
+    vessel = fields["vessel"]
+    out = {
+        "mode": sc.mode, "hs_m": hs, "tp_s": tp, "delay_s": sc.delay,
+        "mru_noise_m": sc.noise_std, "controller": controller, "seed": sc.seed,
+        "t_end_s": sc.t_end, "plant": sc.plant, **res.metrics.report(),
+        "ar_order": res.ar_order, "kp": res.gains.kp,
+        "ti_s": res.gains.ti if math.isfinite(res.gains.ti) else None, "td_s": res.gains.td,
+        "vessel": "default" if vessel is None else vessel.name,
+        "motion_file": str(args.motion), "motion_rate_hz": mm.rate_hz,
+        "motion_kind": args.motion_kind, "motion_scale": args.motion_scale,
+        "motion_method": mm.method, "motion_notes": list(mm.notes),
+        "benchmark": None, "heavecomp_version": res.version, "rig": rig.summary(),
+    }
+    heading = (f"{controller} {sc.mode} on {args.motion} ({mm.duration:.0f} s, Hs {hs:.2f} m,"
+               f" Tp {tp:.1f} s) tau={sc.delay:g} s seed={sc.seed}")
+    return _print_run(args, out, heading, res.ar_order)
 # --- predict --------------------------------------------------------------
 def _predict(args: argparse.Namespace) -> int:
     from heavecomp._validation import require_positive

@@ -11,6 +11,7 @@ from heavecomp.metrics import RunMetrics
 from heavecomp.plant import DiscreteDrive
 from heavecomp.scenarios import Scenario
 from heavecomp.simulation.setup import Traces, metrics_of, prepare
+from heavecomp.simulation.signals import TipMotion
 
 __all__ = ["RunResult", "simulate", "ENGINES"]
 
@@ -56,6 +57,7 @@ def simulate(
     keep_traces: bool = False,
     model: DiscreteDrive | None = None,
     information_limit: bool = True,
+    motion: TipMotion | None = None,
 ) -> RunResult:
     """Run ``controller`` on ``scenario``.
 
@@ -76,13 +78,19 @@ def simulate(
     information_limit : bool
         Also compute the information limit of this sea and MRU
         (:attr:`heavecomp.metrics.RunMetrics.information_limit`; NaN if False).
+    motion : TipMotion or None
+        A given crane-tip motion, e.g. a measured record
+        (:func:`heavecomp.simulation.measured.record_motion`), instead of the synthetic
+        sea's. Its true spectrum is unknown, so the information limit is NaN then.
 
     Returns
     -------
     RunResult
     """
     require_choice("engine", engine, ENGINES)
-    setup = prepare(scenario, controller, model)
+    setup = prepare(scenario, controller, model, motion=motion)
+    if motion is not None:
+        information_limit = False
     if engine == "reference":
         from heavecomp.simulation.reference import run_reference
 

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from heavecomp._validation import HeavecompInputError
 from heavecomp.control.ahc import AHCController, ControllerConfig, controller_config
 from heavecomp.control.pid import PIDGains
 from heavecomp.control.reference import ARHeavePredictor
@@ -203,6 +205,7 @@ def prepare(
     model: DiscreteDrive | None = None,
     *,
     with_motion: bool = True,
+    motion: TipMotion | None = None,
 ) -> RunSetup:
     """Build the :class:`RunSetup` for ``controller`` on ``scenario``.
 
@@ -217,6 +220,10 @@ def prepare(
     with_motion : bool
         Synthesise the whole crane-tip motion (False: ``motion`` is None, for runs
         fed piece by piece, :func:`heavecomp.simulation.stream.simulate_long`).
+    motion : TipMotion or None
+        A given crane-tip motion (a measured record,
+        :func:`heavecomp.simulation.measured.record_motion`) instead of the synthetic
+        sea's; it must have the run's number of samples.
     """
     config = controller_config(controller)
     drive = _drive(scenario.winch, scenario.delay, scenario.dt)
@@ -229,6 +236,16 @@ def prepare(
     plant = plant_of(scenario)
     if not with_motion:
         return RunSetup(scenario, config, drive, model, tuning, None, plant)
+    if motion is not None:
+        if config.reference == "wiener":
+            raise HeavecompInputError(
+                "controller 'wiener' forecasts with the true spectrum of a synthetic sea;"
+                " a measured record has none: choose another controller")
+        if motion.z.shape[0] != n or not math.isclose(motion.dt, scenario.dt):
+            raise HeavecompInputError(
+                f"the motion has {motion.z.shape[0]} samples at {motion.dt:g} s; the run needs"
+                f" {n} at {scenario.dt:g} s")
+        return RunSetup(scenario, config, drive, model, tuning, motion, plant)
     motion = tip_motion(
         scenario.sea, scenario.seed, scenario.dt, n, scenario.noise_std, preview, scenario.vessel
     )
