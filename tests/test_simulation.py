@@ -260,3 +260,29 @@ def test_beyond_paper_controllers_engines_agree(tip_vessel, mode: str, ctrl: str
     np.testing.assert_allclose(fast.u, ref.u, rtol=0, atol=1e-9)
     lo, hi = WINCH.command_limits()
     assert np.all(np.isfinite(fast.u)) and np.all((fast.u >= lo) & (fast.u <= hi))
+
+
+def test_runs_hold_blas_to_one_thread_and_restore_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    # inside a run BLAS is on one thread (small matrices: threads would only spin, 16 x
+    # slower on a many-core machine); the caller's setting is back afterwards
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    import heavecomp.simulation.run as run_module
+
+    def blas_threads() -> set[int]:
+        return {i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
+
+    seen: list[set[int]] = []
+    real_prepare = run_module.prepare
+
+    def spy(*args, **kwargs):
+        seen.append(blas_threads())
+        return real_prepare(*args, **kwargs)
+
+    monkeypatch.setattr(run_module, "prepare", spy)
+    sc = bench_scenario(AHC_BENCH.cases[0], "speed", 0, t_end=130.0)
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = blas_threads()
+        simulate(sc, "pid")
+        assert blas_threads() == before
+    assert seen == [{1}]

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from heavecomp import __version__
+from heavecomp._threads import one_blas_thread
 from heavecomp._validation import require_choice
 from heavecomp.control.pid import PIDGains
 from heavecomp.metrics import RunMetrics
@@ -88,21 +89,23 @@ def simulate(
     RunResult
     """
     require_choice("engine", engine, ENGINES)
-    setup = prepare(scenario, controller, model, motion=motion)
-    if motion is not None:
-        information_limit = False
-    if engine == "reference":
-        from heavecomp.simulation.reference import run_reference
+    with one_blas_thread():  # small matrices: BLAS threads would only spin
+        setup = prepare(scenario, controller, model, motion=motion)
+        if motion is not None:
+            information_limit = False
+        if engine == "reference":
+            from heavecomp.simulation.reference import run_reference
 
-        tr = run_reference(setup)
-    else:
-        from heavecomp.simulation.kernel import run_fast
+            tr = run_reference(setup)
+        else:
+            from heavecomp.simulation.kernel import run_fast
 
-        tr = run_fast(setup)
+            tr = run_fast(setup)
+        metrics = metrics_of(setup, tr, information_limit)
     return RunResult(
         scenario=scenario,
         controller=controller,
-        metrics=metrics_of(setup, tr, information_limit),
+        metrics=metrics,
         gains=setup.gains,
         ar_order=tr.ar_order,
         traces=tr if keep_traces else None,

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from heavecomp._threads import one_blas_thread
 from heavecomp._validation import HeavecompInputError
 from heavecomp.control.ahc import AHCController, ControllerConfig, controller_config
 from heavecomp.control.pid import PIDGains
@@ -48,7 +49,8 @@ def _plant(winch: HydraulicWinch, delay: float, dt: float, kind: str, max_step: 
 @lru_cache(maxsize=32)
 def tuned(winch: HydraulicWinch, delay: float, dt: float, speed: bool, smith: bool) -> TuningReport:
     """PID gains by the section-4.2 procedure for this loop (cached)."""
-    return tune_pid(_drive(winch, delay, dt), speed, with_delay=not smith)
+    with one_blas_thread():
+        return tune_pid(_drive(winch, delay, dt), speed, with_delay=not smith)
 
 
 @lru_cache(maxsize=32)
@@ -65,10 +67,12 @@ def robust_tuning(winch: HydraulicWinch, delay: float, dt: float, speed: bool) -
 
     base = tuned(winch, delay, dt, speed, True)
     # the widest model-error set (of +-40, 30, 20, 10 %) that some detuning survives
-    for spread in (0.4, 0.3, 0.2, 0.1, 0.0):
-        gains, alpha, sigma = robust_gains(_drive(winch, delay, dt), base.gains, speed, spread)
-        if sigma > 0.0:
-            break
+    with one_blas_thread():
+        for spread in (0.4, 0.3, 0.2, 0.1, 0.0):
+            gains, alpha, sigma = robust_gains(_drive(winch, delay, dt), base.gains, speed,
+                                               spread)
+            if sigma > 0.0:
+                break
     note = (
         f"robust detuning: K_P and K_P/T_I scaled by {alpha:.3g}, the most robust of the"
         f" grid to +-{spread:.0%} errors in tau, omega_h and gain (worst decay rate"

@@ -245,6 +245,15 @@ def simulate_long(
             "controller 'wiener' cannot run piecewise (its Wiener preview filters the whole"
             " record): use heavecomp.simulation.simulate for it"
         )
+    from heavecomp._threads import one_blas_thread
+
+    with one_blas_thread():  # small matrices: BLAS threads would only spin
+        return _simulate_long(scenario, controller, chunk_s, model, progress)
+
+
+def _simulate_long(scenario: Scenario, controller: str, chunk_s: float,
+                   model: DiscreteDrive | None, progress: Callable[[float], None] | None
+                   ) -> RunResult:
     from heavecomp.simulation.kernel import Engine
 
     setup = prepare(scenario, controller, model, with_motion=False)
