@@ -149,3 +149,34 @@ def test_rig_changes_the_benchmark_runs() -> None:
     assert mine.scenario.winch.load_mass == 150000.0 and mine.scenario.noise_std == 0.01
     assert mine.metrics.accuracy != base.metrics.accuracy
     assert CraneVessel.default().tip_position == (-40.0, 22.0, 45.0)
+
+
+def test_predict_and_live_take_the_rig(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import argparse
+
+    from heavecomp.live import cli as live_cli
+
+    rig = Path(__file__).parents[1] / "examples" / "rig-150t.toml"
+    base = _json(capsys, ["predict", "--hs", "2", "--json"])
+    mine = _json(capsys, ["predict", "--hs", "2", "--json", "--rig", str(rig)])
+    assert mine["error_pct"] != base["error_pct"]  # another tip, another MRU noise
+    p = argparse.ArgumentParser()
+    live_cli.add_parser(p.add_subparsers(dest="command"))
+    args = p.parse_args(["live", "--simulate", "--rig", str(rig), "--delay", "0.4"])
+    args.delay = 0.4
+    sc = live_cli._scenario(args)
+    assert sc.winch.load_mass == 150000.0 and sc.noise_std == 0.01 and sc.delay == 0.4
+    assert sc.vessel.tip_position == (-30.0, 18.0, 40.0)
+
+
+def test_python_m_heavecomp_live_does_not_import_the_main_cli() -> None:
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom heavecomp.live import cli\ntry:\n    rc = cli.main(['--bogus'])\n"
+            "except SystemExit as exc:\n    rc = exc.code\n"
+            "print(rc, 'heavecomp.cli' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=False)
+    assert out.stdout.split() == ["2", "False"], out
+    assert out.stderr.count("\n") == 1 and "unrecognized arguments: --bogus" in out.stderr

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from heavecomp import __version__
+from heavecomp._entry import Parser, run_guarded
 from heavecomp._validation import HeavecompInputError, require_finite
 from heavecomp.live import cli as live_cli  # standard library only: --help stays fast
 from heavecomp.readme import REPRODUCE_CONTROLLERS
@@ -31,17 +32,10 @@ CONTROLLERS = (
 REPRODUCE = REPRODUCE_CONTROLLERS
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse that reports a usage error as one line and exit status 2."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"heavecomp: error: {message} (see '{self.prog} --help')\n")
-
-
 def _build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="heavecomp", description=__doc__.splitlines()[0])
+    p = Parser(prog="heavecomp", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"heavecomp {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
 
     r = sub.add_parser("reproduce", help="run AHC-Bench, print Tables 1 and 2, write figures")
     r.add_argument("--out", type=Path, default=Path("results"), help="output folder")
@@ -140,38 +134,23 @@ def _build_parser() -> argparse.ArgumentParser:
                    " (default: recommended = ar-fb-rls)")
     q.add_argument("--refit", type=float, default=600.0,
                    help="with --rolling: re-train every REFIT seconds [s] (default 600)")
+    q.add_argument("--rig", type=Path, help="your rig (TOML): on a synthetic sea, its vessel,"
+                   " MRU noise and period")
     q.add_argument("--json", action="store_true")
+    r.set_defaults(func=_reproduce)
+    i.set_defaults(func=_init)
+    s.set_defaults(func=_simulate)
+    c.set_defaults(func=_compare)
+    b.set_defaults(func=_bench)
+    m.set_defaults(func=_readme)
+    q.set_defaults(func=_predict)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``heavecomp`` console script."""
     args = _build_parser().parse_args(argv)
-    try:
-        if args.command == "live":
-            return live_cli.run(args)
-        if args.command == "reproduce":
-            return _reproduce(args)
-        if args.command == "simulate":
-            return _simulate(args)
-        if args.command == "compare":
-            return _compare(args)
-        if args.command == "bench":
-            return _bench(args)
-        if args.command == "readme":
-            return _readme(args)
-        if args.command == "init":
-            return _init(args)
-        return _predict(args)
-    except HeavecompInputError as exc:
-        print(f"heavecomp: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("heavecomp: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:  # output piped into `head` and the like: stop quietly
-        sys.stderr.close()
-        return 0
+    return run_guarded(args.func, args)
 
 
 # --- simulate -------------------------------------------------------------
@@ -397,7 +376,8 @@ def _predict(args: argparse.Namespace) -> int:
         tp = bench_tp(hs) if args.tp is None else require_positive("--tp [s]", args.tp)
         sea = SeaState(hs=hs, tp=tp, heading=AHC_BENCH.heading)
         case = prediction_case(sea, args.seed, args.train, horizon,
-                               label=f"Hs={hs:g} m Tp={tp:g} s seed {args.seed}")
+                               label=f"Hs={hs:g} m Tp={tp:g} s seed {args.seed}",
+                               rig_fields=_rig(args).scenario_fields())
         source = {"hs_m": hs, "tp_s": tp, "seed": args.seed, "sample_period_s": case.dt}
     out = {
         **source, "train_s": args.train, "horizon_s": horizon, "order": case.order,

@@ -301,8 +301,12 @@ def prediction_case(
     horizon: float = 15.0,
     decimation: int = 10,
     label: str = "",
+    rig_fields: dict[str, object] | None = None,
 ) -> PredictionCase:
     """Fig. 4 on a synthetic sea: MRU at 100 Hz with AHC-Bench noise, block-averaged.
+
+    ``rig_fields`` (:meth:`heavecomp.rig.Rig.scenario_fields`) replace AHC-Bench's
+    vessel, MRU noise and period.
 
     The AR runs on the same 10 Hz block means the in-loop predictor uses
     (:class:`heavecomp.control.reference.ARHeavePredictor`); the forecast is
@@ -310,9 +314,11 @@ def prediction_case(
     """
     from heavecomp.simulation.signals import tip_motion
 
-    dt = AHC_BENCH.dt
+    f = rig_fields or {}
+    dt = float(f.get("dt", AHC_BENCH.dt))
     n = int(round((train + horizon) / dt)) + decimation
-    m = tip_motion(sea, seed, dt, n, AHC_BENCH.noise_std, 0.0)
+    m = tip_motion(sea, seed, dt, n, float(f.get("noise_std", AHC_BENCH.noise_std)), 0.0,
+                   f.get("vessel"))
     k = (n // decimation) * decimation
     meas = m.z_meas[:k].reshape(-1, decimation).mean(axis=1)
     # truth at the block centres, (decimation - 1)/2 samples into each block

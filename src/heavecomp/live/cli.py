@@ -12,6 +12,7 @@ import argparse
 import json
 import logging
 import sys
+from pathlib import Path
 
 __all__ = ["add_parser", "run", "main"]
 
@@ -33,8 +34,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--controller", default="recommended",
                    help="controller (default recommended; oracle and wiener cannot run live)")
     p.add_argument("--mode", choices=("displacement", "speed"), default="displacement")
-    p.add_argument("--delay", type=float, default=0.5,
-                   help="loop dead time the controller is designed for (and simulated) [s]")
+    p.add_argument("--delay", type=float,
+                   help="loop dead time the controller is designed for (and simulated) [s]"
+                   " (default: the rig's, 0.5)")
     p.add_argument("--train", type=float, default=20.0,
                    help="MRU training time before compensation engages [s] (default 20)")
     p.add_argument("--host", default="127.0.0.1", help="address to bind and send to")
@@ -77,17 +79,26 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="run the loop(s) under SCHED_FIFO (Linux, needs root or CAP_SYS_NICE)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--verbose", action="store_true", help="log every state change (stderr)")
+    p.add_argument("--rig", type=Path, help="your rig (TOML, see `heavecomp init`): the drive,"
+                   " vessel, MRU noise and dead time of the simulated side and of the"
+                   " controller's model")
+    p.set_defaults(func=run)
     return p
 
 
 def _scenario(args: argparse.Namespace):
     """The simulated scenario of ``--sea`` / ``--hs --tp``, ``--mode``, ``--seed``, ``--delay``."""
     from heavecomp._validation import HeavecompInputError, require_positive
+    from heavecomp.rig import Rig, load_rig
     from heavecomp.scenarios import AHC_BENCH, Scenario, bench_scenario, bench_tp
     from heavecomp.sea import SeaState
 
     if args.seed < 0:
         raise HeavecompInputError(f"--seed must be >= 0, got {args.seed}")
+    rig = Rig.default() if args.rig is None else load_rig(args.rig)
+    fields = rig.scenario_fields()
+    if args.delay is not None:
+        fields["delay"] = args.delay
     if args.sea is not None and (args.hs is not None or args.tp is not None):
         raise HeavecompInputError("give either --sea S1..S6 or --hs/--tp, not both")
     if args.hs is None and args.tp is not None:
@@ -96,12 +107,12 @@ def _scenario(args: argparse.Namespace):
         hs = require_positive("--hs [m]", args.hs)
         tp = bench_tp(hs) if args.tp is None else require_positive("--tp [s]", args.tp)
         sea = SeaState(hs=hs, tp=tp, heading=AHC_BENCH.heading)
-        return Scenario(sea=sea, mode=args.mode, seed=args.seed, delay=args.delay)
+        return Scenario(sea=sea, mode=args.mode, seed=args.seed, **fields)
     cases = {c.case: c for c in AHC_BENCH.cases}
     name = (args.sea or "S4").upper()
     if name not in cases:
         raise HeavecompInputError(f"unknown --sea {args.sea!r}; choose one of: {', '.join(cases)}")
-    return bench_scenario(cases[name], args.mode, args.seed, delay=args.delay)
+    return bench_scenario(cases[name], args.mode, args.seed, **fields)
 
 
 def _configs(args: argparse.Namespace):
@@ -147,8 +158,17 @@ def _configs(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     """Run ``heavecomp live``; bad input raises HeavecompInputError (one line, exit 2)."""
+    from heavecomp._validation import HeavecompInputError
     from heavecomp.live.session import run_session
+    from heavecomp.rig import Rig, load_rig
 
+    rig = Rig.default() if args.rig is None else load_rig(args.rig)
+    if args.delay is None:
+        args.delay = rig.loop.dead_time
+    if rig.loop.period != 0.01:
+        raise HeavecompInputError(
+            f"{args.rig}: loop.period: live runs at 100 Hz; must be 0.01 s, got"
+            f" {rig.loop.period!r}")
     live, sim, ports = _configs(args)
     logger = logging.getLogger("heavecomp.live")
     handler = logging.StreamHandler(sys.stderr)
@@ -172,7 +192,8 @@ def run(args: argparse.Namespace) -> int:
         if sim is not None:
             settings.update({"hs_m": sim.scenario.sea.hs, "tp_s": sim.scenario.sea.tp})
         res = run_session(args.controller, live, sim, host=args.host, delay=args.delay,
-                          settings=settings, on_start=banner, **ports)
+                          settings=settings, on_start=banner,
+                          winch=rig.scenario_fields()["winch"], **ports)
     finally:
         logger.removeHandler(handler)
         logger.setLevel(old_level)
@@ -261,6 +282,9 @@ def _print_summary(out: dict) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m heavecomp.live``: ``heavecomp live`` (same parser, same error handling)."""
-    from heavecomp.cli import main as heavecomp_main
+    from heavecomp._entry import Parser, run_guarded
 
-    return heavecomp_main(["live", *(sys.argv[1:] if argv is None else argv)])
+    p = Parser(prog="python -m heavecomp.live")
+    add_parser(p.add_subparsers(dest="command", required=True, parser_class=Parser))
+    args = p.parse_args(["live", *(sys.argv[1:] if argv is None else argv)])
+    return run_guarded(args.func, args)

@@ -157,7 +157,8 @@ def min_training(name: str) -> float:
 
 
 def make_controller(
-    name: str = "recommended", mode: str = "displacement", delay: float = 0.5, dt: float = 0.01
+    name: str = "recommended", mode: str = "displacement", delay: float = 0.5, dt: float = 0.01,
+    winch: object | None = None,
 ) -> Controller:
     """A fresh controller for the live loop: the one swap point for another implementation.
 
@@ -171,13 +172,16 @@ def make_controller(
         Loop dead time tau the controller is designed for [s].
     dt : float
         Controller period [s].
+    winch : HydraulicWinch or None
+        The drive the controller's model is of (None: the default winch; a rig's,
+        :meth:`heavecomp.rig.Rig.scenario_fields`).
 
     Returns
     -------
     Controller
         A :class:`~heavecomp.control.compiled.CompiledController` (one compiled call
         per period) tuned by section 4.2 for this loop, with a perfect internal
-        model of the default winch.
+        model of the winch.
     """
     from heavecomp.scenarios import AHC_BENCH, bench_scenario
     from heavecomp.simulation.setup import prepare
@@ -186,7 +190,8 @@ def make_controller(
     # the sea is irrelevant to the controller (its predictors learn from the MRU);
     # a short scenario keeps the prepared tip motion cheap
     sc = bench_scenario(AHC_BENCH.cases[0], mode, 0, delay=delay, dt=dt,
-                        t_on=1.0, t_end=2.0, t_metric=1.0)
+                        t_on=1.0, t_end=2.0, t_metric=1.0,
+                        **({} if winch is None else {"winch": winch}))
     return prepare(sc, name).new_compiled_controller()
 
 

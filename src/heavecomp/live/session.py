@@ -50,6 +50,7 @@ def run_session(
     command_port: int = 5603,
     delay: float = 0.5,
     warm: bool = True,
+    winch: object | None = None,
     settings: dict | None = None,
     on_start: Callable[[LiveSockets], None] | None = None,
 ) -> SessionResult:
@@ -69,6 +70,8 @@ def run_session(
         UDP ports (0: any free one; with a simulator the command port may be 0 too).
     delay : float
         Loop dead time the controller is designed for [s].
+    winch : HydraulicWinch or None
+        The drive of the controller's model (None: the default winch).
     warm : bool
         Run a throwaway controller first (compiles the numba kernels).
     settings : dict or None
@@ -98,10 +101,10 @@ def run_session(
             )
             p.start()
             proc = p
-        ctrl = make_controller(controller, config.mode, delay, config.period)
+        ctrl = make_controller(controller, config.mode, delay, config.period, winch)
         if warm:
             try:
-                warm_up(make_controller(controller, config.mode, delay, config.period),
+                warm_up(make_controller(controller, config.mode, delay, config.period, winch),
                         config.period)
             except Exception as exc:  # only a compile-ahead: the real run reports problems
                 log.debug("warm-up failed: %s", exc)
@@ -124,7 +127,7 @@ def run_session(
         log.info("live: %s; MRU on %s:%d, winch feedback on %s:%d, commands to %s:%d",
                  controller, *sockets.mru_addr, *sockets.winch_addr, *sockets.command_addr)
         def factory():
-            return make_controller(controller, config.mode, delay, config.period)
+            return make_controller(controller, config.mode, delay, config.period, winch)
 
         runtime = LiveRuntime(ctrl, config, sockets, name=controller, settings=info,
                               factory=factory)
