@@ -11,6 +11,13 @@ from heavecomp._validation import HeavecompInputError
 __all__ = ["write_text_atomic"]
 
 
+def _umask() -> int:
+    """The process's file mode creation mask (read without changing it for long)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def write_text_atomic(path: Path | str, text: str) -> None:
     """Write ``text`` to ``path`` atomically (a temporary file in the same folder, renamed).
 
@@ -30,6 +37,7 @@ def write_text_atomic(path: Path | str, text: str) -> None:
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
+        os.chmod(tmp, 0o666 & ~_umask())  # as an ordinary open() would have made it
         os.replace(tmp, path)
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)

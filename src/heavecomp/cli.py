@@ -88,6 +88,10 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--motion-kind", choices=("tip", "vessel"), default="tip",
                    help="the record is the crane tip's vertical motion (default) or the"
                    " vessel's heave at its origin")
+    s.add_argument("--out", type=Path,
+                   help="also write the time series, run.json and run.png into this folder")
+    s.add_argument("--format", choices=("parquet", "csv"), default="parquet",
+                   help="time series format with --out (parquet needs the io extra: pyarrow)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
 
     c = sub.add_parser("compare", help="every controller on AHC-Bench, delay sweep, robustness")
@@ -207,12 +211,21 @@ def _simulate(args: argparse.Namespace) -> int:
         timeline = {"t_end": AHC_BENCH.t_on + 3600.0 * hours}
     sc = Scenario(sea=sea, mode=args.mode, seed=args.seed,
                   operator_speed=args.operator_speed / 60.0, **fields, **timeline)
+    _prepare_out(args)  # before the run, not after it
     if args.hours is not None:  # long run: piecewise, metrics streamed, flat memory
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
         from heavecomp.simulation.stream import simulate_long
 
-        res = simulate_long(sc, controller)
+        with Progress(TextColumn("simulated {task.completed:.0f} of {task.total:.0f} s"),
+                      BarColumn(), TimeRemainingColumn(),
+                      console=Console(stderr=True), transient=True) as bar:
+            task = bar.add_task("run", total=sc.t_end)
+            res = simulate_long(sc, controller,
+                                progress=lambda t_s: bar.update(task, completed=t_s))
     else:
-        res = simulate(sc, controller)
+        res = simulate(sc, controller, keep_traces=args.out is not None)
     out = {
         "mode": sc.mode, "hs_m": hs, "tp_s": tp, "delay_s": sc.delay,
         "heading_deg": math.degrees(sea.heading), "spectrum": sea.spectrum,
@@ -227,7 +240,49 @@ def _simulate(args: argparse.Namespace) -> int:
     }
     heading = (f"{controller} {sc.mode} Hs={hs:g} m Tp={tp:g} s tau={sc.delay:g} s"
                f" seed={sc.seed}")
-    return _print_run(args, out, heading, res.ar_order)
+    rc = _print_run(args, out, heading, res.ar_order)
+    if args.out is not None:
+        from heavecomp.simulation.setup import prepare
+
+        motion = None if res.traces is None else prepare(sc, controller).motion
+        _write_outputs(args, out, res, motion, sc)
+    return rc
+
+
+def _prepare_out(args: argparse.Namespace) -> None:
+    """``--out``: the folder made and checked before the run, so that no result is lost."""
+    if args.out is None:
+        return
+    if args.format == "parquet":
+        _require_pyarrow()
+    out: Path = args.out
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HeavecompInputError(f"cannot create output folder {out}: {exc.strerror}") from None
+    import os
+
+    if not os.access(out, os.W_OK):
+        raise HeavecompInputError(f"output folder {out} is not writable; choose another --out")
+
+
+def _require_pyarrow() -> None:
+    """One line, before any work, if Parquet output is asked for without pyarrow."""
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        raise HeavecompInputError(
+            "--format parquet needs pyarrow: pip install 'heavecomp[io]', or give --format csv"
+        ) from None
+
+
+def _write_outputs(args: argparse.Namespace, out: dict, res, motion, sc) -> None:
+    """``--out DIR``: the run's files (heavecomp.outputs), listed on stderr."""
+    from heavecomp.outputs import write_run
+
+    paths = write_run(args.out, _json_safe(out), res.traces, motion, sc, args.format)
+    note = "" if res.traces is not None else " (a long run keeps no time series)"
+    print(f"wrote {', '.join(str(p) for p in paths)}{note}", file=sys.stderr)
 
 
 def _run_fields(args: argparse.Namespace, rig) -> dict:
@@ -322,7 +377,8 @@ def _simulate_record(args: argparse.Namespace, rig, controller: str) -> int:
     sea = SeaState(hs=hs, tp=tp)  # nominal: what the record measures (not used to synthesise)
     sc = Scenario(sea=sea, mode=args.mode, seed=args.seed, t_end=mm.duration,
                   operator_speed=args.operator_speed / 60.0, **fields)
-    res = simulate(sc, controller, motion=mm.motion)
+    _prepare_out(args)
+    res = simulate(sc, controller, motion=mm.motion, keep_traces=args.out is not None)
     vessel = fields["vessel"]
     out = {
         "mode": sc.mode, "hs_m": hs, "tp_s": tp, "delay_s": sc.delay,
@@ -338,7 +394,10 @@ def _simulate_record(args: argparse.Namespace, rig, controller: str) -> int:
     }
     heading = (f"{controller} {sc.mode} on {args.motion} ({mm.duration:.0f} s, Hs {hs:.2f} m,"
                f" Tp {tp:.1f} s) tau={sc.delay:g} s seed={sc.seed}")
-    return _print_run(args, out, heading, res.ar_order)
+    rc = _print_run(args, out, heading, res.ar_order)
+    if args.out is not None:
+        _write_outputs(args, out, res, mm.motion, sc)
+    return rc
 # --- predict --------------------------------------------------------------
 def _predict(args: argparse.Namespace) -> int:
     from heavecomp._validation import require_positive

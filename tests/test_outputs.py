@@ -1,0 +1,51 @@
+"""simulate --out: the time series (Parquet or CSV), run.json and run.png, written atomically."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from heavecomp.cli import main
+
+RUN = ["simulate", "--mode", "displacement", "--hs", "2", "--controller", "pid-smith"]
+
+
+def test_csv_and_parquet_time_series(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    pq = pytest.importorskip("pyarrow.parquet")
+    assert main([*RUN, "--json", "--out", str(tmp_path / "a"), "--format", "csv"]) == 0
+    printed = json.loads(capsys.readouterr().out)  # stdout holds only the JSON object
+    assert main([*RUN, "--out", str(tmp_path / "b")]) == 0
+    capsys.readouterr()
+    saved = json.loads((tmp_path / "a" / "run.json").read_text())
+    assert saved == printed
+    data = np.genfromtxt(tmp_path / "a" / "timeseries.csv", delimiter=",", names=True)
+    table = pq.read_table(tmp_path / "b" / "timeseries.parquet")
+    assert table.num_rows == data.shape[0] == 70001
+    for name in ("t_s", "tip_z_m", "hook_y_m", "residual_m", "command"):
+        np.testing.assert_allclose(table.column(name).to_numpy(), data[name], rtol=1e-9,
+                                   atol=1e-12)
+    # no operator travel: the residual is tip minus hook; metrics from the saved series
+    np.testing.assert_allclose(data["residual_m"], data["tip_z_m"] - data["hook_y_m"],
+                               atol=1e-9)
+    w = (data["t_s"] >= 120.0 - 1e-9)
+    pc = 1 - np.sum(np.abs(data["hook_y_m"][w] - data["tip_z_m"][w])) / np.sum(
+        np.abs(data["tip_z_m"][w]))
+    # the CSV keeps 10 significant digits: the accuracy recomputed from it agrees to 1e-6
+    assert 100 * pc == pytest.approx(printed["accuracy_pct"], abs=1e-6)
+    assert (tmp_path / "b" / "run.png").stat().st_size > 10_000
+    assert not [p for p in os.listdir(tmp_path / "b") if p.endswith(".tmp")]
+
+
+def test_out_into_an_unwritable_place_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    assert main([*RUN, "--out", str(blocker / "sub"), "--format", "csv", "--json"]) == 2
+    cap = capsys.readouterr()
+    assert cap.err.count("\n") == 1 and "cannot create output folder" in cap.err
+    assert cap.out == ""  # refused before the run: nothing computed, nothing lost
