@@ -95,3 +95,22 @@ def test_a_short_record_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture
     path = _write_csv(tmp_path / "short.csv", t, np.sin(t))
     assert main(["simulate", "--motion", str(path), "--mode", "speed"]) == 2
     assert "a run needs at least 180 s" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("mode", ["displacement", "speed"])
+def test_no_controller_diverges_on_a_clean_band_limited_record_over_an_hour(mode: str) -> None:
+    # issue 9 item 8: a noise-free record resampled from 1.28 Hz (band-limited: the AR's
+    # normal matrix is near singular above 0.64 Hz) for 1 h. Measured (S4, seed 0):
+    # predictors 91.7-99.6 %, pid / pid-smith 33-62 % (their lag, as with noise)
+    sc = bench_scenario(AHC_BENCH.cases[3], mode, 0, t_end=3700.0, noise_std=0.0)
+    n = int(round(sc.t_end / sc.dt)) + 1
+    m = tip_motion(sc.sea, 0, sc.dt, n, 0.0, sc.delay, None)
+    rec = HeaveRecord(t=np.arange(0, n, 78) * sc.dt, z=m.z[::78], dt=78 * sc.dt)
+    mm = record_motion(rec, sc.dt, 0.0, sc.delay, 0)
+    sc = sc.with_(t_end=mm.duration)
+    for ctrl in ("pid", "pid-smith", "pid-smith-ar", "pid-smith-ar-ff", "kalman",
+                 "ar-ff-robust", "recommended", "oracle"):
+        met = simulate(sc, ctrl, motion=mm.motion).metrics
+        floor = 0.30 if ctrl in ("pid", "pid-smith") else 0.90
+        assert met.accuracy > floor, (ctrl, met.accuracy)
+        assert met.peak_residual < (0.8 if floor == 0.30 else 0.15), (ctrl, met.peak_residual)
