@@ -17,15 +17,13 @@ from pathlib import Path
 from heavecomp import __version__
 from heavecomp._entry import Parser, run_guarded
 from heavecomp._validation import HeavecompInputError, require_finite
+from heavecomp.controllers import CONTROLLERS as REGISTRY
 from heavecomp.live import cli as live_cli  # standard library only: --help stays fast
 from heavecomp.readme import REPRODUCE_CONTROLLERS
 
 __all__ = ["main"]
 
-CONTROLLERS = (
-    "pid", "pid-smith", "pid-smith-ar", "pid-smith-ar-ff", "ar-ff-robust", "kalman",
-    "recommended", "wiener", "oracle",
-)
+CONTROLLERS = tuple(REGISTRY)  # the registry's names (heavecomp.controllers)
 
 
 #: What `reproduce` runs: AHC-Bench's four controllers and the recommended one.

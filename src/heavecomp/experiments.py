@@ -10,6 +10,7 @@ import numpy as np
 
 from heavecomp._validation import HeavecompInputError, require_finite_array, require_positive
 from heavecomp.control.ahc import controller_config
+from heavecomp.controllers import CONTROLLERS
 from heavecomp.predict import fit_selected
 from heavecomp.scenarios import AHC_BENCH, MODES, BenchCase, bench_scenario
 from heavecomp.sea import SeaState
@@ -327,11 +328,8 @@ def prediction_case(
     return predict_series(meas, truth, dt * decimation, train, horizon, label=label)
 
 
-#: Every controller `compare` shows, weakest to strongest.
-COMPARE_CONTROLLERS = (
-    "pid", "pid-smith", "pid-smith-ar", "pid-smith-ar-ff", "ar-ff-robust", "kalman",
-    "recommended", "wiener", "oracle",
-)
+#: Every controller `compare` shows, weakest to strongest: the whole registry.
+COMPARE_CONTROLLERS = tuple(CONTROLLERS)
 #: Dead times of the delay sweep [s].
 SWEEP_DELAYS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5)
 

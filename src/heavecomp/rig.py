@@ -199,7 +199,7 @@ class ControllerChoice:
     Attributes
     ----------
     name : str
-        A name of :data:`heavecomp.control.ahc.CONTROLLERS`.
+        A name of :data:`heavecomp.controllers.CONTROLLERS`.
     """
 
     name: str = field(default="pid-smith-ar", metadata=_spec(
@@ -325,7 +325,7 @@ def _check(path: str, value: Any, md: dict[str, Any]) -> Any:
         if check == "plant" and value not in ("orifice", "linear"):
             raise bad('"orifice" or "linear"')
         if check == "controller":
-            from heavecomp.control.ahc import CONTROLLERS
+            from heavecomp.controllers import CONTROLLERS
 
             if value not in CONTROLLERS:
                 raise bad("one of " + ", ".join(CONTROLLERS))

@@ -106,9 +106,7 @@ log = logging.getLogger("heavecomp.live")
 
 #: Controllers that can run live: every one whose reference comes from the MRU alone
 #: (``oracle`` and ``wiener`` need the true future or the true spectrum).
-LIVE_CONTROLLERS = (
-    "pid", "pid-smith", "pid-smith-ar", "pid-smith-ar-ff", "ar-ff-robust", "kalman", "recommended",
-)
+from heavecomp.controllers import LIVE_CONTROLLERS  # noqa: E402  (the registry's live set)
 
 
 @runtime_checkable

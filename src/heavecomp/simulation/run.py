@@ -8,6 +8,7 @@ from heavecomp import __version__
 from heavecomp._threads import one_blas_thread
 from heavecomp._validation import require_choice
 from heavecomp.control.pid import PIDGains
+from heavecomp.controllers import ControllerConfig
 from heavecomp.metrics import RunMetrics
 from heavecomp.plant import DiscreteDrive
 from heavecomp.scenarios import Scenario
@@ -52,7 +53,7 @@ class RunResult:
 
 def simulate(
     scenario: Scenario,
-    controller: str,
+    controller: str | ControllerConfig,
     *,
     engine: str = "fast",
     keep_traces: bool = False,
@@ -66,10 +67,12 @@ def simulate(
     ----------
     scenario : Scenario
         The run (sea, mode, seed, drive, delay, timeline).
-    controller : str
-        A name of :data:`heavecomp.control.ahc.CONTROLLERS` ("pid", "pid-smith",
+    controller : str or ControllerConfig
+        A name of :data:`heavecomp.controllers.CONTROLLERS` ("pid", "pid-smith",
         "pid-smith-ar", "pid-smith-ar-ff", "ar-ff-robust", "kalman", "recommended",
-        "wiener", "oracle").
+        "wiener", "oracle"), or a specification of your own
+        (:class:`heavecomp.controllers.ControllerConfig`, e.g. a preset with
+        ``dataclasses.replace``).
     engine : str
         "fast" (compiled) or "reference" (readable Python).
     keep_traces : bool
@@ -104,7 +107,7 @@ def simulate(
         metrics = metrics_of(setup, tr, information_limit)
     return RunResult(
         scenario=scenario,
-        controller=controller,
+        controller=controller if isinstance(controller, str) else controller.name,
         metrics=metrics,
         gains=setup.gains,
         ar_order=tr.ar_order,

@@ -205,7 +205,7 @@ class RunSetup:
 
 def prepare(
     scenario: Scenario,
-    controller: str,
+    controller: str | ControllerConfig,
     model: DiscreteDrive | None = None,
     *,
     with_motion: bool = True,
@@ -217,8 +217,9 @@ def prepare(
     ----------
     scenario : Scenario
         The run.
-    controller : str
-        A name from :data:`heavecomp.control.ahc.CONTROLLERS`.
+    controller : str or ControllerConfig
+        A name from :data:`heavecomp.controllers.CONTROLLERS`, or a specification of
+        your own (a :class:`heavecomp.controllers.ControllerConfig`).
     model : DiscreteDrive or None
         The controller's internal model; default: the true drive (perfect model).
     with_motion : bool
