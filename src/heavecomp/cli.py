@@ -211,14 +211,14 @@ def _simulate(args: argparse.Namespace) -> int:
                   operator_speed=args.operator_speed / 60.0, **fields, **timeline)
     _prepare_out(args)  # before the run, not after it
     if args.hours is not None:  # long run: piecewise, metrics streamed, flat memory
-        from rich.console import Console
         from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+        from heavecomp._console import console as _console
         from heavecomp.simulation.stream import simulate_long
 
         with Progress(TextColumn("simulated {task.completed:.0f} of {task.total:.0f} s"),
                       BarColumn(), TimeRemainingColumn(),
-                      console=Console(stderr=True), transient=True) as bar:
+                      console=_console(stderr=True), transient=True) as bar:
             task = bar.add_task("run", total=sc.t_end)
             res = simulate_long(sc, controller,
                                 progress=lambda t_s: bar.update(task, completed=t_s))
@@ -542,7 +542,7 @@ def _reproduce(args: argparse.Namespace) -> int:
          **r.result.metrics.as_dict(), "ar_order": r.result.ar_order}
         for r in rows
     ]
-    tuning = _tuning_records(rig)
+    tuning = experiments.tuning_records(rig.scenario_fields())
     reporting.write_json(out / "summary.json", {
         "benchmark": AHC_BENCH.version, "seeds": list(seeds), "wall_time_s": wall,
         "rig": rig.summary(), "tuning": tuning, "tables": summary, "runs": runs,
@@ -556,105 +556,22 @@ def _reproduce(args: argparse.Namespace) -> int:
                           "Table 1: speed compensation accuracy Hc (eq. 29)", ctrls)
     reporting.print_table(summary, "displacement",
                           "Table 2: displacement compensation accuracy Pc (eq. 30)", ctrls)
-    _noise_diagnosis(out)
-    _figures(out)
+    diagnosis = experiments.noise_diagnosis(rig.scenario_fields())
+    reporting.print_noise_diagnosis(diagnosis)
+    reporting.write_csv(out / "diagnosis_noise.csv", diagnosis, list(diagnosis[0]))
+    reporting.plot_paper_figures(experiments.paper_figures(rig.scenario_fields()), out)
     print(f"{len(rows)} runs in {wall:.1f} s; tables, summary.json and figures in {out}/")
     return 0
-
-
-def _tuning_records(rig) -> list[dict[str, object]]:
-    """The section-4.2 tuning of each loop the rig's runs use, with its reasoning."""
-    from heavecomp.simulation.setup import tuned
-
-    f = rig.scenario_fields()
-    recs = []
-    for mode in ("speed", "displacement"):
-        for smith in (False, True):
-            r = tuned(f["winch"], f["delay"], f["dt"], mode == "speed", smith)
-            g = r.gains
-            recs.append({
-                "mode": mode, "loop": "inside the Smith predictor" if smith else "plain PID",
-                "kp": g.kp, "ti_s": g.ti if math.isfinite(g.ti) else None, "td_s": g.td,
-                "decay_ratio": r.decay_ratio, "overshoot": r.overshoot, "log": list(r.log),
-            })
-    return recs
-
-
-def _noise_diagnosis(out: Path) -> None:
-    """What limits the paper's scheme: the same runs (seed 0) without MRU noise."""
-    from rich.console import Console
-    from rich.table import Table
-
-    from heavecomp import reporting
-    from heavecomp.scenarios import AHC_BENCH, bench_scenario
-    from heavecomp.simulation import simulate
-
-    recs = []
-    t = Table(title="Diagnosis, seed 0: pid-smith-ar with and without the 0.02 m MRU noise")
-    for col in ("h1/3 [m]", "Hc noisy [%]", "Hc noise-free [%]", "Pc noisy [%]",
-                "Pc noise-free [%]"):
-        t.add_column(col, justify="right")
-    for case in AHC_BENCH.cases:
-        rec = {"case": case.case, "hs_m": case.hs, "tp_s": case.tp}
-        for mode in ("speed", "displacement"):
-            for label, noise in (("noisy", AHC_BENCH.noise_std), ("noise_free", 0.0)):
-                res = simulate(bench_scenario(case, mode, 0, noise_std=noise), "pid-smith-ar")
-                rec[f"{mode}_{label}_pct"] = 100 * res.metrics.accuracy
-        recs.append(rec)
-        t.add_row(f"{case.hs:g}", *(f"{rec[k]:.2f}" for k in (
-            "speed_noisy_pct", "speed_noise_free_pct", "displacement_noisy_pct",
-            "displacement_noise_free_pct")))
-    Console(width=140).print(t)
-    reporting.write_csv(out / "diagnosis_noise.csv", recs, list(recs[0]))
-
-
-def _figures(out: Path) -> None:
-    import numpy as np
-
-    from heavecomp import experiments, reporting
-    from heavecomp.scenarios import AHC_BENCH, bench_scenario
-    from heavecomp.simulation import simulate
-
-    by_name = {c.case: c for c in AHC_BENCH.cases}
-    cases = []
-    for name, seed in experiments.FIG4_CASES:
-        c = by_name[name]
-        sea = bench_scenario(c, "displacement", seed).sea
-        cases.append(experiments.prediction_case(
-            sea, seed, label=f"Case {'ABC'[len(cases)]}: {name} Hs={c.hs:g} m Tp={c.tp:g} s"))
-    reporting.plot_prediction_cases(cases, out / "fig4_prediction.png")
-    figs = {"speed": (("S1", 6), ("S2", 7), ("S3", 8), ("S4", 9)),
-            "displacement": (("S2", 11), ("S3", 12), ("S4", 13), ("S6", 14))}
-    for mode, items in figs.items():
-        for name, num in items:
-            c = by_name[name]
-            sc = bench_scenario(c, mode, 0)
-            res = simulate(sc, "pid-smith-ar", keep_traces=True)
-            tr = res.traces
-            from heavecomp.simulation.setup import prepare
-
-            motion = prepare(sc, "pid-smith-ar").motion
-            k = slice(int(200 / sc.dt), int(260 / sc.dt))
-            t = np.arange(len(tr.y))[k] * sc.dt
-            if mode == "speed":
-                ref, outp, lab, nm = motion.vz[k], tr.v[k], "speed [m/s]", "Hc"
-            else:
-                ref, outp, lab, nm = motion.z[k], tr.y[k], "displacement [m]", "Pc"
-            reporting.plot_compensation(
-                t, ref, outp,
-                f"Fig. {num}: {mode} compensation, pid-smith-ar, {name} h1/3={c.hs:g} m"
-                f" Tp={c.tp:g} s, seed 0: {nm} = {100 * res.metrics.accuracy:.1f} %",
-                lab, out / f"fig{num}_{mode}_{name}.png")
 
 
 # --- compare --------------------------------------------------------------
 def _compare(args: argparse.Namespace) -> int:
     import numpy as np
-    from rich.console import Console
     from rich.progress import Progress
     from rich.table import Table
 
     from heavecomp import experiments, reporting
+    from heavecomp._console import console as _console
     from heavecomp.scenarios import AHC_BENCH
 
     rig = _rig(args)
@@ -687,7 +604,7 @@ def _compare(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     for mode, title in (("speed", "Hc (eq. 29)"), ("displacement", "Pc (eq. 30)")):
         reporting.print_table(summary, mode, f"All controllers, {mode} mode, {title}", ctrls)
-    con = Console(width=160)
+    con = _console()
     t = Table(title="Delay sweep (mean Pc [%] at S4 over seeds)")
     t.add_column("tau (s)", justify="right")
     for c in ctrls:
@@ -753,8 +670,9 @@ def _bench(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result, default=str))
         return 0
-    from rich.console import Console
     from rich.table import Table
+
+    from heavecomp._console import console as _console
 
     t = Table(title="heavecomp bench" + (" (--quick: NOT the target figures)" if args.quick
                                          else ""))
@@ -762,7 +680,7 @@ def _bench(args: argparse.Namespace) -> int:
         t.add_column(col, justify="left" if col == "figure" else "right")
     for row in headline(result):
         t.add_row(*row)
-    Console(width=120).print(t)
+    _console().print(t)
     print(f"bench: all figures in {result['suite_wall_s']:.0f} s on {result['cpu']}; BLAS"
           f" threads: {result['blas_threads']}")
     return 0

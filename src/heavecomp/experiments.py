@@ -415,3 +415,91 @@ def robustness(
         if progress is not None:
             progress(i + 1, len(jobs), f"{name} {ctrl} {case.case}")
     return rows
+
+
+def tuning_records(rig_fields: dict[str, object] | None = None) -> list[dict[str, object]]:
+    """The section-4.2 tuning of each loop (both modes, with and without the Smith
+    predictor) for AHC-Bench's drive, or a rig's (its scenario fields), with the log."""
+    from heavecomp.simulation.setup import tuned
+
+    base = bench_scenario(AHC_BENCH.cases[0], "speed", 0, **(rig_fields or {}))
+    recs = []
+    for mode in MODES:
+        for smith in (False, True):
+            r = tuned(base.winch, base.delay, base.dt, mode == "speed", smith)
+            g = r.gains
+            recs.append({
+                "mode": mode, "loop": "inside the Smith predictor" if smith else "plain PID",
+                "kp": g.kp, "ti_s": g.ti if np.isfinite(g.ti) else None, "td_s": g.td,
+                "decay_ratio": r.decay_ratio, "overshoot": r.overshoot, "log": list(r.log),
+            })
+    return recs
+
+
+def noise_diagnosis(rig_fields: dict[str, object] | None = None,
+                    controller: str = "pid-smith-ar") -> list[dict[str, object]]:
+    """What limits the paper's scheme: each sea state (seed 0) with and without MRU noise.
+
+    One record per case: ``{mode}_noisy_pct`` and ``{mode}_noise_free_pct``.
+    """
+    fields = dict(rig_fields or {})
+    noise = float(fields.pop("noise_std", AHC_BENCH.noise_std))
+    recs = []
+    for case in AHC_BENCH.cases:
+        rec: dict[str, object] = {"case": case.case, "hs_m": case.hs, "tp_s": case.tp}
+        for mode in ("speed", "displacement"):
+            for label, std in (("noisy", noise), ("noise_free", 0.0)):
+                res = simulate(bench_scenario(case, mode, 0, noise_std=std, **fields), controller)
+                rec[f"{mode}_{label}_pct"] = 100 * res.metrics.accuracy
+        recs.append(rec)
+    return recs
+
+
+#: The paper's compensation figures: (mode, case, figure number).
+PAPER_FIGURES = (
+    ("speed", "S1", 6), ("speed", "S2", 7), ("speed", "S3", 8), ("speed", "S4", 9),
+    ("displacement", "S2", 11), ("displacement", "S3", 12), ("displacement", "S4", 13),
+    ("displacement", "S6", 14),
+)
+
+
+@dataclass(frozen=True)
+class FigureData:
+    """What the paper's figures show, computed: Fig. 4's forecasts and, per figure of
+    :data:`PAPER_FIGURES`, 60 s of reference and output (t [s], reference, output)."""
+
+    prediction_cases: list[PredictionCase]
+    compensation: list[dict[str, object]]
+
+
+def paper_figures(rig_fields: dict[str, object] | None = None,
+                  controller: str = "pid-smith-ar") -> FigureData:
+    """The runs behind the paper's Fig. 4 and Figs. 6-9, 11-14 (seed 0, 200-260 s)."""
+    from heavecomp.simulation.setup import prepare
+
+    fields = dict(rig_fields or {})
+    by_name = {c.case: c for c in AHC_BENCH.cases}
+    cases = []
+    for name, seed in FIG4_CASES:
+        c = by_name[name]
+        sea = bench_scenario(c, "displacement", seed).sea
+        cases.append(prediction_case(
+            sea, seed, label=f"Case {'ABC'[len(cases)]}: {name} Hs={c.hs:g} m Tp={c.tp:g} s",
+            rig_fields=fields))
+    comp = []
+    for mode, name, num in PAPER_FIGURES:
+        c = by_name[name]
+        sc = bench_scenario(c, mode, 0, **fields)
+        res = simulate(sc, controller, keep_traces=True)
+        tr, motion = res.traces, prepare(sc, controller).motion
+        k = slice(int(200 / sc.dt), int(260 / sc.dt))
+        speed = mode == "speed"
+        comp.append({
+            "mode": mode, "case": name, "number": num, "hs_m": c.hs, "tp_s": c.tp,
+            "controller": controller, "accuracy_pct": 100 * res.metrics.accuracy,
+            "t": np.arange(len(tr.y))[k] * sc.dt,
+            "reference": (motion.vz if speed else motion.z)[k],
+            "output": (tr.v if speed else tr.y)[k],
+        })
+    return FigureData(cases, comp)
+

@@ -89,8 +89,9 @@ def print_table(
     summary: Sequence[dict[str, object]], mode: str, title: str, controllers: Sequence[str]
 ) -> None:
     """Print one paper table with our results beside the paper's, using rich."""
-    from rich.console import Console
     from rich.table import Table
+
+    from heavecomp._console import console as _console
 
     header, rows = table_rows(summary, mode, controllers)
     t = Table(title=title, caption="cells: mean / worst over seeds [%] (time at any limit [%])")
@@ -98,7 +99,7 @@ def print_table(
         t.add_column(h, justify="right")
     for row in rows:
         t.add_row(*row)
-    Console(width=170).print(t)
+    _console().print(t)
 
 
 def markdown_table(summary: Sequence[dict[str, object]], mode: str,
@@ -223,3 +224,36 @@ def plot_delay_sweep(records: Sequence[dict[str, object]], path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def print_noise_diagnosis(recs: Sequence[dict[str, object]]) -> None:
+    """The table of :func:`heavecomp.experiments.noise_diagnosis`."""
+    from rich.table import Table
+
+    from heavecomp._console import console as _console
+
+    t = Table(title="Diagnosis, seed 0: pid-smith-ar with and without the MRU noise")
+    for col in ("h1/3 [m]", "Hc noisy [%]", "Hc noise-free [%]", "Pc noisy [%]",
+                "Pc noise-free [%]"):
+        t.add_column(col, justify="right")
+    for rec in recs:
+        t.add_row(f"{rec['hs_m']:g}", *(f"{rec[k]:.2f}" for k in (
+            "speed_noisy_pct", "speed_noise_free_pct", "displacement_noisy_pct",
+            "displacement_noise_free_pct")))
+    _console().print(t)
+
+
+def plot_paper_figures(data: object, out: Path) -> None:
+    """Fig. 4 and the compensation figures of :func:`heavecomp.experiments.paper_figures`."""
+    plot_prediction_cases(data.prediction_cases, out / "fig4_prediction.png")
+    for f in data.compensation:
+        speed = f["mode"] == "speed"
+        name = "Hc" if speed else "Pc"
+        plot_compensation(
+            f["t"], f["reference"], f["output"],
+            f"Fig. {f['number']}: {f['mode']} compensation, {f['controller']}, {f['case']}"
+            f" h1/3={f['hs_m']:g} m Tp={f['tp_s']:g} s, seed 0: {name} ="
+            f" {f['accuracy_pct']:.1f} %",
+            "speed [m/s]" if speed else "displacement [m]",
+            out / f"fig{f['number']}_{f['mode']}_{f['case']}.png")
+

@@ -216,8 +216,9 @@ def _fmt_stats(d: dict, unit: str) -> str:
 
 def _print_summary(out: dict) -> None:
     """The summary as a table on stdout."""
-    from rich.console import Console
     from rich.table import Table
+
+    from heavecomp._console import console as _console
 
     t = Table(title=f"heavecomp live: {out['controller']} ({out['stop_reason']}, "
               f"{out['wall_s']:.1f} s)")
@@ -277,7 +278,7 @@ def _print_summary(out: dict) -> None:
             ]
     for a, b in rows:
         t.add_row(a, b)
-    Console(width=160).print(t)
+    _console().print(t)
 
 
 def main(argv: list[str] | None = None) -> int:
