@@ -49,3 +49,18 @@ def test_out_into_an_unwritable_place_is_refused(
     cap = capsys.readouterr()
     assert cap.err.count("\n") == 1 and "cannot create output folder" in cap.err
     assert cap.out == ""  # refused before the run: nothing computed, nothing lost
+
+
+def test_predict_out_writes_the_forecast_and_the_figure(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["predict", "--hs", "2", "--json", "--out", str(tmp_path / "p")]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert json.loads((tmp_path / "p" / "predict.json").read_text()) == printed
+    data = np.genfromtxt(tmp_path / "p" / "forecast.csv", delimiter=",", names=True)
+    fc = ~np.isnan(data["forecast_m"])
+    assert np.count_nonzero(fc) == int(round(15.0 / 0.1))  # 15 s at the 10 Hz AR rate
+    err = np.sum(np.abs(data["forecast_m"][fc] - data["truth_m"][fc])) / np.sum(
+        np.abs(data["truth_m"][fc]))
+    assert 100 * err == pytest.approx(printed["error_pct"], rel=1e-6)  # 10 digits kept
+    assert (tmp_path / "p" / "fig4.png").stat().st_size > 10_000

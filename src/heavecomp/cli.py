@@ -138,6 +138,8 @@ def _build_parser() -> argparse.ArgumentParser:
                    help="with --rolling: re-train every REFIT seconds [s] (default 600)")
     q.add_argument("--rig", type=Path, help="your rig (TOML): on a synthetic sea, its vessel,"
                    " MRU noise and period")
+    q.add_argument("--out", type=Path, help="also write forecast.csv, fig4.png and"
+                   " predict.json into this folder (--rolling: predict.json)")
     q.add_argument("--json", action="store_true")
     r.set_defaults(func=_reproduce)
     i.set_defaults(func=_init)
@@ -403,6 +405,10 @@ def _predict(args: argparse.Namespace) -> int:
     from heavecomp.scenarios import AHC_BENCH, bench_tp
     from heavecomp.sea import SeaState
 
+    if args.out is not None:
+        from heavecomp.outputs import _folder
+
+        _folder(args.out)  # before the work: nothing computed is lost to a bad folder
     if args.rolling:
         return _predict_rolling(args)
     horizon = 15.0 if args.horizon is None else args.horizon
@@ -440,6 +446,11 @@ def _predict(args: argparse.Namespace) -> int:
         **source, "train_s": args.train, "horizon_s": horizon, "order": case.order,
         "coefficients": [float(a) for a in case.coefficients], "error_pct": 100 * case.error,
     }
+    if args.out is not None:
+        from heavecomp.outputs import write_prediction
+
+        paths = write_prediction(args.out, _json_safe(out), case)
+        print(f"wrote {', '.join(str(p) for p in paths)}", file=sys.stderr)
     if args.json:
         print(json.dumps(out))
     else:
@@ -481,8 +492,13 @@ def _predict_rolling(args: argparse.Namespace) -> int:
         out[f"{n}_rms_error_m"] = results[n].rms_error_m
     out["results"] = {n: r.as_dict() for n, r in results.items()}
     out["notes"] = list(rec.notes)
+    if args.out is not None:
+        from heavecomp.outputs import write_prediction
+
+        paths = write_prediction(args.out, _json_safe(out))
+        print(f"wrote {', '.join(str(p) for p in paths)}", file=sys.stderr)
     if args.json:
-        print(json.dumps(out))
+        print(json.dumps(_json_safe(out)))
         return 0
     print(f"{args.input}: {rec.sample_rate_hz:.6g} Hz, {len(rec)} samples, {rec.gaps} gap(s);"
           f" horizon {horizon:g} s -> {chosen.steps} sample(s) = {chosen.horizon_used_s:.4g} s;"

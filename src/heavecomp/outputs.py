@@ -23,7 +23,7 @@ import numpy as np
 from heavecomp._files import _umask, write_text_atomic
 from heavecomp._validation import HeavecompInputError
 
-__all__ = ["write_run", "FORMATS", "timeseries_columns"]
+__all__ = ["write_run", "write_prediction", "FORMATS", "timeseries_columns"]
 
 FORMATS = ("parquet", "csv")
 
@@ -52,7 +52,9 @@ def timeseries_columns(traces: Any, motion: Any, scenario: Any) -> dict[str, np.
 
 def _atomic(path: Path, write: Callable[[Path], None]) -> None:
     """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it to ``path``."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    # the real extension last: writers that infer the format from it (matplotlib) still can
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix,
+                               dir=path.parent)
     os.close(fd)
     try:
         write(Path(tmp))
@@ -122,12 +124,7 @@ def write_run(out: Path, summary: dict[str, Any], traces: Any = None, motion: An
     """
     if fmt not in FORMATS:
         raise HeavecompInputError(f"--format must be one of {', '.join(FORMATS)}, got {fmt!r}")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise HeavecompInputError(f"cannot create output folder {out}: {exc.strerror}") from None
-    if not os.access(out, os.W_OK):
-        raise HeavecompInputError(f"output folder {out} is not writable; choose another --out")
+    _folder(out)
     written = []
     if traces is not None:
         cols = timeseries_columns(traces, motion, scenario)
@@ -145,3 +142,43 @@ def write_run(out: Path, summary: dict[str, Any], traces: Any = None, motion: An
     write_text_atomic(path, json.dumps(summary, indent=2) + "\n")
     written.append(path)
     return written
+
+
+def _folder(out: Path) -> None:
+    """``out`` created and writable, or one line."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HeavecompInputError(f"cannot create output folder {out}: {exc.strerror}") from None
+    if not os.access(out, os.W_OK):
+        raise HeavecompInputError(f"output folder {out} is not writable; choose another --out")
+
+
+def write_prediction(out: Path, summary: dict[str, Any], case: Any = None) -> list[Path]:
+    """``predict --out``: ``forecast.csv`` (training tail, forecast and truth), the Fig. 4
+    figure ``fig4.png`` and ``predict.json``, each written atomically; without ``case``
+    (a rolling run) the JSON alone."""
+    from heavecomp import reporting
+
+    _folder(out)
+    written = []
+    if case is not None:
+        n_tr = len(case.train)
+        t = np.concatenate([(np.arange(-n_tr, 0) + 1) * case.dt,
+                            (np.arange(len(case.forecast)) + 1) * case.dt])
+        nan = np.full(n_tr, np.nan)
+        cols = {
+            "t_from_forecast_start_s": t,
+            "measured_m": np.concatenate([case.train, np.full(len(case.forecast), np.nan)]),
+            "forecast_m": np.concatenate([nan, case.forecast]),
+            "truth_m": np.concatenate([nan, case.truth]),
+        }
+        path = out / "forecast.csv"
+        _write_csv(path, cols)
+        fig = out / "fig4.png"
+        _atomic(fig, lambda tmp: reporting.plot_prediction_cases([case], tmp))
+        written += [path, fig]
+    path = out / "predict.json"
+    write_text_atomic(path, json.dumps(summary, indent=2) + "\n")
+    return [*written, path]
+
