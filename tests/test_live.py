@@ -603,3 +603,23 @@ def test_live_config_validation() -> None:
         LiveConfig(hold_time=0.01)
     with pytest.raises(HeavecompInputError, match="fault rates"):
         FaultConfig(drop=0.6, malformed=0.6)
+
+
+def test_live_replays_a_measured_record(tmp_path) -> None:
+    # `live --simulate --motion FILE`: the simulator sends the record (resampled to 100 Hz)
+    # as the MRU's heave; 24 s of a synthetic S4 record at 2.5 Hz, 6 s of training, the
+    # accuracy taken after the 10 s fade-in (the CLI measured Pc 95.9 % on 40 s)
+    from heavecomp.simulation.signals import tip_motion
+
+    m = tip_motion(S4.sea, 0, 0.01, 2401, 0.0, 0.5, None)
+    path = tmp_path / "rec.csv"
+    np.savetxt(path, np.column_stack([np.arange(0, 2401, 40) * 0.01, m.z[::40]]),
+               delimiter=",", header="time,heave", comments="")
+    cfg = LiveConfig(train=6.0, duration=23.5, stop_ramp=0.3)
+    sim = SimConfig(S4, record=(str(path), "time", "heave", "tip", 1.0), metric_after=10.5,
+                    min_window=3.0)
+    res = run_session("pid-smith-ar", cfg, sim, mru_port=0, winch_port=0, command_port=0)
+    _check_commands(res.live)
+    out = res.simulator
+    assert out["motion_file"] == str(path) and "hs_m" not in out
+    assert out["accuracy_pct"] > 80.0, out["accuracy_pct"]  # it compensates the record

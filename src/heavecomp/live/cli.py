@@ -75,6 +75,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                      help="MRU datagrams flagged not valid [-]")
     sim.add_argument("--outage", type=float, nargs=2, metavar=("START", "LENGTH"),
                      help="no MRU datagrams from START for LENGTH seconds [s]")
+    sim.add_argument("--motion", type=Path,
+                     help="replay a measured record (CSV, CDIP netCDF, Spotter) as the crane"
+                     " tip's motion instead of a synthetic sea; the session ends with it")
+    sim.add_argument("--motion-column", default="heave", help="heave column of a generic CSV")
+    sim.add_argument("--motion-time-column", default="time", help="time column of a CSV")
+    sim.add_argument("--motion-scale", type=float, default=1.0, help="factor on the record")
+    sim.add_argument("--motion-kind", choices=("tip", "vessel"), default="tip",
+                     help="the record is the crane tip's motion (default) or the vessel's heave")
     p.add_argument("--realtime", action="store_true",
                    help="run the loop(s) under SCHED_FIFO (Linux, needs root or CAP_SYS_NICE)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -138,10 +146,26 @@ def _configs(args: argparse.Namespace):
                 f" (its predictor needs the data), got {value:g}")
     faulty = any((args.drop, args.duplicate, args.malformed, args.reorder, args.late,
                   args.bad_status, args.outage))
-    if not args.simulate and (faulty or args.sea or args.hs is not None):
-        raise HeavecompInputError("--sea, --hs/--tp and the fault options need --simulate")
+    if not args.simulate and (faulty or args.sea or args.hs is not None
+                              or args.motion is not None):
+        raise HeavecompInputError(
+            "--sea, --hs/--tp, --motion and the fault options need --simulate")
+    record, duration = None, args.duration
+    if args.motion is not None:
+        if args.sea is not None or args.hs is not None:
+            raise HeavecompInputError("--motion replaces the synthetic sea: leave out --sea/--hs")
+        from heavecomp.io import read_record
+        from heavecomp.simulation.measured import record_motion
+
+        sc = _scenario(args)
+        record = (str(args.motion), args.motion_time_column, args.motion_column,
+                  args.motion_kind, args.motion_scale)
+        mm = record_motion(read_record(args.motion, args.motion_time_column,
+                                       args.motion_column), sc.dt, sc.noise_std, sc.delay,
+                           sc.seed, kind=args.motion_kind, scale=args.motion_scale)
+        duration = mm.duration if duration is None else min(duration, mm.duration)
     live = LiveConfig(
-        mode=args.mode, fmt=args.fmt, train=args.train, duration=args.duration,
+        mode=args.mode, fmt=args.fmt, train=args.train, duration=duration,
         hold_time=args.hold_time, ramp_time=args.ramp_time, retrain=args.retrain,
         stop_ramp=args.ramp_time, tss1_ok_status=args.tss1_ok_status, realtime=args.realtime,
     )
@@ -152,7 +176,8 @@ def _configs(args: argparse.Namespace):
             duplicate=args.duplicate, bad_status=args.bad_status,
             outage=None if args.outage is None else tuple(args.outage),
         )
-        sim = SimConfig(_scenario(args), fmt=args.fmt, faults=faults, realtime=args.realtime)
+        sim = SimConfig(_scenario(args), fmt=args.fmt, faults=faults, realtime=args.realtime,
+                        record=record)
     return live, sim, ports
 
 
@@ -190,7 +215,10 @@ def run(args: argparse.Namespace) -> int:
 
         settings = {"seed": args.seed} if sim else {}
         if sim is not None:
-            settings.update({"hs_m": sim.scenario.sea.hs, "tp_s": sim.scenario.sea.tp})
+            if sim.record is None:
+                settings.update({"hs_m": sim.scenario.sea.hs, "tp_s": sim.scenario.sea.tp})
+            else:
+                settings.update({"motion_file": sim.record[0]})
         res = run_session(args.controller, live, sim, host=args.host, delay=args.delay,
                           settings=settings, on_start=banner,
                           winch=rig.scenario_fields()["winch"], **ports)

@@ -148,6 +148,11 @@ class SimConfig:
     realtime : bool
         Run the simulator process under SCHED_FIFO (see
         :func:`heavecomp.live.timing.set_realtime`).
+    record : tuple or None
+        Replay a measured record instead of the scenario's sea: (path, time column,
+        heave column, kind, scale), read with :func:`heavecomp.io.read_record` and
+        prepared by :func:`heavecomp.simulation.measured.record_motion` (the rig's MRU
+        noise added from the seed); the vessel's attitude is then level.
     """
 
     scenario: Scenario
@@ -161,6 +166,7 @@ class SimConfig:
     watchdog_ramp: float = 2.0
     spin: float = 1e-3
     realtime: bool = False
+    record: tuple | None = None
 
     def __post_init__(self) -> None:
         if self.fmt not in MRU_FORMATS:
@@ -218,6 +224,37 @@ class _Sea:
             "pitch": synthesize(self.omega, self.c_pitch, t0, dt, m, derivative=0),
         }
         out["z_meas"] = out["z"][:n] + self.noise_std * self.noise_rng.standard_normal(n)
+        return out
+
+
+class _Record:
+    """A measured record as the crane tip's motion, with :class:`_Sea`'s interface.
+
+    Past the record's end the tip holds its last position (at rest).
+    """
+
+    def __init__(self, sc: Scenario, record: tuple) -> None:
+        from heavecomp.io import read_record
+        from heavecomp.simulation.measured import record_motion
+
+        path, time_column, heave_column, kind, scale = record
+        mm = record_motion(read_record(path, time_column, heave_column), sc.dt, sc.noise_std,
+                           sc.delay, sc.seed, kind=kind, scale=scale)
+        m = mm.motion
+        self.arrays = {"z": m.z, "vz": m.vz, "az": m.az, "z_meas": m.z_meas}
+        self.duration = mm.duration
+
+    def chunk(self, k0: int, n: int) -> dict[str, np.ndarray]:
+        """Samples k0 .. k0 + n (n + 1 of the true signals, n of the measured heave)."""
+        out = {}
+        for name, a in self.arrays.items():
+            m = n if name == "z_meas" else n + 1
+            idx = np.minimum(np.arange(k0, k0 + m), a.size - 1)
+            piece = a[idx].copy()
+            if name in ("vz", "az"):
+                piece[np.arange(k0, k0 + m) >= a.size] = 0.0  # at rest after the end
+            out[name] = piece
+        out["roll"] = out["pitch"] = np.zeros(n + 1)
         return out
 
 
@@ -281,7 +318,7 @@ class Simulator:
                    sc.winch.hold_spool, sc.winch.hold_spool, GRAVITY, 0.0, 0.0)
         self.u_min, self.u_max = sc.winch.command_limits()
         self.u_hold = sc.winch.hold_spool
-        self.sea = _Sea(sc)
+        self.sea = _Sea(sc) if config.record is None else _Record(sc, config.record)
         self.fault_rng = np.random.default_rng(np.random.SeedSequence(sc.seed).spawn(3)[2])
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -474,8 +511,9 @@ class Simulator:
         n = a["y"].size
         out: dict = {
             "mode": sc.mode, "format": self.cfg.fmt, "seed": sc.seed,
-            "hs_m": sc.sea.hs, "tp_s": sc.sea.tp, "delay_s": sc.delay,
-            "drive_delay_s": self.cfg.drive_delay,
+            **({"hs_m": sc.sea.hs, "tp_s": sc.sea.tp} if self.cfg.record is None
+               else {"motion_file": self.cfg.record[0]}),
+            "delay_s": sc.delay, "drive_delay_s": self.cfg.drive_delay,
             "periods": sched.k + 1 - sched.skipped, "skipped_periods": sched.skipped,
             "deadline_misses": sched.misses, "jitter_us": jitter.summary(1e6).as_dict(),
             "loop_latency_ms": latency.summary(1e3).as_dict(),
