@@ -244,8 +244,13 @@ def _open_csv(path: Path) -> tuple[list[str], list[list[str]]]:
     return [c.strip() for c in rows[0]], rows[1:]
 
 
-def _read_generic_csv(path: Path, time_column: str, heave_column: str) -> HeaveRecord:
-    """A CSV with a header and columns time [s] and heave [m]; NaN/empty heave is missing."""
+def _read_generic_csv(path: Path, time_column: str, heave_column: str,
+                      strict: bool = False) -> HeaveRecord:
+    """A CSV with a header and columns time [s] and heave [m]; NaN/empty heave is missing.
+
+    ``strict``: a NaN or empty heave, or a row without a time, is an error instead (one
+    line naming the file's line).
+    """
     header, rows = _open_csv(path)
     for c in (time_column, heave_column):
         if c not in header:
@@ -267,6 +272,11 @@ def _read_generic_csv(path: Path, time_column: str, heave_column: str) -> HeaveR
                 f"{path}, line {line}: {time_column}={row[it] if it < len(row) else ''!r},"
                 f" {heave_column}={row[iz] if iz < len(row) else ''!r} is not a number"
             )
+        if strict and not (math.isfinite(tv) and math.isfinite(zv)):
+            raise HeavecompInputError(
+                f"{path}, line {line}: NaN or empty value ({time_column}={row[it]!r},"
+                f" {heave_column}={row[iz] if iz < len(row) else ''!r}); remove or fill it"
+                " before predicting")
         if not math.isfinite(tv):
             no_time += 1
             continue
@@ -307,8 +317,8 @@ def read_heave_csv(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Read a CSV with a header row and columns time [s] and heave [m], strictly.
 
-    Any sample rate. Unlike :func:`read_record`, a missing (NaN or empty) heave value
-    is an error here.
+    The same reader as :func:`read_record`'s generic CSV, but a missing (NaN or empty)
+    heave value, or a row without a time, is an error here.
 
     Parameters
     ----------
@@ -330,39 +340,8 @@ def read_heave_csv(
     path = Path(path)
     if not path.is_file():
         raise HeavecompInputError(f"file not found: {path}; give the path of a CSV file")
-    with path.open(newline="", encoding="utf-8", errors="replace") as fh:
-        reader = csv.DictReader(fh)
-        cols = reader.fieldnames or []
-        for c in (time_column, heave_column):
-            if c not in cols:
-                raise HeavecompInputError(
-                    f"{path}: no column {c!r} (columns: {', '.join(cols) or 'none'});"
-                    " name the columns with --time-column/--heave-column"
-                )
-        t_list, z_list = [], []
-        for i, row in enumerate(reader, start=2):
-            try:
-                t_list.append(float(row[time_column]))
-                z_list.append(float(row[heave_column]))
-            except (TypeError, ValueError):
-                raise HeavecompInputError(
-                    f"{path}, line {i}: {time_column}={row.get(time_column)!r},"
-                    f" {heave_column}={row.get(heave_column)!r} is not a number"
-                ) from None
-    t, z = np.array(t_list), np.array(z_list)
-    if len(t) < 4:
-        raise HeavecompInputError(f"{path}: only {len(t)} data rows; need a longer record")
-    bad = ~(np.isfinite(t) & np.isfinite(z))
-    if bad.any():
-        i = int(np.argmax(bad)) + 2
-        raise HeavecompInputError(
-            f"{path}, line {i}: NaN or infinite value ({int(bad.sum())} such rows);"
-            " remove or fill them before predicting"
-        )
-    if np.any(np.diff(t) <= 0):
-        i = int(np.argmax(np.diff(t) <= 0)) + 3
-        raise HeavecompInputError(f"{path}, line {i}: time does not increase")
-    return t, z
+    rec = _read_generic_csv(path, time_column, heave_column, strict=True)
+    return np.array(rec.t), np.array(rec.z)
 
 
 # --- CDIP netCDF ----------------------------------------------------------
