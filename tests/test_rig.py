@@ -122,6 +122,8 @@ def test_missing_rig_file_and_init_refusing_to_overwrite(
     missing = tmp_path / "none.toml"
     assert main(["simulate", "--mode", "speed", "--hs", "2", "--rig", str(missing)]) == 2
     assert f"heavecomp init {missing}" in capsys.readouterr().err
+    assert main(["simulate", "--mode", "speed", "--hs", "2", "--rig", str(tmp_path)]) == 2
+    assert "is a folder" in capsys.readouterr().err
     rig = tmp_path / "r.toml"
     assert main(["init", str(rig)]) == 0
     assert main(["init", str(rig)]) == 2

@@ -416,6 +416,8 @@ def load_rig(path: Path | str) -> Rig:
     import tomllib
 
     path = Path(path)
+    if path.is_dir():
+        raise HeavecompInputError(f"{path} is a folder; give the rig file (e.g. {path}/rig.toml)")
     if not path.is_file():
         raise HeavecompInputError(
             f"rig file not found: {path}; write one with `heavecomp init {path}`")
