@@ -3,7 +3,9 @@
 A change that moves any of these by more than 0.05 points must change this file on
 purpose (and regenerate results/ and the README with `heavecomp reproduce`,
 `heavecomp compare --seeds 5` and `heavecomp readme`). The values are what the
-code computed when they were pinned (AHC-Bench v2: orifice drive, 1 ms sub-steps);
+code computed when they were pinned (AHC-Bench v2: orifice drive, 1 ms sub-steps; the
+robust controllers' displacement values moved in session 4 with the robust detuning's
+decay rule, heavecomp.simulation.setup.MIN_ROBUST_DECAY);
 0.05 points is far above the run-to-run rounding (runs are deterministic to the
 bit on one machine) and far below any change a reader of the tables would notice.
 """
@@ -30,9 +32,9 @@ PINNED = {
     ("displacement", "pid-smith"): 57.7298,
     ("displacement", "pid-smith-ar"): 96.2438,
     ("displacement", "pid-smith-ar-ff"): 96.3709,
-    ("displacement", "ar-ff-robust"): 93.4009,
-    ("displacement", "kalman"): 91.1258,
-    ("displacement", "recommended"): 95.1179,
+    ("displacement", "ar-ff-robust"): 96.3331,  # 93.4009 before the decay rule
+    ("displacement", "kalman"): 95.3249,  # 91.1258 before the decay rule
+    ("displacement", "recommended"): 97.0592,  # 95.1179 before the decay rule
     ("displacement", "wiener"): 97.8942,
     ("displacement", "oracle"): 99.6375,
 }

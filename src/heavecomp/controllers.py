@@ -42,8 +42,9 @@ class ControllerConfig:
     description : str
         One line for reports.
     robust : bool
-        Detune the Smith-loop PID for robustness to +-40 % model errors
-        (:func:`heavecomp.control.margins.robust_gains`).
+        Detune the Smith-loop PID for robustness to model errors: the widest of +-40,
+        30, 20, 10 % whose most robust detuning still decays at 0.1 1/s or faster
+        (:func:`heavecomp.simulation.setup.robust_tuning`).
     ar_max_order : int
         Largest AR order AIC may choose (eq. 27) for ``reference == "ar"``.
     ar_decimation : int
@@ -105,7 +106,8 @@ CONTROLLERS: dict[str, ControllerConfig] = {
         ControllerConfig(
             "ar-ff-robust", True, "ar", True,
             "AR prediction (4.4, orders up to 50) + feedforward of the predicted speed +"
-            " Smith-PID detuned for robustness to +-40 % model errors",
+            " Smith-PID detuned for robustness to model errors (+-40 % in speed mode, +-30 %"
+            " in displacement mode at 0.5 s)",
             robust=True,
             ar_max_order=50,
         ),
@@ -119,7 +121,7 @@ CONTROLLERS: dict[str, ControllerConfig] = {
             "recommended", True, "ar", True,
             "AR prediction (4 Hz block means, orders up to 100; in speed mode of the"
             " Kalman-filtered MRU signal) + feedforward + Smith-PID detuned for robustness to"
-            " +-40 % model errors + online valve-gain estimate (chosen by measurement in"
+            " model errors + online valve-gain estimate (chosen by measurement in"
             " `heavecomp compare`)",
             robust=True,
             ar_max_order=100,

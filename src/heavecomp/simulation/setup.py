@@ -53,30 +53,49 @@ def tuned(winch: HydraulicWinch, delay: float, dt: float, speed: bool, smith: bo
         return tune_pid(_drive(winch, delay, dt), speed, with_delay=not smith)
 
 
+#: Slowest worst-case decay a robust detuning may leave [1/s]: residuals mopped up within
+#: about 10 s (a wave group). A design rule of the loop analysis, set before any run; its
+#: effect was checked on held-out seeds 5-9 only (NOTES.md, session 4).
+MIN_ROBUST_DECAY = 0.1
+
+#: Model-error sets tried, widest first (+-40 % to 0 % in tau, omega_h and valve gain).
+ROBUST_SPREADS = (0.4, 0.3, 0.2, 0.1, 0.0)
+
+
 @lru_cache(maxsize=32)
 def robust_tuning(winch: HydraulicWinch, delay: float, dt: float, speed: bool) -> TuningReport:
     """The Smith-loop tuning of :func:`tuned`, detuned for robustness (cached).
 
-    The model-error set is +-40 % in dead time, omega_h and valve gain; where no
-    detuning keeps the loop stable for all of it (long dead times), the widest of
-    +-30, 20, 10, 0 % that some detuning survives is used, and the log says which.
+    For each model-error set of :data:`ROBUST_SPREADS`, widest first, the most robust
+    detuning (:func:`heavecomp.control.margins.robust_gains`) and its worst-case decay
+    rate sigma; the widest set whose sigma reaches :data:`MIN_ROBUST_DECAY` is used. (A
+    detuning that is merely stable for +-40 % can be one that decays over minutes: in
+    displacement mode at 0.5 s it scaled K_P by 0.04, sigma 0.005 1/s, and cost 2.6-4.4
+    points of Pc on held-out seeds.) Where no set reaches it (long dead times), the widest
+    set that some detuning keeps stable is used; the log says which.
     """
     from dataclasses import replace
 
     from heavecomp.control.margins import robust_gains
 
     base = tuned(winch, delay, dt, speed, True)
-    # the widest model-error set (of +-40, 30, 20, 10 %) that some detuning survives
+    stable = None
     with one_blas_thread():
-        for spread in (0.4, 0.3, 0.2, 0.1, 0.0):
+        for spread in ROBUST_SPREADS:
             gains, alpha, sigma = robust_gains(_drive(winch, delay, dt), base.gains, speed,
                                                spread)
-            if sigma > 0.0:
+            if sigma > 0.0 and stable is None:
+                stable = (spread, gains, alpha, sigma)
+            if sigma >= MIN_ROBUST_DECAY:
                 break
+        else:
+            if stable is not None:
+                spread, gains, alpha, sigma = stable
     note = (
         f"robust detuning: K_P and K_P/T_I scaled by {alpha:.3g}, the most robust of the"
         f" grid to +-{spread:.0%} errors in tau, omega_h and gain (worst decay rate"
-        f" {sigma:.3g} 1/s)"
+        f" {sigma:.3g} 1/s; the widest error set whose rate reaches"
+        f" {MIN_ROBUST_DECAY:g} 1/s)"
     )
     return replace(base, gains=gains, log=(*base.log, note))
 
