@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 from heavecomp._validation import HeavecompInputError
 
-__all__ = ["write_text_atomic"]
+__all__ = ["write_atomic", "write_text_atomic"]
 
 
 def _umask() -> int:
@@ -18,8 +19,12 @@ def _umask() -> int:
     return mask
 
 
-def write_text_atomic(path: Path | str, text: str) -> None:
-    """Write ``text`` to ``path`` atomically (a temporary file in the same folder, renamed).
+def write_atomic(path: Path | str, write: Callable[[Path], None]) -> None:
+    """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it to ``path``.
+
+    The temporary name ends in the real extension, so that writers that infer the
+    format from it (matplotlib) still can; the file gets the mode an ordinary ``open``
+    would give it. On any error the temporary file is removed and ``path`` is untouched.
 
     Raises
     ------
@@ -29,16 +34,25 @@ def write_text_atomic(path: Path | str, text: str) -> None:
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix,
+                                   dir=folder)
     except OSError as exc:
         raise HeavecompInputError(
             f"cannot write {path}: {exc.strerror} (folder {folder}); choose a writable folder"
         ) from None
+    os.close(fd)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o666 & ~_umask())  # as an ordinary open() would have made it
+        write(Path(tmp))
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)
         raise HeavecompInputError(f"cannot write {path}: {exc.strerror}") from None
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_text_atomic(path: Path | str, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically (:func:`write_atomic`)."""
+    write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))

@@ -204,7 +204,6 @@ def _simulate(args: argparse.Namespace) -> int:
         raise HeavecompInputError(f"--gamma must be >= 1 (1 is Pierson-Moskowitz), got {gamma}")
     sea = SeaState(hs=hs, tp=tp, gamma=gamma, heading=heading, spectrum=args.spectrum)
     fields = _run_fields(args, rig)
-    vessel = fields["vessel"]
     timeline = {}
     if args.hours is not None:
         hours = require_positive("--hours", args.hours)
@@ -226,18 +225,9 @@ def _simulate(args: argparse.Namespace) -> int:
                                 progress=lambda t_s: bar.update(task, completed=t_s))
     else:
         res = simulate(sc, controller, keep_traces=args.out is not None)
-    out = {
-        "mode": sc.mode, "hs_m": hs, "tp_s": tp, "delay_s": sc.delay,
+    out = _run_summary(sc, res, rig, hs, tp, AHC_BENCH.version, {
         "heading_deg": math.degrees(sea.heading), "spectrum": sea.spectrum,
-        "gamma": sea.gamma if sea.spectrum == "jonswap" else None,
-        "mru_noise_m": sc.noise_std,
-        "controller": controller, "seed": sc.seed, "t_end_s": sc.t_end,
-        "plant": sc.plant, **res.metrics.report(), "ar_order": res.ar_order,
-        "kp": res.gains.kp, "ti_s": res.gains.ti if math.isfinite(res.gains.ti) else None,
-        "td_s": res.gains.td, "vessel": "default" if vessel is None else vessel.name,
-        "benchmark": AHC_BENCH.version, "heavecomp_version": res.version,
-        "rig": rig.summary(),
-    }
+        "gamma": sea.gamma if sea.spectrum == "jonswap" else None})
     heading = (f"{controller} {sc.mode} Hs={hs:g} m Tp={tp:g} s tau={sc.delay:g} s"
                f" seed={sc.seed}")
     rc = _print_run(args, out, heading, res.ar_order)
@@ -255,15 +245,9 @@ def _prepare_out(args: argparse.Namespace) -> None:
         return
     if args.format == "parquet":
         _require_pyarrow()
-    out: Path = args.out
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise HeavecompInputError(f"cannot create output folder {out}: {exc.strerror}") from None
-    import os
+    from heavecomp.outputs import prepare_folder
 
-    if not os.access(out, os.W_OK):
-        raise HeavecompInputError(f"output folder {out} is not writable; choose another --out")
+    prepare_folder(args.out)
 
 
 def _require_pyarrow() -> None:
@@ -283,6 +267,21 @@ def _write_outputs(args: argparse.Namespace, out: dict, res, motion, sc) -> None
     paths = write_run(args.out, _json_safe(out), res.traces, motion, sc, args.format)
     note = "" if res.traces is not None else " (a long run keeps no time series)"
     print(f"wrote {', '.join(str(p) for p in paths)}{note}", file=sys.stderr)
+
+
+def _run_summary(sc, res, rig, hs: float, tp: float, benchmark: str | None,
+                 extra: dict) -> dict:
+    """The JSON object of one run (``simulate --json``): what ran, every figure, the rig."""
+    vessel = sc.vessel
+    g = res.gains
+    return {
+        "mode": sc.mode, "hs_m": hs, "tp_s": tp, "delay_s": sc.delay, **extra,
+        "mru_noise_m": sc.noise_std, "controller": res.controller, "seed": sc.seed,
+        "t_end_s": sc.t_end, "plant": sc.plant, **res.metrics.report(),
+        "ar_order": res.ar_order, "kp": g.kp, "ti_s": g.ti if math.isfinite(g.ti) else None,
+        "td_s": g.td, "vessel": "default" if vessel is None else vessel.name,
+        "benchmark": benchmark, "heavecomp_version": res.version, "rig": rig.summary(),
+    }
 
 
 def _run_fields(args: argparse.Namespace, rig) -> dict:
@@ -379,19 +378,10 @@ def _simulate_record(args: argparse.Namespace, rig, controller: str) -> int:
                   operator_speed=args.operator_speed / 60.0, **fields)
     _prepare_out(args)
     res = simulate(sc, controller, motion=mm.motion, keep_traces=args.out is not None)
-    vessel = fields["vessel"]
-    out = {
-        "mode": sc.mode, "hs_m": hs, "tp_s": tp, "delay_s": sc.delay,
-        "mru_noise_m": sc.noise_std, "controller": controller, "seed": sc.seed,
-        "t_end_s": sc.t_end, "plant": sc.plant, **res.metrics.report(),
-        "ar_order": res.ar_order, "kp": res.gains.kp,
-        "ti_s": res.gains.ti if math.isfinite(res.gains.ti) else None, "td_s": res.gains.td,
-        "vessel": "default" if vessel is None else vessel.name,
+    out = _run_summary(sc, res, rig, hs, tp, None, {
         "motion_file": str(args.motion), "motion_rate_hz": mm.rate_hz,
         "motion_kind": args.motion_kind, "motion_scale": args.motion_scale,
-        "motion_method": mm.method, "motion_notes": list(mm.notes),
-        "benchmark": None, "heavecomp_version": res.version, "rig": rig.summary(),
-    }
+        "motion_method": mm.method, "motion_notes": list(mm.notes)})
     heading = (f"{controller} {sc.mode} on {args.motion} ({mm.duration:.0f} s, Hs {hs:.2f} m,"
                f" Tp {tp:.1f} s) tau={sc.delay:g} s seed={sc.seed}")
     rc = _print_run(args, out, heading, res.ar_order)
@@ -406,9 +396,9 @@ def _predict(args: argparse.Namespace) -> int:
     from heavecomp.sea import SeaState
 
     if args.out is not None:
-        from heavecomp.outputs import _folder
+        from heavecomp.outputs import prepare_folder
 
-        _folder(args.out)  # before the work: nothing computed is lost to a bad folder
+        prepare_folder(args.out)  # before the work: nothing computed is lost to a bad folder
     if args.rolling:
         return _predict_rolling(args)
     horizon = 15.0 if args.horizon is None else args.horizon
@@ -521,12 +511,10 @@ def _output_and_seeds(args: argparse.Namespace) -> tuple[Path, tuple[int, ...]]:
 
     if not 1 <= args.seeds <= len(AHC_BENCH.seeds):
         raise HeavecompInputError(f"--seeds must be in 1..{len(AHC_BENCH.seeds)}, got {args.seeds}")
-    out: Path = args.out
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise HeavecompInputError(f"cannot create output folder {out}: {exc.strerror}") from None
-    return out, AHC_BENCH.seeds[: args.seeds]
+    from heavecomp.outputs import prepare_folder
+
+    prepare_folder(args.out)
+    return args.out, AHC_BENCH.seeds[: args.seeds]
 
 
 def _reproduce(args: argparse.Namespace) -> int:

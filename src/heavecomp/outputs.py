@@ -13,17 +13,16 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from heavecomp._files import _umask, write_text_atomic
+from heavecomp._files import write_atomic as _atomic
+from heavecomp._files import write_text_atomic
 from heavecomp._validation import HeavecompInputError
 
-__all__ = ["write_run", "write_prediction", "FORMATS", "timeseries_columns"]
+__all__ = ["write_run", "write_prediction", "prepare_folder", "FORMATS", "timeseries_columns"]
 
 FORMATS = ("parquet", "csv")
 
@@ -48,21 +47,6 @@ def timeseries_columns(traces: Any, motion: Any, scenario: Any) -> dict[str, np.
         "peak_speed_m_per_s": traces.v_peak,
         "limit_flags": traces.flags.astype(np.uint8),
     }
-
-
-def _atomic(path: Path, write: Callable[[Path], None]) -> None:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it to ``path``."""
-    # the real extension last: writers that infer the format from it (matplotlib) still can
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix,
-                               dir=path.parent)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.chmod(tmp, 0o666 & ~_umask())  # as an ordinary open() would have made it
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _write_parquet(path: Path, cols: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
@@ -124,7 +108,7 @@ def write_run(out: Path, summary: dict[str, Any], traces: Any = None, motion: An
     """
     if fmt not in FORMATS:
         raise HeavecompInputError(f"--format must be one of {', '.join(FORMATS)}, got {fmt!r}")
-    _folder(out)
+    prepare_folder(out)
     written = []
     if traces is not None:
         cols = timeseries_columns(traces, motion, scenario)
@@ -144,8 +128,9 @@ def write_run(out: Path, summary: dict[str, Any], traces: Any = None, motion: An
     return written
 
 
-def _folder(out: Path) -> None:
-    """``out`` created and writable, or one line."""
+def prepare_folder(out: Path) -> None:
+    """``out`` created and writable, or one line (call it before the work, so that no
+    result is lost to a bad folder)."""
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -160,7 +145,7 @@ def write_prediction(out: Path, summary: dict[str, Any], case: Any = None) -> li
     (a rolling run) the JSON alone."""
     from heavecomp import reporting
 
-    _folder(out)
+    prepare_folder(out)
     written = []
     if case is not None:
         n_tr = len(case.train)
