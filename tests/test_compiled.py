@@ -125,4 +125,5 @@ def test_recommended_prefilters_in_speed_mode_only() -> None:
         ctrl.engage()
         assert (ctrl._py.kalman is not None) is kalman
     with pytest.raises(HeavecompInputError, match="prefilter"):
-        ControllerConfig("x", True, "ar", True, "x", prefilter="sometimes")
+        ControllerConfig(name="x", smith=True, reference="ar", feedforward=True, description="x",
+                         prefilter="sometimes")

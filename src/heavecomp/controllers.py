@@ -22,7 +22,7 @@ REFERENCES = ("measured", "ar", "kalman", "wiener", "oracle")
 
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ControllerConfig:
     """Which parts a controller uses.
 
@@ -94,32 +94,37 @@ class ControllerConfig:
 CONTROLLERS: dict[str, ControllerConfig] = {
     c.name: c
     for c in (
-        ControllerConfig("pid", False, "measured", False, "PID of eq. (9)-(10), no delay handling"),
-        ControllerConfig("pid-smith", True, "measured", False, "PID + Smith predictor (4.3)"),
         ControllerConfig(
-            "pid-smith-ar", True, "ar", False, "PID + Smith + AR prediction (4.4): the paper's"
+            name="pid", smith=False, reference="measured", feedforward=False,
+            description="PID of eq. (9)-(10), no delay handling"),
+        ControllerConfig(
+            name="pid-smith", smith=True, reference="measured", feedforward=False,
+            description="PID + Smith predictor (4.3)"),
+        ControllerConfig(
+            name="pid-smith-ar", smith=True, reference="ar", feedforward=False,
+            description="PID + Smith + AR prediction (4.4): the paper's"
         ),
         ControllerConfig(
-            "pid-smith-ar-ff", True, "ar", True,
-            "the paper's scheme + feedforward of the predicted speed",
+            name="pid-smith-ar-ff", smith=True, reference="ar", feedforward=True,
+            description="the paper's scheme + feedforward of the predicted speed",
         ),
         ControllerConfig(
-            "ar-ff-robust", True, "ar", True,
-            "AR prediction (4.4, orders up to 50) + feedforward of the predicted speed +"
-            " Smith-PID detuned for robustness to model errors (+-40 % in speed mode, +-30 %"
-            " in displacement mode at 0.5 s)",
+            name="ar-ff-robust", smith=True, reference="ar", feedforward=True,
+            description="AR prediction (4.4, orders up to 50) + feedforward of the predicted"
+            " speed + Smith-PID detuned for robustness to model errors (+-40 % in speed mode,"
+            " +-30 % in displacement mode at 0.5 s)",
             robust=True,
             ar_max_order=50,
         ),
         ControllerConfig(
-            "kalman", True, "kalman", True,
-            "Kalman prediction from all MRU samples (spectrum estimated from the training"
-            " data) + feedforward + robust Smith-PID",
+            name="kalman", smith=True, reference="kalman", feedforward=True,
+            description="Kalman prediction from all MRU samples (spectrum estimated from the"
+            " training data) + feedforward + robust Smith-PID",
             robust=True,
         ),
         ControllerConfig(
-            "recommended", True, "ar", True,
-            "AR prediction (4 Hz block means, orders up to 100; in speed mode of the"
+            name="recommended", smith=True, reference="ar", feedforward=True,
+            description="AR prediction (4 Hz block means, orders up to 100; in speed mode of the"
             " Kalman-filtered MRU signal) + feedforward + Smith-PID detuned for robustness to"
             " model errors + online valve-gain estimate (chosen by measurement in"
             " `heavecomp compare`)",
@@ -130,15 +135,16 @@ CONTROLLERS: dict[str, ControllerConfig] = {
             adapt_gain=True,
         ),
         ControllerConfig(
-            "wiener", True, "wiener", True,
-            "the optimal linear (Wiener) forecast from the noisy MRU samples, which knows the"
-            " true spectrum, + feedforward + Smith-PID: not realisable (the spectrum is"
+            name="wiener", smith=True, reference="wiener", feedforward=True,
+            description="the optimal linear (Wiener) forecast from the noisy MRU samples, which"
+            " knows the true spectrum, + feedforward + Smith-PID: not realisable (the spectrum is"
             " unknown at sea), and not a bound (see information_limit); nominal Smith-PID"
             " gains, which beat the robust ones on held-out seeds 5-7",
         ),
         ControllerConfig(
-            "oracle", True, "oracle", True,
-            "true future crane-tip motion + feedforward, same plant and limits: the bound",
+            name="oracle", smith=True, reference="oracle", feedforward=True,
+            description="true future crane-tip motion + feedforward, same plant and limits: the"
+            " bound",
         ),
     )
 }

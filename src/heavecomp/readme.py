@@ -80,7 +80,20 @@ def blocks(results: Path) -> dict[str, str]:
     out["delay-sweep"] = _sweep_table(_csv(cmp / "delay_sweep.csv"))
     out["robustness"] = _robustness_table(_csv(cmp / "robustness.csv"))
     out["bench"] = _bench_table(results / "bench.json")
+    out["controllers"] = _controller_table()
     return out
+
+
+def _controller_table() -> str:
+    """Every registered controller and what it is (:data:`heavecomp.controllers.CONTROLLERS`)."""
+    from heavecomp.controllers import CONTROLLERS, LIVE_CONTROLLERS
+
+    lines = ["| name | what | runs live |", "|---|---|---|"]
+    for name, c in CONTROLLERS.items():
+        needs = {"oracle": "the true future", "wiener": "the true spectrum"}.get(c.reference, "")
+        live = "yes" if name in LIVE_CONTROLLERS else f"no (needs {needs})"
+        lines.append(f"| `{name}` | {c.description} | {live} |")
+    return "\n".join(lines)
 
 
 def _bench_table(path: Path) -> str:
