@@ -568,7 +568,7 @@ def test_cli_simulate_reports_timing(capsys) -> None:
     (["--host", "no.such.host.invalid"], "--host"),
     (["--command-port", "0"], "--command-port"),
     (["--duration", "0"], "duration"),
-    (["--hold-time", "0.001"], "hold_time"),
+    (["--hold-time", "0.001"], "--hold-time"),
     (["--controller", "pid-smith-ar", "--train", "5", "--retrain", "1"], "--retrain"),
 ])
 def test_cli_bad_input_one_line_exit_2(args: list[str], needle: str, capsys) -> None:

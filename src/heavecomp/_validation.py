@@ -20,11 +20,46 @@ __all__ = [
     "require_range",
     "require_choice",
     "require_finite_array",
+    "quote",
 ]
+
+#: Longest echo of a user's value in a message (characters, before the ellipsis).
+QUOTE_MAX = 60
 
 
 class HeavecompInputError(ValueError):
     """Bad input from a user: a value out of range, an unknown name, a bad file."""
+
+
+def quote(value: object, limit: int = QUOTE_MAX) -> str:
+    """A user's value as it may be echoed in a one-line message.
+
+    ``repr``-style: control and other non-printable characters are escaped
+    (``'\\x1b'``, ``'\\n'``), bytes are decoded as UTF-8 with replacement first, a
+    value that is not text is shown as its ``repr`` (``0``, ``[1.0, 2.0]``), and one
+    longer than ``limit`` characters is cut with ``...`` and its length.
+
+    Parameters
+    ----------
+    value : object
+        What the user wrote (a cell, an option's text, a key).
+    limit : int
+        Longest text kept [characters].
+
+    Returns
+    -------
+    str
+        The quoted text, safe to print to a terminal, never more than ``limit + 30``
+        characters.
+    """
+    if isinstance(value, bytes | bytearray):
+        value = bytes(value).decode("utf-8", errors="replace")
+    if not isinstance(value, str):  # a number, a list, ...: its repr (escapes its strings)
+        text = repr(value)
+        return text if len(text) <= limit else text[:limit] + f"... ({len(text)} characters)"
+    if len(value) > limit:
+        return repr(value[:limit])[:-1] + f"...' ({len(value)} characters)"
+    return repr(value)
 
 
 def require_finite(name: str, value: float) -> float:
@@ -32,7 +67,7 @@ def require_finite(name: str, value: float) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise HeavecompInputError(f"{name} must be a number, got {value!r}") from None
+        raise HeavecompInputError(f"{name} must be a number, got {quote(value)}") from None
     if not math.isfinite(v):
         raise HeavecompInputError(f"{name} must be a finite number, got {value!r}")
     return v
@@ -79,7 +114,7 @@ def require_choice(name: str, value: str, choices: Iterable[str]) -> str:
     options = list(choices)
     if value not in options:
         raise HeavecompInputError(
-            f"unknown {name} {value!r}; choose one of: {', '.join(options)}"
+            f"unknown {name} {quote(value)}; choose one of: {', '.join(options)}"
         )
     return value
 

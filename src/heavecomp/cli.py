@@ -179,22 +179,28 @@ def _init(args: argparse.Namespace) -> int:
     from heavecomp.rig import Rig
 
     path: Path = args.file
+    if path.is_dir():
+        raise HeavecompInputError(f"{path} is a folder; give the rig file to write, e.g."
+                                  f" {path / 'rig.toml'}")
     if path.exists() and not args.force:
         raise HeavecompInputError(f"{path} exists; give --force to overwrite it")
-    write_text_atomic(path, Rig.default().to_toml())
+    try:
+        write_text_atomic(path, Rig.default().to_toml())
+    except OSError as exc:
+        raise HeavecompInputError(f"cannot write {path}: {exc.strerror or exc}") from None
     print(f"wrote the default rig to {path}; edit it and pass --rig {path}")
     return 0
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from heavecomp._validation import require_choice, require_positive
+    from heavecomp._validation import require_choice
     from heavecomp.scenarios import AHC_BENCH, Scenario, bench_tp
     from heavecomp.sea import SeaState
     from heavecomp.simulation import simulate
 
     rig = _rig(args)
     controller = rig.controller.name if args.controller is None else args.controller
-    require_choice("controller", controller, CONTROLLERS)
+    require_choice("--controller", controller, CONTROLLERS)
     controller = rig.controller.spec(controller)  # the preset with the rig's settings
     if args.motion is not None:
         if args.hs is not None or args.tp is not None or args.hours is not None:
@@ -203,15 +209,17 @@ def _simulate(args: argparse.Namespace) -> int:
         return _simulate_record(args, rig, controller)
     if args.hs is None:
         raise HeavecompInputError("give --hs [m] (a synthetic sea) or --motion FILE (a record)")
-    hs = require_positive("--hs [m]", args.hs)
-    tp = bench_tp(hs) if args.tp is None else require_positive("--tp [s]", args.tp)
+    hs = _check_range("--hs", args.hs, HS_MIN, HS_MAX, "m", lo_open=False)
+    tp = bench_tp(hs) if args.tp is None else _check_range("--tp", args.tp, *TP_RANGE, "s",
+                                                            lo_open=False)
     heading = AHC_BENCH.heading if args.heading is None else math.radians(
         require_finite("--heading [deg]", args.heading))
     if args.spectrum == "pm" and args.gamma is not None:
         raise HeavecompInputError("--gamma is JONSWAP's; leave it out with --spectrum pm")
     gamma = AHC_BENCH.gamma if args.gamma is None else args.gamma
-    if not (math.isfinite(gamma) and gamma >= 1.0):
-        raise HeavecompInputError(f"--gamma must be >= 1 (1 is Pierson-Moskowitz), got {gamma}")
+    if not (math.isfinite(gamma) and 1.0 <= gamma <= GAMMA_MAX):
+        raise HeavecompInputError(f"--gamma must be in [1, {GAMMA_MAX:g}] (1 is"
+                                  f" Pierson-Moskowitz), got {gamma:g}")
     spreading = None
     if args.spreading is not None:
         spreading = args.spreading
@@ -223,10 +231,11 @@ def _simulate(args: argparse.Namespace) -> int:
     fields = _run_fields(args, rig)
     timeline = {}
     if args.hours is not None:
-        hours = require_positive("--hours", args.hours)
+        hours = _check_range("--hours", args.hours, 0.0, HOURS_MAX, "h")
         timeline = {"t_end": AHC_BENCH.t_on + 3600.0 * hours}
     sc = Scenario(sea=sea, mode=args.mode, seed=args.seed,
                   operator_speed=args.operator_speed / 60.0, **fields, **timeline)
+    _require_run_memory(args, sc)
     _prepare_out(args)  # before the run, not after it
     if args.hours is not None:  # long run: piecewise, metrics streamed, flat memory
         from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
@@ -255,6 +264,44 @@ def _simulate(args: argparse.Namespace) -> int:
         motion = None if res.traces is None else prepare(sc, controller).motion
         _write_outputs(args, out, res, motion, sc)
     return rc
+
+
+#: The --hs range [m] and the --tp range [s] of a synthetic sea (simulate, predict): below
+#: HS_MIN the sea is lost in any MRU's noise and the metrics are undefined.
+HS_MIN = 0.01
+HS_MAX = 30.0
+TP_RANGE = (1.0, 40.0)
+#: Largest --mru-noise [m] (a noise std above it hides any sea).
+NOISE_MAX = 5.0
+#: Largest JONSWAP --gamma [-].
+GAMMA_MAX = 20.0
+#: Longest --hours [h]: the scenario's longest timeline (1e7 s) less the training.
+HOURS_MAX = (1e7 - 100.0) / 3600.0
+#: Memory of one simulated sample [bytes]: traces, tip motion and the engine's arrays
+#: (about 30 float64 arrays of the run's length; a streamed run holds one piece).
+RUN_BYTES_PER_SAMPLE = 256
+#: Memory of one sample of a `predict` synthetic record [bytes] (its tip motion, the
+#: 10 Hz block means and the AR's regressors; measured peak about 120-220 B).
+PREDICT_BYTES_PER_SAMPLE = 256
+
+
+def _require_run_memory(args: argparse.Namespace, sc) -> None:
+    """Refuse a run whose arrays cannot fit in the available memory (before the run)."""
+    from heavecomp._budget import require_memory
+
+    if args.hours is not None:  # simulate_long holds one piece (600 s) at a time
+        import inspect
+
+        from heavecomp.simulation.stream import simulate_long
+
+        chunk = float(inspect.signature(simulate_long).parameters["chunk_s"].default)
+        n = int(min(chunk, sc.t_end) / sc.dt) + 1
+        what, detail = f"--hours {args.hours:g}", f"{n:,} samples of one streamed piece"
+    else:
+        n = int(sc.t_end / sc.dt) + 1
+        what, detail = f"a run of {sc.t_end:g} s", f"{n:,} samples of traces"
+    require_memory(what, n * RUN_BYTES_PER_SAMPLE, detail,
+                   "use a rig with a longer loop.period or a shorter --hours")
 
 
 def _prepare_out(args: argparse.Namespace) -> None:
@@ -305,8 +352,6 @@ def _run_summary(sc, res, rig, hs: float, tp: float, benchmark: str | None,
 
 def _run_fields(args: argparse.Namespace, rig) -> dict:
     """The rig's scenario fields with the command line's overrides, checked."""
-    from heavecomp._validation import require_nonnegative
-
     fields = rig.scenario_fields()
     if args.seed < 0:
         raise HeavecompInputError(f"--seed must be >= 0, got {args.seed}")
@@ -318,18 +363,17 @@ def _run_fields(args: argparse.Namespace, rig) -> dict:
         base = fields["vessel"] or CraneVessel.default()
         fields["vessel"] = replace(base, name=str(args.rao_csv), raos=load_rao_csv(args.rao_csv))
     if args.delay is not None:
-        fields["delay"] = require_finite("--delay [s]", args.delay)
+        fields["delay"] = _check_range("--delay", args.delay, 0.0, 5.0, "s", lo_open=False)
     if args.mru_noise is not None:
-        fields["noise_std"] = require_nonnegative("--mru-noise [m]", args.mru_noise)
+        fields["noise_std"] = _check_range("--mru-noise", args.mru_noise, 0.0, NOISE_MAX, "m",
+                                           lo_open=False)
     if args.mru_latency is not None:
-        lat = require_finite("--mru-latency [s]", args.mru_latency)
-        if not 0.0 <= lat <= 2.0:
-            raise HeavecompInputError(f"--mru-latency must be in [0, 2] s, got {lat:g} s")
-        fields["mru_latency"] = lat
+        fields["mru_latency"] = _check_range("--mru-latency", args.mru_latency, 0.0, 2.0, "s",
+                                             lo_open=False)
     if args.plant is not None:
         fields["plant"] = args.plant
     max_speed = fields["winch"].spec.max_speed * 60.0
-    if not abs(require_finite("--operator-speed [m/min]", args.operator_speed)) <= max_speed:
+    if not abs(require_finite("--operator-speed", args.operator_speed)) <= max_speed:
         raise HeavecompInputError(
             f"--operator-speed must be within +-{max_speed:g} m/min (the winch's top speed),"
             f" got {args.operator_speed:g} m/min")
@@ -373,14 +417,13 @@ def _print_run(args: argparse.Namespace, out: dict, heading: str, ar_order: int)
 
 def _simulate_record(args: argparse.Namespace, rig, controller: Any) -> int:
     """``simulate --motion FILE``: a measured record through the closed loop."""
-    from heavecomp.io import read_record
     from heavecomp.scenarios import AHC_BENCH, Scenario
     from heavecomp.sea import SeaState
     from heavecomp.simulation import simulate
     from heavecomp.simulation.measured import record_motion
 
     fields = _run_fields(args, rig)
-    record = read_record(args.motion, args.motion_time_column, args.motion_column)
+    record = _read_record("--motion", args.motion, args.motion_time_column, args.motion_column)
     mm = record_motion(record, fields["dt"], fields["noise_std"], fields["delay"], args.seed,
                        kind=args.motion_kind, scale=args.motion_scale,
                        latency=fields["mru_latency"])
@@ -417,8 +460,27 @@ def _check_range(option: str, value: float, lo: float, hi: float, unit: str,
     return float(value)
 
 
+def _require_samples(train: float, horizon: float, period: float, what: str) -> None:
+    """--train of at least 4 samples and --horizon of at least one, at ``period`` [s]."""
+    if train < 4 * period:
+        raise HeavecompInputError(f"--train must be at least 4 sample periods {what}"
+                                  f" ({4 * period:g} s), got {train:g} s")
+    if horizon < period:
+        raise HeavecompInputError(f"--horizon must be at least one sample period {what}"
+                                  f" ({period:g} s), got {horizon:g} s")
+
+
+def _read_record(option: str, path: Path, time_column: str, heave_column: str):
+    """``read_record``, its one-line error prefixed with the option that named the file."""
+    from heavecomp.io import read_record
+
+    try:
+        return read_record(path, time_column, heave_column)
+    except HeavecompInputError as exc:
+        raise HeavecompInputError(f"{option}: {exc}") from None
+
+
 def _predict(args: argparse.Namespace) -> int:
-    from heavecomp._validation import require_positive
     from heavecomp.experiments import predict_series, prediction_case
     from heavecomp.scenarios import AHC_BENCH, bench_tp
     from heavecomp.sea import SeaState
@@ -429,9 +491,11 @@ def _predict(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise HeavecompInputError(f"--seed must be a whole number >= 0, got {args.seed}")
     if args.hs is not None:
-        _check_range("--hs", args.hs, 0.0, 30.0, "m")
+        _check_range("--hs", args.hs, HS_MIN, HS_MAX, "m", lo_open=False)
     if args.tp is not None:
-        _check_range("--tp", args.tp, 1.0, 40.0, "s", lo_open=False)
+        _check_range("--tp", args.tp, *TP_RANGE, "s", lo_open=False)
+    if args.rolling:
+        _check_range("--refit", args.refit, 1.0, 1e7, "s", lo_open=False)
     if args.out is not None:
         from heavecomp.outputs import prepare_folder
 
@@ -439,14 +503,11 @@ def _predict(args: argparse.Namespace) -> int:
     if args.rolling:
         return _predict_rolling(args)
     horizon = 15.0 if args.horizon is None else args.horizon
+    train = args.train
     if args.input is not None:
-        from heavecomp.io import read_record
-
         if args.hs is not None or args.tp is not None:
             raise HeavecompInputError("give either --input FILE or --hs/--tp, not both")
-        train = require_positive("--train [s]", args.train)
-        horizon = require_positive("--horizon [s]", horizon)
-        rec = read_record(args.input, args.time_column, args.heave_column)
+        rec = _read_record("--input", args.input, args.time_column, args.heave_column)
         segs = rec.segments(train + horizon)
         if not segs:
             raise HeavecompInputError(
@@ -454,6 +515,7 @@ def _predict(args: argparse.Namespace) -> int:
                 f" ({rec.gaps} gap(s) of NaN/missing samples or time jumps; longest clean run"
                 f" {rec.longest_segment_s():.1f} s); shorten --train or --horizon"
             )
+        _require_samples(train, horizon, rec.dt, "of --input")
         a, b = segs[0]
         z = rec.z[a:b]
         case = predict_series(z, z, rec.dt, train, horizon, label=str(args.input))
@@ -462,9 +524,17 @@ def _predict(args: argparse.Namespace) -> int:
     else:
         if args.hs is None:
             raise HeavecompInputError("give --hs (and optionally --tp) or --input FILE")
-        hs = require_positive("--hs [m]", args.hs)
-        tp = bench_tp(hs) if args.tp is None else require_positive("--tp [s]", args.tp)
+        from heavecomp._budget import require_memory
+
+        hs = args.hs
+        tp = bench_tp(hs) if args.tp is None else args.tp
         sea = SeaState(hs=hs, tp=tp, heading=AHC_BENCH.heading)
+        rig_dt = float(_rig(args).scenario_fields()["dt"])
+        _require_samples(train, horizon, 10 * rig_dt, "of the 10-sample block means")
+        n = int((train + horizon) / rig_dt) + 1
+        require_memory(f"--train {train:g} --horizon {horizon:g}", n * PREDICT_BYTES_PER_SAMPLE,
+                       f"{n:,} samples of synthetic motion at {1 / rig_dt:g} Hz",
+                       "give a shorter --train or --horizon")
         case = prediction_case(sea, args.seed, args.train, horizon,
                                label=f"Hs={hs:g} m Tp={tp:g} s seed {args.seed}",
                                rig_fields=_rig(args).scenario_fields())
@@ -492,8 +562,7 @@ def _predict(args: argparse.Namespace) -> int:
 
 def _predict_rolling(args: argparse.Namespace) -> int:
     """``predict --rolling``: the chosen predictor, persistence and AR on one record."""
-    from heavecomp._validation import require_choice, require_positive
-    from heavecomp.io import read_record
+    from heavecomp._validation import require_choice
     from heavecomp.predict.rolling import PREDICTORS, RECOMMENDED, make_predictor, rolling_forecast
 
     if args.input is None:
@@ -501,11 +570,13 @@ def _predict_rolling(args: argparse.Namespace) -> int:
     if args.hs is not None or args.tp is not None:
         raise HeavecompInputError("give either --input FILE or --hs/--tp, not both")
     name = require_choice("--predictor", args.predictor, PREDICTORS)
-    horizon = require_positive("--horizon [s]", 1.0 if args.horizon is None else args.horizon)
-    train = require_positive("--train [s]", args.train)
-    refit = require_positive("--refit [s]", args.refit)
+    horizon = 1.0 if args.horizon is None else args.horizon  # checked by _predict
+    train, refit = args.train, args.refit
     make_predictor(name)  # fails early, with one line, if it is not available
-    rec = read_record(args.input, args.time_column, args.heave_column)
+    rec = _read_record("--input", args.input, args.time_column, args.heave_column)
+    if horizon < 0.5 * rec.dt:
+        raise HeavecompInputError(f"--horizon must be at least half a sample period of --input"
+                                  f" ({0.5 * rec.dt:g} s), got {horizon:g} s")
     names = [name] + [n for n in ("persistence", "ar") if n != name]
     results = {n: rolling_forecast(rec, n, horizon, train, refit) for n in names}
     chosen = results[name]
@@ -652,10 +723,15 @@ def _compare(args: argparse.Namespace) -> int:
 def _readme(args: argparse.Namespace) -> int:
     from heavecomp import readme
 
+    if args.file.is_dir():
+        raise HeavecompInputError(f"--file {args.file} is a folder; give the README file")
     try:
         text = args.file.read_text(encoding="utf-8")
     except OSError as exc:
-        raise HeavecompInputError(f"cannot read {args.file}: {exc.strerror}") from None
+        raise HeavecompInputError(f"--file: cannot read {args.file}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise HeavecompInputError(f"--file {args.file}: not a UTF-8 text file (byte"
+                                  f" {exc.start})") from None
     new = readme.update(text, readme.blocks(args.results))
     if args.check:
         if new != text:

@@ -502,6 +502,11 @@ def _toml_value(v: Any) -> str:
     return json.dumps(str(v))  # a TOML basic string
 
 
+#: Largest magnitude of any number in a rig file (SI units: 1e12 Pa, kg, ...): beyond it a
+#: value is a typo, and the drive's arithmetic would overflow.
+VALUE_LIMIT = 1e12
+
+
 def _hint(key: str, options: list[str]) -> str:
     close = difflib.get_close_matches(key, options, n=1, cutoff=0.6)
     return f"; did you mean {close[0]!r}?" if close else f"; known keys: {', '.join(options)}"
@@ -513,7 +518,9 @@ def _check(path: str, value: Any, md: dict[str, Any]) -> Any:
     check = md["check"]
 
     def bad(what: str) -> HeavecompInputError:
-        return HeavecompInputError(f"{path}: must be {what}, got {value!r}")
+        from heavecomp._validation import quote
+
+        return HeavecompInputError(f"{path}: must be {what}, got {quote(value)}")
 
     if check in ("text", "plant", "controller"):
         if not isinstance(value, str) or not value:
@@ -542,6 +549,8 @@ def _check(path: str, value: Any, md: dict[str, Any]) -> Any:
         return tuple(float(x) for x in value)
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise bad("a finite number" + (f" in{unit}" if unit else ""))
+    if abs(value) > VALUE_LIMIT:
+        raise bad(f"a plausible value, |value| <= {VALUE_LIMIT:g}{unit}")
     v = float(value)
     if check == "positive" and v <= 0.0:
         raise bad(f"> 0{unit}")
@@ -595,7 +604,10 @@ def parse_rig(data: dict[str, Any], source: str = "") -> Rig:
 
         require_capytaine()
     elif rig.vessel.raos != "default":
-        rig.crane_vessel()  # the RAO file read now: one line if it is missing or bad
+        try:  # the RAO file read now: one line if it is missing or bad
+            rig.crane_vessel()
+        except HeavecompInputError as exc:
+            raise HeavecompInputError(f"vessel.raos: {exc}") from None
     return rig
 
 

@@ -30,7 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
-from heavecomp._validation import HeavecompInputError, require_finite_array, require_positive
+from heavecomp._validation import (
+    HeavecompInputError,
+    quote,
+    require_finite_array,
+    require_positive,
+)
 from heavecomp.caches import CACHES
 
 __all__ = [
@@ -151,6 +156,31 @@ class RAOTable:
         return out[0], out[1], out[2]
 
 
+#: Largest |heave RAO| [m/m] and |roll|, |pitch RAO| [rad/m] a RAO file may hold, and its
+#: highest frequency [rad/s]: beyond them the numbers are not a vessel's (a real roll RAO
+#: peaks at a few tenths of a rad/m; 10 rad/m, 573 deg/m, leaves room for synthetic tables).
+RAO_HEAVE_MAX = 100.0
+RAO_ANGLE_MAX = 10.0
+RAO_OMEGA_MAX = 100.0
+
+
+def _check_rao_row(where: str, lineno: int, vals: list[float]) -> None:
+    """One data row of a RAO CSV within the physical bounds (one line naming the column)."""
+    if not vals[0] <= RAO_OMEGA_MAX:
+        raise HeavecompInputError(f"{where} line {lineno}, column {RAO_COLUMNS[0]}: {vals[0]:g}"
+                                  f" rad/s is beyond {RAO_OMEGA_MAX:g} rad/s")
+    for k, (bound, unit) in zip((2, 4, 6), ((RAO_HEAVE_MAX, "m/m"), (RAO_ANGLE_MAX, "rad/m"),
+                                            (RAO_ANGLE_MAX, "rad/m")), strict=True):
+        size = math.hypot(vals[k], vals[k + 1])
+        if size > bound:
+            j = k if abs(vals[k]) >= abs(vals[k + 1]) else k + 1
+            shown = f"{bound:g} m/m" if unit == "m/m" else \
+                f"{bound:g} rad/m = {math.degrees(bound):.0f} deg/m"
+            raise HeavecompInputError(
+                f"{where} line {lineno}, column {RAO_COLUMNS[j]}: {vals[j]:g} {unit} (|RAO|"
+                f" {size:.4g} {unit}) is beyond the physical bound |RAO| <= {shown}")
+
+
 def load_rao_csv(path: str | Path) -> RAOTable:
     """Read a RAO table from CSV.
 
@@ -173,7 +203,9 @@ def load_rao_csv(path: str | Path) -> RAOTable:
     ------
     HeavecompInputError
         If the file is missing or unreadable, a column is missing, a value is not a finite
-        number, or the rows do not form a full (heading x frequency) grid.
+        number, a value is beyond its physical bound (:data:`RAO_HEAVE_MAX` m/m,
+        :data:`RAO_ANGLE_MAX` rad/m, :data:`RAO_OMEGA_MAX` rad/s), or the rows do not form
+        a full (heading x frequency) grid.
     """
     p = Path(path)
     where = f"RAO file {str(p)!r}"
@@ -199,10 +231,11 @@ def load_rao_csv(path: str | Path) -> RAOTable:
             vals = [float(fields[i]) for i in idx]
         except (IndexError, ValueError):
             raise HeavecompInputError(f"{where} line {lineno}: expected {len(header)} numbers, "
-                                      f"got {','.join(fields)!r}") from None
+                                      f"got {quote(','.join(fields))}") from None
         if not all(math.isfinite(v) for v in vals):
             raise HeavecompInputError(f"{where} line {lineno}: NaN or infinite value; every RAO "
                                       "entry must be a finite number")
+        _check_rao_row(where, lineno, vals)
         rows.append(vals)
     if not rows:
         raise HeavecompInputError(f"{where} has a header row but no data rows")

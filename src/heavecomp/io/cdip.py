@@ -13,8 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
-from heavecomp._validation import HeavecompInputError
-from heavecomp.io.record import HeaveRecord, _gap_note, _nominal_dt
+from heavecomp._validation import HeavecompInputError, quote
+from heavecomp.io.record import (
+    HEAVE_LIMIT_M,
+    TIME_LIMIT,
+    HeaveRecord,
+    _gap_note,
+    _nominal_dt,
+    _require_increasing,
+)
 
 __all__ = ["read_cdip_nc"]
 
@@ -66,13 +73,36 @@ def _cf_time(units: str) -> tuple[float, float]:
     )
     if m is None or m.group(1).lower() not in _TIME_UNITS:
         raise HeavecompInputError(
-            f"cannot read the time units {units!r}; expected '<unit> since <date>'"
+            f"cannot read the time units {quote(units)}; expected '<unit> since <date>'"
         )
     year, month, day, hh, mm, ss = (int(g or 0) for g in m.groups()[1:7])
     frac = float(m.group(8) or 0.0)
-    base = datetime(year, month, day, hh, mm, ss, tzinfo=UTC)
+    try:
+        base = datetime(year, month, day, hh, mm, ss, tzinfo=UTC)
+    except ValueError as exc:  # month 13, day 32, hour 25, ...
+        raise HeavecompInputError(
+            f"the time units {quote(units)} hold no valid date ({exc})") from None
     offset = (base - _UNIX_EPOCH).total_seconds() + frac
     return _TIME_UNITS[m.group(1).lower()], offset
+
+
+def _variable(fh: object, name: str, path: Path) -> np.ndarray:
+    """The numbers of variable ``name`` (1-D), or one line: missing, a group, not numeric."""
+    h5py = _h5py()
+    if name not in fh:
+        raise HeavecompInputError(
+            f"{path}: no variable {name!r}; is this a CDIP displacement (XYZ) file?")
+    var = fh[name]
+    if not isinstance(var, h5py.Dataset):
+        raise HeavecompInputError(f"{path}: {name} is a {type(var).__name__.lower()}, not a"
+                                  " variable")
+    try:
+        values = np.asarray(var[()]).reshape(-1)
+    except (OSError, TypeError, ValueError) as exc:
+        raise HeavecompInputError(f"{path}: {name} cannot be read ({exc})") from None
+    if values.dtype.kind not in "iuf":
+        raise HeavecompInputError(f"{path}: {name} holds {values.dtype} values, not numbers")
+    return values
 
 
 def read_cdip_nc(path: Path | str) -> HeaveRecord:
@@ -114,36 +144,48 @@ def read_cdip_nc(path: Path | str) -> HeaveRecord:
         raise HeavecompInputError(f"{path}: not a readable netCDF4/HDF5 file ({msg})") from None
     notes: list[str] = []
     with fh:
-        for name in ("XYZ/z", "XYZ/t"):
-            if name not in fh:
-                raise HeavecompInputError(
-                    f"{path}: no variable {name!r}; is this a CDIP displacement (XYZ) file?"
-                )
-        z = np.array(fh["XYZ/z"][()], dtype=np.float64).reshape(-1)
+        if "XYZ" in fh and not isinstance(fh["XYZ"], h5py.Group):
+            raise HeavecompInputError(f"{path}: XYZ is a variable, not a group; is this a CDIP"
+                                      " displacement (XYZ) file?")
+        z = _variable(fh, "XYZ/z", path).astype(np.float64)
+        t_raw = _variable(fh, "XYZ/t", path)
         t_var = fh["XYZ/t"]
-        t_raw = np.array(t_var[()]).reshape(-1)
         units = _attr_text(t_var.attrs["units"]) if "units" in t_var.attrs else ""
-        flags = (np.array(fh["XYZ/FlagPrimary"][()]).reshape(-1)
-                 if "XYZ/FlagPrimary" in fh else None)
-        # SampleRate is float32: 1.28 must not become 1.2799999713897705
-        rate = float(f"{np.array(fh['XYZ/SampleRate'][()]).reshape(-1)[0]:.7g}") \
-            if "XYZ/SampleRate" in fh else math.nan
-        station = _attr_text(fh.attrs.get("cdip_station_id", "")) or "?"
+        flags = _variable(fh, "XYZ/FlagPrimary", path) if "XYZ/FlagPrimary" in fh else None
+        rate = math.nan
+        if "XYZ/SampleRate" in fh:
+            rates = _variable(fh, "XYZ/SampleRate", path)
+            if rates.size == 0:
+                raise HeavecompInputError(f"{path}: XYZ/SampleRate is empty; expected the"
+                                          " sample rate [Hz]")
+            # SampleRate is float32: 1.28 must not become 1.2799999713897705
+            rate = float(f"{float(rates[0]):.7g}")
+        station = quote(_attr_text(fh.attrs.get("cdip_station_id", "")) or "?")
         z_units = _attr_text(fh["XYZ/z"].attrs.get("units", "m"))
     if t_raw.shape != z.shape:
         raise HeavecompInputError(f"{path}: XYZ/t and XYZ/z differ in length")
     if units:
-        scale, offset = _cf_time(units)
-        notes.append(f"time: XYZ/t in {units!r} converted to s since 1970-01-01 UTC")
+        try:
+            scale, offset = _cf_time(units)
+        except HeavecompInputError as exc:
+            raise HeavecompInputError(f"{path}: XYZ/t: {exc}") from None
+        notes.append(f"time: XYZ/t in {quote(units)} converted to s since 1970-01-01 UTC")
     else:
         scale, offset = 1e-9, 0.0
         notes.append("time: XYZ/t has no units; read as nanoseconds since 1970-01-01 UTC")
     # integer nanoseconds stay exact until the (small) offset is added
-    t = offset + np.asarray(t_raw, dtype=np.float64) * scale
+    with np.errstate(over="ignore", invalid="ignore"):
+        t = offset + np.asarray(t_raw, dtype=np.float64) * scale
+    bad_t = ~(np.abs(t) <= TIME_LIMIT)
+    if bad_t.any():
+        i = int(np.argmax(bad_t))
+        raise HeavecompInputError(f"{path}: XYZ/t sample {i}: {t_raw[i]!s} is not a time"
+                                  f" (non-finite or beyond {TIME_LIMIT:g} s from 1970)")
     factor = {"m": 1.0, "meter": 1.0, "meters": 1.0, "metre": 1.0, "metres": 1.0,
               "cm": 0.01, "mm": 0.001}.get(z_units.strip().lower())
     if factor is None:
-        raise HeavecompInputError(f"{path}: XYZ/z has units {z_units!r}; expected m, cm or mm")
+        raise HeavecompInputError(f"{path}: XYZ/z has units {quote(z_units)}; expected m, cm"
+                                  " or mm")
     fill = ~np.isfinite(z) | (np.abs(z - _CDIP_FILL) < 1e-3)
     missing = fill.copy()
     counts = []
@@ -164,20 +206,24 @@ def read_cdip_nc(path: Path | str) -> HeaveRecord:
         counts.append(f"{int(fill.sum())} fill/non-finite values (no XYZ/FlagPrimary)")
     z = z * factor
     z[missing] = np.nan
+    absurd = np.abs(np.nan_to_num(z)) > HEAVE_LIMIT_M
+    if absurd.any():
+        i = int(np.argmax(absurd))
+        raise HeavecompInputError(f"{path}: XYZ/z sample {i}: {z[i]:.4g} m is not a heave"
+                                  f" (|z| <= {HEAVE_LIMIT_M:g} m)")
     if factor != 1.0:
         notes.append(f"heave converted from {z_units} to m")
     notes.insert(0, f"CDIP netCDF, station {station}: XYZ/z [m], {z.size} samples")
     notes.append(f"{int(missing.sum())} sample(s) set to NaN: " + ", ".join(counts)
                  + f" (fill value {_CDIP_FILL:g} never used as data)")
-    keep = np.r_[True, np.diff(t) > 0]
-    if not keep.all():
-        # drop repeated/backward time stamps (keeps the first of each)
-        keep = t > np.maximum.accumulate(np.r_[-np.inf, t[:-1]])
-        notes.append(f"{int((~keep).sum())} sample(s) with non-increasing time dropped")
+    keep = np.r_[True, np.diff(t) != 0]
+    if not keep.all():  # repeated time stamps: the first of each kept
+        notes.append(f"{int((~keep).sum())} sample(s) with a repeated time stamp dropped")
         t, z = t[keep], z[keep]
+    _require_increasing(t, f"{path}: XYZ/t", lambda i: f"sample {int(np.flatnonzero(keep)[i])}")
     if np.all(np.isnan(z)):
         raise HeavecompInputError(f"{path}: no usable data: every XYZ/z sample is missing")
-    d_med = _nominal_dt(t)
+    d_med = _nominal_dt(t, str(path))
     if math.isfinite(rate) and rate > 0:
         dt = 1.0 / rate
         if abs(d_med - dt) > 0.01 * dt:

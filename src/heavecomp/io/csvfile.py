@@ -15,8 +15,15 @@ from pathlib import Path
 
 import numpy as np
 
-from heavecomp._validation import HeavecompInputError
-from heavecomp.io.record import HeaveRecord, _gap_note, _nominal_dt
+from heavecomp._validation import HeavecompInputError, quote
+from heavecomp.io.record import (
+    HEAVE_LIMIT,
+    TIME_LIMIT,
+    HeaveRecord,
+    _gap_note,
+    _nominal_dt,
+    _require_increasing,
+)
 
 __all__ = ["read_heave_csv"]
 
@@ -65,7 +72,7 @@ def _read_generic_csv(path: Path, time_column: str, heave_column: str,
                 " name the columns with --time-column/--heave-column"
             )
     it, iz = header.index(time_column), header.index(heave_column)
-    t_list, z_list = [], []
+    t_list, z_list, lines = [], [], []
     no_time = blank = 0
     for line, row in enumerate(rows, start=2):
         if not any(c.strip() for c in row):
@@ -73,21 +80,30 @@ def _read_generic_csv(path: Path, time_column: str, heave_column: str,
             continue
         tv = _cell(row[it] if it < len(row) else "")
         zv = _cell(row[iz] if iz < len(row) else "")
+        t_text = quote(row[it] if it < len(row) else "")
+        z_text = quote(row[iz] if iz < len(row) else "")
         if tv is None or zv is None:
             raise HeavecompInputError(
-                f"{path}, line {line}: {time_column}={row[it] if it < len(row) else ''!r},"
-                f" {heave_column}={row[iz] if iz < len(row) else ''!r} is not a number"
-            )
+                f"{path}, line {line}: {time_column}={t_text}, {heave_column}={z_text} is not"
+                " a number")
         if strict and not (math.isfinite(tv) and math.isfinite(zv)):
             raise HeavecompInputError(
-                f"{path}, line {line}: NaN or empty value ({time_column}={row[it]!r},"
-                f" {heave_column}={row[iz] if iz < len(row) else ''!r}); remove or fill it"
-                " before predicting")
+                f"{path}, line {line}: NaN or empty value ({time_column}={t_text},"
+                f" {heave_column}={z_text}); remove or fill it before predicting")
+        if math.isinf(tv) or abs(tv) > TIME_LIMIT:
+            raise HeavecompInputError(
+                f"{path}, line {line}: {time_column}={t_text} is not a time [s] (|t| <="
+                f" {TIME_LIMIT:g} s)")
+        if math.isfinite(zv) and abs(zv) > HEAVE_LIMIT:
+            raise HeavecompInputError(
+                f"{path}, line {line}: {heave_column}={z_text} is not a heave (|heave| <="
+                f" {HEAVE_LIMIT:g} in the file's unit)")
         if not math.isfinite(tv):
             no_time += 1
             continue
         t_list.append(tv)
         z_list.append(zv)
+        lines.append(line)
     t, z = np.array(t_list, dtype=float), np.array(z_list, dtype=float)
     if t.size < 4:
         raise HeavecompInputError(
@@ -99,13 +115,8 @@ def _read_generic_csv(path: Path, time_column: str, heave_column: str,
         raise HeavecompInputError(
             f"{path}: no usable data: every {heave_column!r} value is missing"
         )
-    d = np.diff(t)
-    if np.any(d <= 0):
-        i = int(np.argmax(d <= 0))
-        raise HeavecompInputError(
-            f"{path}: time does not increase after {time_column}={t[i]!r} (row {i + 2} of data)"
-        )
-    dt = _nominal_dt(t)
+    _require_increasing(t, f"{path}", lambda i: f"line {lines[i]}", time_column)
+    dt = _nominal_dt(t, str(path))
     notes = [f"generic CSV: columns {time_column!r} [s] and {heave_column!r} [m],"
              f" {t.size} rows, sample period {dt:.6g} s ({1 / dt:.6g} Hz)"]
     if n_missing:

@@ -9,6 +9,8 @@ shared by the format modules (:mod:`heavecomp.io.csvfile`, :mod:`heavecomp.io.cd
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,6 +21,15 @@ __all__ = ["HeaveRecord", "GAP_FACTOR"]
 
 #: A time step longer than ``GAP_FACTOR * dt`` is a gap (a jump in the time stamps).
 GAP_FACTOR = 1.5
+#: Largest |heave| a reader accepts, in the file's unit (m, or mm/cm where the format says
+#: so): anything larger is not a sea surface but a corrupt or mislabelled value.
+HEAVE_LIMIT = 1.0e6
+#: Largest |heave| [m] of a format whose unit is known (CDIP, Spotter).
+HEAVE_LIMIT_M = 1.0e3
+#: Largest |time stamp| [s] (about 31 700 years after 1970).
+TIME_LIMIT = 1.0e12
+#: Longest nominal sample period of a heave record [s].
+DT_LIMIT = 60.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,13 +168,32 @@ def _gap_note(t: np.ndarray, z: np.ndarray, dt: float) -> str:
     return ", ".join(parts) + f"; longest clean run {rec.longest_segment_s():.1f} s"
 
 
-def _nominal_dt(t: np.ndarray) -> float:
-    """Median positive time step [s]."""
+def _require_increasing(t: np.ndarray, where: str, at: Callable[[int], str],
+                        what: str = "time") -> None:
+    """Raise unless ``t`` increases strictly; ``at(i)`` names sample ``i`` (a line, a row)."""
+    d = np.diff(t)
+    bad = ~(d > 0)
+    if bad.any():
+        i = int(np.argmax(bad)) + 1
+        how = "repeats" if d[i - 1] == 0 else "goes back"
+        raise HeavecompInputError(
+            f"{where}, {at(i)}: {what} does not increase: it {how} ({t[i]:.12g} s after"
+            f" {t[i - 1]:.12g} s)")
+
+
+def _nominal_dt(t: np.ndarray, where: str = "") -> float:
+    """Median positive time step [s], at most :data:`DT_LIMIT`."""
+    prefix = f"{where}: " if where else ""
     d = np.diff(t)
     d = d[d > 0]
     if d.size == 0:
-        raise HeavecompInputError("cannot tell the sample period: fewer than two distinct times")
+        raise HeavecompInputError(f"{prefix}cannot tell the sample period: fewer than two"
+                                  " distinct times")
     med = float(np.median(d))
+    if not (math.isfinite(med) and med <= DT_LIMIT):
+        raise HeavecompInputError(f"{prefix}the median time step is {med:.4g} s; a heave record"
+                                  f" is sampled at least every {DT_LIMIT:g} s (are the times"
+                                  " in seconds?)")
     # absolute time stamps (e.g. epoch seconds) carry float noise of a few 1e-7 s:
     # round it away when it is within that noise
     short = float(f"{med:.6g}")

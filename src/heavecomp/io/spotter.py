@@ -12,9 +12,16 @@ from pathlib import Path
 
 import numpy as np
 
-from heavecomp._validation import HeavecompInputError, require_positive
+from heavecomp._validation import HeavecompInputError, quote, require_positive
 from heavecomp.io.csvfile import _cell, _open_csv
-from heavecomp.io.record import HeaveRecord, _gap_note, _nominal_dt
+from heavecomp.io.record import (
+    HEAVE_LIMIT_M,
+    TIME_LIMIT,
+    HeaveRecord,
+    _gap_note,
+    _nominal_dt,
+    _require_increasing,
+)
 
 __all__ = ["read_spotter_csv", "SPOTTER_STARTUP_WINDOW_S"]
 
@@ -72,9 +79,11 @@ def read_spotter_csv(
        splash), and 18 ``I`` rows after the restart (the README's "about 1770").
     5. Initialisation rows after the start-up (a later restart) are kept as missing
        samples (NaN): the filter output is not yet the sea surface.
-    6. *Time stamps*: rows whose GPS time does not exceed the previous kept row's
-       are dropped (duplicated or backward stamps); jumps longer than 1.5 dt are
-       left as they are (gaps), nothing is resampled.
+    6. *Time stamps*: a row repeating the previous kept row's GPS time is dropped
+       (the first is kept); a GPS time that goes back is an error naming the line;
+       jumps longer than 1.5 dt are left as they are (gaps), nothing is resampled.
+    7. *Plausibility*: a GPS time beyond 1e12 s or an ``outz`` beyond 1e6 mm is an
+       error naming the line.
     """
     path = Path(path)
     if not path.is_file():
@@ -92,9 +101,9 @@ def read_spotter_csv(
     col = {k: header.index(v) for k, v in names.items() if v in header}
     i_flag = len([h for h in header if h])  # the unnamed column after the named ones
     n_raw = len(rows)
-    gps, z, init = [], [], []
+    gps, z, init, lines = [], [], [], []
     odd = 0
-    for row in rows:
+    for line, row in enumerate(rows, start=2):
         if len(row) <= max(col.values()):
             odd += 1
             continue
@@ -102,12 +111,19 @@ def read_spotter_csv(
         if any(v is None or not math.isfinite(v) for k, v in vals.items() if k in ("gps", "z")):
             odd += 1  # also a repeated header line
             continue
+        if abs(vals["gps"]) > TIME_LIMIT or abs(vals["z"]) > 1000.0 * HEAVE_LIMIT_M:
+            raise HeavecompInputError(
+                f"{path}, line {line}: GPS_Epoch_Time(s)={quote(row[col['gps']])},"
+                f" outz(mm)={quote(row[col['z']])} is not a time and a heave"
+                f" (|t| <= {TIME_LIMIT:g} s, |outz| <= {1000.0 * HEAVE_LIMIT_M:g} mm)")
         flag = row[i_flag].strip().upper() if i_flag < len(row) else ""
         zeros = all(vals.get(k) == 0.0 for k in ("x", "y", "z"))
+        lines.append(line)
         gps.append(vals["gps"])
         z.append(vals["z"])
         init.append("I" in flag or zeros)
     t = np.array(gps, dtype=float)
+    line_of = np.array(lines, dtype=np.int64)
     zz = np.array(z, dtype=float) / 1000.0  # mm -> m
     is_init = np.array(init, dtype=bool)
     notes = [f"Sofar Spotter FLT log: heave = outz(mm) / 1000 [m], {n_raw} data rows"]
@@ -136,21 +152,24 @@ def read_spotter_csv(
             f" GPS fix; {float(t[min(end, t.size - 1)] - t0):.0f} s)"
         )
     t, zz, is_init, valid = t[end:], zz[end:], is_init[end:], valid[end:]
+    line_of = line_of[end:]
     if (~valid).any():
         notes.append(f"{int((~valid).sum())} later row(s) without a valid GPS time dropped")
-        t, zz, is_init = t[valid], zz[valid], is_init[valid]
+        t, zz, is_init, line_of = t[valid], zz[valid], is_init[valid], line_of[valid]
     if is_init.any():
         notes.append(f"{int(is_init.sum())} later filter-initialisation row(s) set to NaN")
         zz[is_init] = np.nan
     if t.size:
-        keep = t > np.maximum.accumulate(np.r_[-np.inf, t[:-1]])
-        if not keep.all():
+        keep = np.r_[True, np.diff(t) != 0]
+        if not keep.all():  # a repeated GPS time: the first row of it kept
             notes.append(f"{int((~keep).sum())} row(s) with duplicated or non-increasing"
                          " GPS time dropped")
-            t, zz = t[keep], zz[keep]
+            t, zz, line_of = t[keep], zz[keep], line_of[keep]
+        _require_increasing(t, str(path), lambda i: f"line {line_of[i]}",
+                            "GPS_Epoch_Time(s)")
     if t.size < 4 or np.all(np.isnan(zz)):
         raise HeavecompInputError(f"{path}: no usable data after the start-up rows")
-    dt = _nominal_dt(t)
+    dt = _nominal_dt(t, str(path))
     notes.append(f"sample period {dt:.6g} s ({1 / dt:.6g} Hz, median GPS time step;"
                  " not resampled)")
     notes.append(_gap_note(t, zz, dt))

@@ -112,7 +112,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def _scenario(args: argparse.Namespace):
     """The simulated scenario of ``--sea`` / ``--hs --tp``, ``--mode``, ``--seed``, ``--delay``."""
-    from heavecomp._validation import HeavecompInputError, require_positive
+    from heavecomp._validation import HeavecompInputError
     from heavecomp.rig import Rig, load_rig
     from heavecomp.scenarios import AHC_BENCH, Scenario, bench_scenario, bench_tp
     from heavecomp.sea import SeaState
@@ -122,14 +122,14 @@ def _scenario(args: argparse.Namespace):
     rig = Rig.default() if args.rig is None else load_rig(args.rig)
     fields = rig.scenario_fields()
     if args.delay is not None:
-        fields["delay"] = args.delay
+        fields["delay"] = _in_range("--delay", args.delay, 0.0, 5.0, "s")
     if args.sea is not None and (args.hs is not None or args.tp is not None):
         raise HeavecompInputError("give either --sea S1..S6 or --hs/--tp, not both")
     if args.hs is None and args.tp is not None:
         raise HeavecompInputError("--tp needs --hs")
     if args.hs is not None:
-        hs = require_positive("--hs [m]", args.hs)
-        tp = bench_tp(hs) if args.tp is None else require_positive("--tp [s]", args.tp)
+        hs = _in_range("--hs", args.hs, 0.01, 30.0, "m")
+        tp = bench_tp(hs) if args.tp is None else _in_range("--tp", args.tp, 1.0, 40.0, "s")
         sea = SeaState(hs=hs, tp=tp, heading=AHC_BENCH.heading)
         return Scenario(sea=sea, mode=args.mode, seed=args.seed, **fields)
     cases = {c.case: c for c in AHC_BENCH.cases}
@@ -139,14 +139,58 @@ def _scenario(args: argparse.Namespace):
     return bench_scenario(cases[name], args.mode, args.seed, **fields)
 
 
+def _in_range(option: str, value: float, lo: float, hi: float, unit: str,
+              lo_open: bool = False) -> float:
+    """``value`` of ``option`` finite and in [lo, hi] (``(lo, hi]``), or one line naming it."""
+    import math
+
+    from heavecomp._validation import HeavecompInputError
+
+    ok = math.isfinite(value) and (value > lo if lo_open else value >= lo) and value <= hi
+    if not ok:
+        raise HeavecompInputError(f"{option} must be in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
+                                  f"{' ' + unit if unit else ''}, got {value:g}"
+                                  f"{' ' + unit if unit else ''}")
+    return float(value)
+
+
+def _check_options(args: argparse.Namespace) -> None:
+    """Every number of the command line finite and in range, named as typed."""
+    from heavecomp._validation import HeavecompInputError, quote
+
+    _in_range("--delay", args.delay, 0.0, 5.0, "s")
+    for opt, value in (("--train", args.train), ("--retrain", args.retrain)):
+        if value is not None:
+            _in_range(opt, value, 0.0, 1e5, "s")  # 0: engage at once (a model-free law)
+    if args.duration is not None:
+        _in_range("--duration", args.duration, 0.0, 1e7, "s", lo_open=True)
+    from dataclasses import fields
+
+    from heavecomp.live.runtime import LiveConfig
+
+    stale = next(f.default for f in fields(LiveConfig) if f.name == "stale_after")
+    _in_range("--hold-time", args.hold_time, stale, 10.0, "s")  # LiveConfig's own range
+    _in_range("--ramp-time", args.ramp_time, 0.0, 3600.0, "s")
+    for name in ("drop", "duplicate", "malformed", "reorder", "late", "bad_status"):
+        _in_range("--" + name.replace("_", "-"), getattr(args, name), 0.0, 1.0, "")
+    if args.outage is not None:
+        _in_range("--outage START", args.outage[0], 0.0, 1e7, "s")
+        _in_range("--outage LENGTH", args.outage[1], 0.0, 1e7, "s", lo_open=True)
+    if args.motion_scale is not None:
+        _in_range("--motion-scale", args.motion_scale, 0.0, 1e6, "", lo_open=True)
+    if not (args.tss1_ok_status.isascii() and args.tss1_ok_status.isalpha()):
+        raise HeavecompInputError(f"--tss1-ok-status must be TSS1 status letters (e.g. UGHF),"
+                                  f" got {quote(args.tss1_ok_status)}")
+
+
 def _configs(args: argparse.Namespace):
-    from heavecomp._validation import HeavecompInputError, require_choice, require_range
+    from heavecomp._validation import HeavecompInputError, require_choice
     from heavecomp.live.runtime import LIVE_CONTROLLERS, LiveConfig, min_training
     from heavecomp.live.simulator import FaultConfig, SimConfig
     from heavecomp.live.sockets import check_port
 
-    require_choice("controller", args.controller, LIVE_CONTROLLERS)
-    require_range("--delay [s]", args.delay, 0.0, 5.0)
+    require_choice("--controller", args.controller, LIVE_CONTROLLERS)
+    _check_options(args)
     ports = {}
     for name in ("mru_port", "winch_port", "command_port"):
         ports[name] = check_port("--" + name.replace("_", "-"), getattr(args, name))

@@ -16,6 +16,11 @@ from typing import Any
 
 __all__ = ["add_parser", "run"]
 
+#: Most time-domain --seeds per combination.
+MAX_SEEDS = 1000
+#: Memory of one time-domain run's task and result row [bytes], plus its rig text.
+RUN_ROW_BYTES = 4096
+
 
 def add_parser(sub: Any) -> None:
     """Add the ``operability`` sub-command to ``sub`` (an argparse sub-parsers object)."""
@@ -116,6 +121,9 @@ def run(args: argparse.Namespace) -> int:
             and args.duration >= 180.0):
         raise HeavecompInputError(f"--duration must be >= 180 s (100 s of training, metrics"
                                   f" from 120 s), got {args.duration:g} s")
+    if not 0 <= args.seeds <= MAX_SEEDS:
+        raise HeavecompInputError(f"--seeds must be in 0..{MAX_SEEDS} (time-domain seeds per"
+                                  f" combination), got {args.seeds}")
     rig_toml = ""
     if args.rig is not None:
         load_rig(args.rig)  # one clear line now if it is bad
@@ -127,6 +135,15 @@ def run(args: argparse.Namespace) -> int:
                   mode=args.mode, seeds=args.seeds, duration=args.duration,
                   criteria=criteria, method=args.method, rig_toml=rig_toml,
                   period_note=in_tp.period_note())
+    if study.method != "spectral":  # the task list and the result rows, held in memory
+        from heavecomp._budget import require_memory
+
+        n_runs = len(in_tp.probability.nonzero()[0]) * len(headings) * len(controllers) \
+            * args.seeds
+        require_memory(f"--seeds {args.seeds} on {n_runs // max(args.seeds, 1):,} combinations",
+                       n_runs * (RUN_ROW_BYTES + len(rig_toml)),
+                       f"{n_runs:,} time-domain runs", "give fewer --seeds, --headings or"
+                       " --controllers, or a smaller --scatter")
     out = Path(args.out)
     prepare_folder(out)
     runs = out / "runs"

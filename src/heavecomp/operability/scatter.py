@@ -31,7 +31,7 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from heavecomp._validation import HeavecompInputError, require_choice
+from heavecomp._validation import HeavecompInputError, quote, require_choice
 
 __all__ = [
     "PERIOD_KINDS",
@@ -386,14 +386,14 @@ def _lines(path: Path) -> list[tuple[int, list[str]]]:
 def _number(where: str, text: str, what: str) -> float:
     """A cell as float: one line naming the place and the value for anything else."""
     if text.lower() in _MISSING:
-        raise HeavecompInputError(f"{where}: missing {what} ({text!r}); write 0 for an empty "
+        raise HeavecompInputError(f"{where}: missing {what} ({quote(text)}); write 0 for an empty "
                                   "cell")
     try:
         v = float(text)
     except ValueError:
-        raise HeavecompInputError(f"{where}: {what} is not a number: {text!r}") from None
+        raise HeavecompInputError(f"{where}: {what} is not a number: {quote(text)}") from None
     if not math.isfinite(v):
-        raise HeavecompInputError(f"{where}: {what} must be a finite number, got {text!r}")
+        raise HeavecompInputError(f"{where}: {what} must be a finite number, got {quote(text)}")
     return v
 
 
@@ -499,6 +499,10 @@ def _is_number(text: str) -> bool:
     return True
 
 
+#: Largest bin centre a scatter file may hold: Hs [m], Tp and Tz [s].
+BIN_LIMITS = {"hs": 30.0, "tp": 40.0, "tz": 40.0}
+
+
 def _unique(path: Path, where_of: list[str], values: list[float], what: str,
             unit: str) -> np.ndarray:
     """Bin centres, each > 0 and none twice; ``where_of[k]``: "line n, column c" of k."""
@@ -507,6 +511,10 @@ def _unique(path: Path, where_of: list[str], values: list[float], what: str,
         if v <= 0.0:
             raise HeavecompInputError(f"{path}: {where_of[k]}: {what} bin centre must be > 0"
                                       f" {unit}, got {v:g}")
+        top = BIN_LIMITS.get(what.lower(), math.inf)
+        if v > top:
+            raise HeavecompInputError(f"{path}: {where_of[k]}: {what} bin centre must be <="
+                                      f" {top:g} {unit} (a sea state), got {v:g}")
         if v in seen:
             raise HeavecompInputError(f"{path}: {where_of[k]}: duplicate {what} bin {v:g}"
                                       f" {unit} (also at {where_of[seen[v]]})")
@@ -523,13 +531,13 @@ def _read_matrix(path: Path, rows: list[tuple[int, list[str]]]
     if len(kinds) != 1:
         raise HeavecompInputError(
             f"{corner}: the top-left cell must say which period the columns are, Tp or Tz"
-            f" (e.g. 'Hs/Tz'), got {header[0]!r}")
+            f" (e.g. 'Hs/Tz'), got {quote(header[0])}")
     kind = kinds.pop()
     vkind = _value_kind(corner, words)
     unknown = words - _COUNT_WORDS - _PROB_WORDS - _HS_WORDS - {kind, "m", "s"}
     if unknown:
-        raise HeavecompInputError(f"{corner}: unknown word {sorted(unknown)[0]!r} in"
-                                  f" {header[0]!r}; write e.g. 'Hs/{kind.capitalize()} count'")
+        raise HeavecompInputError(f"{corner}: unknown word {quote(sorted(unknown)[0])} in"
+                                  f" {quote(header[0])}; write e.g. 'Hs/{kind.capitalize()} count'")
     t_where = [f"line {n_head}, column {c + 2}" for c in range(len(header) - 1)]
     period = _unique(path, t_where, [_number(f"{path}: {w}", c, f"{kind.capitalize()} bin"
                                              " centre")
@@ -582,14 +590,14 @@ def _read_long(path: Path, rows: list[tuple[int, list[str]]]
             close = difflib.get_close_matches(base, known, n=1, cutoff=0.6)
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise HeavecompInputError(
-                f"{where}: unknown column {text!r}{hint} (a long-form scatter CSV has"
+                f"{where}: unknown column {quote(text)}{hint} (a long-form scatter CSV has"
                 " columns hs, tp or tz, and probability or count; a matrix has numbers"
                 " after its first header cell)")
         if unit and want and unit != want:
-            raise HeavecompInputError(f"{where}: column {text!r} must be in {want}, not"
+            raise HeavecompInputError(f"{where}: column {quote(text)} must be in {want}, not"
                                       f" {unit!r}")
         if key in role:
-            raise HeavecompInputError(f"{where}: a second {key} column ({text!r}; the first"
+            raise HeavecompInputError(f"{where}: a second {key} column ({quote(text)}; the first"
                                       f" is column {role[key] + 1})")
         role[key] = c
         if key == "period":
@@ -597,7 +605,7 @@ def _read_long(path: Path, rows: list[tuple[int, list[str]]]
     for key, what in (("hs", "hs"), ("period", "tp or tz"), ("value", "probability or count")):
         if key not in role:
             raise HeavecompInputError(f"{path}: line {n_head}: no {what} column in the header"
-                                      f" {','.join(header)!r}")
+                                      f" {quote(','.join(header))}")
     entries: dict[tuple[float, float], tuple[float, int]] = {}
     for n, cells in rows[1:]:
         if len(cells) != len(header):
@@ -609,6 +617,10 @@ def _read_long(path: Path, rows: list[tuple[int, list[str]]]
         for v_, what, unit in ((h, "hs", "m"), (t, kind, "s")):
             if v_ <= 0.0:
                 raise HeavecompInputError(f"{path}: line {n}: {what} must be > 0 {unit},"
+                                          f" got {v_:g}")
+            if v_ > BIN_LIMITS.get(what.lower(), math.inf):
+                raise HeavecompInputError(f"{path}: line {n}: {what} must be <="
+                                          f" {BIN_LIMITS[what.lower()]:g} {unit} (a sea state),"
                                           f" got {v_:g}")
         where = f"{path}: line {n}, column {col['value'][0] + 1} (hs={h:g} m, {kind}={t:g} s)"
         v = _number(where, col["value"][1], "value")
