@@ -54,7 +54,10 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--tp", type=float, help="peak period [s] (default: AHC-Bench Tp for Hs)")
     s.add_argument("--rig", type=Path, help="your rig (TOML, see `heavecomp init`); the"
                    " options below override it")
-    s.add_argument("--delay", type=float, help="loop dead time [s] (default: the rig's, 0.5)")
+    s.add_argument("--delay", type=float,
+                   help="loop dead time [s], 0-5 (default: the rig's, 0.5); the robust"
+                   " controllers' first run at a new dead time tunes them, which grows with"
+                   " its cube (minutes at 2-5 s), then it is cached")
     s.add_argument("--controller", help="default: the rig's, pid-smith-ar; one of "
                    + ", ".join(CONTROLLERS))
     s.add_argument("--mru-noise", type=float,
@@ -342,7 +345,7 @@ def _run_summary(sc, res, rig, hs: float, tp: float, benchmark: str | None,
     return {
         "mode": sc.mode, "hs_m": hs, "tp_s": tp, "delay_s": sc.delay, **extra,
         "mru_noise_m": sc.noise_std, "mru_latency_s": sc.mru_latency,
-        "controller": res.controller, "seed": sc.seed,
+        "controller": res.controller, "fallback": res.fallback, "seed": sc.seed,
         "t_end_s": sc.t_end, "plant": sc.plant, **res.metrics.report(),
         "ar_order": res.ar_order, "kp": g.kp, "ti_s": g.ti if math.isfinite(g.ti) else None,
         "td_s": g.td, "vessel": "default" if vessel is None else vessel.name,
@@ -410,6 +413,8 @@ def _print_run(args: argparse.Namespace, out: dict, heading: str, ar_order: int)
     print(f"  PID (tuned by 4.2): K_P = {out['kp']:.4g}, T_I = {ti}, T_D = {out['td_s']:.4g} s")
     if ar_order:
         print(f"  AR order (AIC, eq. 27) = {ar_order}")
+    if out.get("fallback"):
+        print(f"  fallback: {out['fallback']}")
     for note in out.get("motion_notes", ()):
         print(f"  record: {note}")
     return 0

@@ -38,7 +38,7 @@ from heavecomp._validation import (
 __all__ = ["ControllerSpec", "ControllerConfig", "CONTROLLERS", "LIVE_CONTROLLERS",
            "REFERENCES", "controller_config", "MeasuredReference", "ARReference",
            "KalmanReference", "OracleReference", "WienerReference", "GainAdaptation",
-           "ReferenceSource"]
+           "ReferenceSource", "FALLBACK_RULE"]
 
 # codes of the reference sources in the compiled law (heavecomp.control.law)
 REF_MEASURED, REF_AR, REF_PREVIEW, REF_KALMAN = 0, 1, 2, 3
@@ -58,6 +58,14 @@ class MeasuredReference:
     def uses_kalman(self, speed: bool) -> bool:
         """Whether a Kalman filter runs on the MRU samples in this mode."""
         return False
+
+    def fallback(self, speed: bool) -> None:
+        """The simpler source used if this one cannot be trained: none (nothing to fit)."""
+        return None
+
+    def label(self, speed: bool) -> str:
+        """Short name of the source as it runs in this mode (for ``fallback`` notes)."""
+        return self.kind
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -101,6 +109,18 @@ class ARReference:
         """Whether a Kalman filter runs on the MRU samples in this mode."""
         return self.prefilters(speed)
 
+    def fallback(self, speed: bool) -> ARReference | MeasuredReference:
+        """The simpler source used if this one cannot be trained (see :data:`FALLBACK_RULE`):
+        the same AR on the raw MRU samples if it prefilters in this mode, else the
+        measured reference."""
+        if self.prefilters(speed):
+            return replace(self, prefilter=False)
+        return MeasuredReference()
+
+    def label(self, speed: bool) -> str:
+        """Short name of the source as it runs in this mode (for ``fallback`` notes)."""
+        return "ar (Kalman-prefiltered)" if self.prefilters(speed) else self.kind
+
 
 @dataclass(frozen=True, kw_only=True)
 class KalmanReference:
@@ -116,6 +136,15 @@ class KalmanReference:
     def uses_kalman(self, speed: bool) -> bool:
         """Whether a Kalman filter runs on the MRU samples in this mode."""
         return True
+
+    def fallback(self, speed: bool) -> ARReference:
+        """The simpler source used if the modal model cannot be fitted (see
+        :data:`FALLBACK_RULE`): the paper's AR (AIC order, RLS; section 4.4)."""
+        return ARReference()
+
+    def label(self, speed: bool) -> str:
+        """Short name of the source as it runs in this mode (for ``fallback`` notes)."""
+        return self.kind
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -133,6 +162,14 @@ class OracleReference:
         """Whether a Kalman filter runs on the MRU samples in this mode."""
         return False
 
+    def fallback(self, speed: bool) -> None:
+        """The simpler source used if this one cannot be trained: none (nothing to fit)."""
+        return None
+
+    def label(self, speed: bool) -> str:
+        """Short name of the source as it runs in this mode (for ``fallback`` notes)."""
+        return self.kind
+
 
 @dataclass(frozen=True, kw_only=True)
 class WienerReference:
@@ -149,6 +186,25 @@ class WienerReference:
         """Whether a Kalman filter runs on the MRU samples in this mode."""
         return False
 
+    def fallback(self, speed: bool) -> None:
+        """The simpler source used if this one cannot be trained: none (nothing to fit)."""
+        return None
+
+    def label(self, speed: bool) -> str:
+        """Short name of the source as it runs in this mode (for ``fallback`` notes)."""
+        return self.kind
+
+
+#: What a controller does when its predictor cannot be trained on the data it was given
+#: (e.g. a Kalman modal model on a crane-tip motion that is all MRU noise, Tp 3 s): it
+#: never refuses, it steps down to a simpler reference source and says so in its
+#: ``fallback`` note (``"<from> -> <to>: <reason>"``; None when nothing fell back).
+FALLBACK_RULE = (
+    "kalman -> ar (the paper's AR, AIC order up to 40, RLS, 10 Hz block means);"
+    " ar (Kalman-prefiltered) -> ar (the same AR on the raw MRU samples);"
+    " ar -> measured (the MRU sample, or its filtered derivative in speed mode)."
+    " The rest of the controller (Smith predictor, feedforward, gains, guards) is kept."
+)
 
 ReferenceSource = (MeasuredReference | ARReference | KalmanReference | OracleReference
                    | WienerReference)
@@ -259,6 +315,17 @@ class ControllerSpec:
     def prefilters(self, speed: bool) -> bool:
         """Whether the AR takes the Kalman-filtered motion in this mode."""
         return isinstance(self.reference, ARReference) and self.reference.prefilters(speed)
+
+    def fallen_back(self, speed: bool, reason: str) -> tuple[ControllerSpec, str]:
+        """This spec with its reference stepped down once (:data:`FALLBACK_RULE`), and the
+        note ``"<from> -> <to>: <reason>"``; ``reason`` says why the source could not be
+        trained. A source with nothing to train has no fallback (an error)."""
+        source = self.reference
+        simpler = source.fallback(speed)
+        if simpler is None:
+            raise RuntimeError(f"reference {source.kind!r} has no simpler fallback")
+        note = f"{source.label(speed)} -> {simpler.label(speed)}: {reason}"
+        return replace(self, reference=simpler), note
 
     def with_(self, **changes: object) -> ControllerSpec:
         """A copy with ``changes`` (e.g. ``spec.with_(ramp=5.0)``)."""

@@ -25,12 +25,13 @@ component kernels as :mod:`heavecomp.control.compiled`.
 
 from __future__ import annotations
 
+import logging
 import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from heavecomp._validation import require_positive, require_range
+from heavecomp._validation import HeavecompInputError, require_positive, require_range
 from heavecomp.control.kernels import (
     MRU_JUMP_NOISE,
     MRU_MAX_HEAVE,
@@ -64,10 +65,15 @@ if TYPE_CHECKING:
 __all__ = ["ControllerSpec", "ControllerConfig", "CONTROLLERS", "AHCController",
            "controller_config", "smoothstep"]
 
+log = logging.getLogger(__name__)
+
 SPEED_MARGIN = 0.02  # the hook speed is limited to 98 % of v_max (dynamic overshoot: <= 2 %)
 DISTURBANCE_TIME = 0.1  # [s] low-pass of the measured-minus-model hook speed
 POSITION_TIME = 30.0  # [s] speed mode: a drift of the load is paid back over this time
 POSITION_FILTER = 2.0 / 3.0  # the residual's low-pass time, a fraction of POSITION_TIME
+
+# how a fallback note names the fit that failed ("kalman -> ar: Kalman model fit: ...")
+KALMAN_FIT, AR_FIT = "Kalman model fit:", "AR fit:"
 
 # bits of a command's limit flags (as in heavecomp.simulation.setup.Traces.flags)
 SPEED_LIMIT, STROKE_GUARD = 8, 16
@@ -143,7 +149,9 @@ class AHCController:
         self._have_z, self._n_jump = 0.0, 0.0
         self.lost = 0  # MRU samples lost (not finite) so far
         self.implausible = 0  # MRU samples refused by the plausibility gate so far
-        self.config = config
+        self.requested = config
+        self.config = config  # the spec in use: after a fallback at engage, its reference's
+        self.fallback: str | None = None
         self.uses_kalman = config.uses_kalman(speed)  # a Kalman filter on the MRU samples
         self.prefilter = config.prefilters(speed)  # the AR takes the filtered motion
         self.model = model
@@ -247,30 +255,76 @@ class AHCController:
         load-holding command); the PID's integral and the Smith model's delay line
         start from it, so that the first command equals it (bumpless transfer).
         By default the model's holding spool is assumed.
+
+        A predictor that cannot be trained on the data observed so far never makes
+        this refuse: the controller steps down to a simpler reference
+        (:data:`heavecomp.controllers.FALLBACK_RULE`: kalman -> the paper's AR;
+        Kalman-prefiltered AR -> AR on the raw samples; AR -> measured), keeps the rest
+        of its spec, and says so in :attr:`fallback` (``"<from> -> <to>: <reason>"``,
+        None if nothing fell back); :attr:`config` is then the spec in use and
+        :attr:`requested` the one it was built with.
         """
         if u_now is not None:
             self.last_u = float(u_now)
         if self.uses_kalman and self.kalman is None:
-            from heavecomp.predict.modal import KalmanHeavePredictor, ModalPredictor
-
-            data = np.asarray(self._training)
-            if self.modal is None:
-                self.modal = ModalPredictor.from_series(data, self.model.dt)
-            self.kalman = KalmanHeavePredictor(self.modal)
-            if data.size:  # warm the filter up on the training data (compiled filter)
-                states = self.modal.filter(data)
-                self.kalman.reset(states[-1])
-                if self.prefilter and self.ar is not None:  # AR data: filtered
-                    for k, v in enumerate(states @ self.modal.c):
-                        self.ar.collect(k, float(v))
+            self._train_kalman()
         if self.ar is not None and self.ar.model is None:
-            self.ar.train()
+            self._train_ar()
         u = float(self.last_u)  # the PID starts from the command in the valve
         self.state = self.state._replace(integral=u, derivative=0.0, e_prev=0.0,
                                          have_prev=0.0, last_u=u)
         self.smith.reset(u)
         self.params = self.law_params(t_on=t, w_on=self.fade(t))
         self.engaged = True
+
+    def _train_kalman(self) -> None:
+        """Fit the Kalman predictor's model to the training samples and warm it up; if
+        the data support no model, fall back (the AR, if any, then takes the raw samples)."""
+        from heavecomp.predict.modal import KalmanHeavePredictor, ModalPredictor, ModelFitError
+
+        data = np.asarray(self._training)
+        if self.modal is None:
+            try:
+                self.modal = ModalPredictor.from_series(data, self.model.dt)
+            except ModelFitError as err:
+                self._fall_back(f"{KALMAN_FIT} {err}")
+                if self.ar is not None:  # the raw training samples, as measured
+                    for k, v in enumerate(data):
+                        self.ar.collect(k, float(v))
+                return
+        self.kalman = KalmanHeavePredictor(self.modal)
+        if data.size:  # warm the filter up on the training data (compiled filter)
+            states = self.modal.filter(data)
+            self.kalman.reset(states[-1])
+            if self.prefilter and self.ar is not None:  # AR data: filtered
+                for k, v in enumerate(states @ self.modal.c):
+                    self.ar.collect(k, float(v))
+
+    def _train_ar(self) -> None:
+        """AIC order and least squares on the AR's samples; too few: fall back."""
+        assert self.ar is not None
+        try:
+            self.ar.train()
+        except HeavecompInputError as err:  # its only failures: too few or degenerate data
+            self._fall_back(f"{AR_FIT} {err}")
+
+    def _fall_back(self, reason: str) -> None:
+        """Step the reference down once (:meth:`ControllerSpec.fallen_back`) and rebuild
+        the predictors to match: what :func:`heavecomp.control.compiled.pack` reads
+        (``config.reference``, ``uses_kalman``, ``prefilter``, ``ar``, ``kalman``)."""
+        self.config, note = self.config.fallen_back(self.speed, reason)
+        self.fallback = note if self.fallback is None else f"{self.fallback}; {note}"
+        self.uses_kalman = self.config.uses_kalman(self.speed)
+        self.prefilter = self.config.prefilters(self.speed)
+        self.kalman = None
+        self.modal = None
+        source = self.config.reference
+        self.ar = None
+        if isinstance(source, ARReference):  # a fresh AR: it has seen no samples yet
+            self.ar = ARHeavePredictor(self.model.dt, decimation=source.decimation,
+                                       max_order=source.max_order,
+                                       max_horizon=self.forecast_horizon)
+        log.info("controller %s: %s", self.config.name, note)
 
     def disengage(self, t: float) -> None:
         """Start fading compensation out at ``t`` (the winch keeps following the fade)."""

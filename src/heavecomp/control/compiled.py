@@ -458,7 +458,7 @@ def pack(
         a, P, hist = (np.array(v, dtype=float) for v in (rar.coefficients, rar.covariance,
                                                           rar.history))
         lam, dec, t_last = arp.forgetting, arp.decimation, arp.t_last
-        acc = arp.block_sum if ctrl.prefilter else 0.0
+        acc = arp.block_sum  # the partial block before k_blk0 (0 unless collected in Python)
         fc = arp.forecasts.copy()
     one = np.zeros(1)
     kf = (np.zeros((1, 1)), one, one, one, one, one)

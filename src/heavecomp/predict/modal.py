@@ -37,7 +37,18 @@ if TYPE_CHECKING:
 
     from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["ModeSet", "fit_modes", "estimate_spectrum", "ModalPredictor", "KalmanHeavePredictor"]
+__all__ = ["ModeSet", "fit_modes", "estimate_spectrum", "ModalPredictor", "KalmanHeavePredictor",
+           "ModelFitError"]
+
+
+class ModelFitError(HeavecompInputError):
+    """The data support no modal model (e.g. no motion above the MRU noise floor).
+
+    Raised by :meth:`ModalPredictor.from_series`; a controller catches it at
+    engagement and falls back to a simpler reference
+    (:meth:`heavecomp.control.ahc.AHCController.engage`), other callers see the one-line
+    input error it derives from.
+    """
 
 _BAND_LEVEL = 0.01  # the default band is where s >= 1 % of its peak
 _OVERLAP = 1.5  # default half-power bandwidth of a mode, in cell widths
@@ -459,17 +470,39 @@ class ModalPredictor:
         motion (AHC-Bench sea states, 100 s training, 500 s test) they add about 4 points
         of 0.5 s accuracy to (32 s, 1.5): a broad mode assumes a short memory
         ``1 / (zeta w)`` and much white acceleration, and extrapolates worse.
+
+        Raises
+        ------
+        ModelFitError
+            Fewer than 8 samples, no energy left above the noise floor (e.g. a
+            crane tip that the vessel barely moves in short waves: then the motion is
+            all MRU noise), or a fitted model whose Riccati equation has no solution or
+            whose steady-state filter is unstable (a motion of nanometres and no noise).
         """
         arr = require_finite_array("x", x)
         dt = require_positive("dt", dt)
+        if arr.ndim != 1 or arr.size < 8:
+            raise ModelFitError(f"x must be 1-D with >= 8 samples, got shape {arr.shape}")
         omega, s, floor, nu = _welch(arr, dt, min(_TRAIN_SEGMENT, arr.size * dt))
         if noise_std is not None:
             floor = 2.0 * require_nonnegative("noise_std", noise_std) ** 2 * dt / (2.0 * math.pi)
         s = _remove_floor(omega, s, floor, nu)
         if not s.max() > 0.0:
-            raise HeavecompInputError("x has no energy above its noise floor")
+            raise ModelFitError("the motion has no energy above its noise floor (all MRU noise)")
         modes = fit_modes(omega, s, n_modes, overlap=_TRAIN_OVERLAP)
-        return cls.from_modes(modes, dt, math.sqrt(math.pi * floor / dt))
+        try:
+            pred = cls.from_modes(modes, dt, math.sqrt(math.pi * floor / dt))
+        except (ValueError, np.linalg.LinAlgError):  # scipy's DARE: ill-conditioned
+            raise ModelFitError("the fitted model's Riccati equation is too ill-conditioned"
+                                ) from None
+        # the steady-state filter x+ = (I - K c) phi x + K y must be stable: a motion of
+        # 1e-9 m without noise gives a DARE "solution" whose filter grows (rho 2)
+        closed = (np.eye(pred.c.size) - np.outer(pred.gain, pred.c)) @ pred.phi
+        rho = float(np.max(np.abs(np.linalg.eigvals(closed))))
+        if not rho < 1.0:
+            raise ModelFitError(
+                f"the fitted model's Kalman filter is unstable (spectral radius {rho:.3g})")
+        return pred
 
     def preview_rows(self, horizon: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Rows ``(c_pos, c_vel) @ expm(A tau)`` for the forecast ``tau = horizon`` [s] >= 0 ahead.

@@ -40,6 +40,10 @@ class RunResult:
         Full-rate traces if asked for.
     version : str
         heavecomp version that produced it.
+    fallback : str or None
+        ``"<from> -> <to>: <reason>"`` where the controller's predictor could not be
+        trained and it ran a simpler reference instead
+        (:data:`heavecomp.controllers.FALLBACK_RULE`); None where it ran as specified.
     """
 
     scenario: Scenario
@@ -49,6 +53,7 @@ class RunResult:
     ar_order: int
     traces: Traces | None
     version: str = __version__
+    fallback: str | None = None
 
 
 def simulate(
@@ -112,4 +117,5 @@ def simulate(
         gains=setup.gains,
         ar_order=tr.ar_order,
         traces=tr if keep_traces else None,
+        fallback=setup.fallback,
     )

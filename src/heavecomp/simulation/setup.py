@@ -26,6 +26,7 @@ from heavecomp.simulation.signals import TipMotion, tip_motion, wiener_preview
 
 if TYPE_CHECKING:
     from heavecomp.control.compiled import CompiledController
+    from heavecomp.predict.modal import ModalPredictor
 
 __all__ = ["RunSetup", "Traces", "prepare", "tuned", "robust_tuning", "metrics_of", "plant_of",
            "SPEED_LIMIT", "STROKE_GUARD"]
@@ -168,7 +169,14 @@ class Traces:
 
 @dataclass
 class RunSetup:
-    """Everything prepared for one run of ``config`` on ``scenario``."""
+    """Everything prepared for one run of ``config`` on ``scenario``.
+
+    ``config`` is the spec that runs: where the requested one's Kalman model cannot be
+    fitted to the training samples, :func:`prepare` replaces its reference by the
+    fallback (:data:`heavecomp.controllers.FALLBACK_RULE`) and ``fallback`` says so
+    (``"<from> -> <to>: <reason>"``, None otherwise); ``modal`` is the Kalman model
+    fitted there (None without one), handed to every controller the setup builds.
+    """
 
     scenario: Scenario
     config: ControllerSpec
@@ -178,6 +186,8 @@ class RunSetup:
     motion: TipMotion | None
     plant: Plant
     _op: tuple[float, float] = field(default=(0.0, 0.0))
+    modal: ModalPredictor | None = None
+    fallback: str | None = None
 
     @property
     def gains(self) -> PIDGains:
@@ -223,7 +233,7 @@ class RunSetup:
         """A fresh controller object for this run."""
         return AHCController(
             self.config, self.model, self.gains, self.scenario.speed_mode, ar=self.new_ar(),
-            mru_latency=self.scenario.mru_latency,
+            modal=self.modal, mru_latency=self.scenario.mru_latency,
         )
 
     def new_compiled_controller(self) -> CompiledController:
@@ -280,14 +290,33 @@ def prepare(
             raise HeavecompInputError(
                 f"the motion has {motion.z.shape[0]} samples at {motion.dt:g} s; the run needs"
                 f" {n} at {scenario.dt:g} s")
-        return RunSetup(scenario, config, drive, model, tuning, motion, plant)
+        return _fit_kalman(RunSetup(scenario, config, drive, model, tuning, motion, plant))
     motion = tip_motion(
         scenario.sea, scenario.seed, scenario.dt, n, scenario.noise_std, preview, scenario.vessel,
         scenario.mru_latency,
     )
     if config.reference.needs_sea:  # the Wiener forecasts take the oracle's place
         motion = wiener_preview(scenario.sea, scenario.vessel, motion, scenario.noise_std)
-    return RunSetup(scenario, config, drive, model, tuning, motion, plant)
+    return _fit_kalman(RunSetup(scenario, config, drive, model, tuning, motion, plant))
+
+
+def _fit_kalman(setup: RunSetup) -> RunSetup:
+    """Train ``setup``'s controller (if it fits a Kalman model in this mode) on the training
+    samples once, as it trains at engagement; where the data support no model, the
+    setup runs the fallback's spec instead (:meth:`AHCController.engage`), so that
+    ``setup.config`` is the spec that runs and every controller built from it agrees."""
+    sc = setup.scenario
+    if not setup.config.uses_kalman(sc.speed_mode):
+        return setup
+    probe = setup.new_compiled_controller()  # the controller's own gate and training
+    probe.observe_many(setup.motion.z_meas[:setup.k_on])
+    probe.engage(sc.t_on)
+    py = probe._py
+    if py.fallback is None:
+        setup.modal = py.modal  # fitted once: the run's controllers take it
+    else:
+        setup.config, setup.fallback = py.config, py.fallback
+    return setup
 
 
 def metrics_of(setup: RunSetup, tr: Traces, information_limit: bool = True) -> RunMetrics:

@@ -296,4 +296,5 @@ def _simulate_long(scenario: Scenario, controller: str, chunk_s: float,
         gains=setup.gains,
         ar_order=py.ar.order if py.ar is not None else 0,
         traces=None,
+        fallback=py.fallback,  # decided at engagement (no motion was prepared)
     )
