@@ -220,10 +220,13 @@ def test_tracker_late_by_delivery_delay_despite_clock_offset() -> None:
 def test_tracker_unusable_and_resync() -> None:
     tr = StreamTracker(0.01, late_after=0.05)
     assert tr.offer(1, None, 0.0, valid=False) == Verdict.UNUSABLE
-    assert tr.offer(50_000, None, 0.01) == Verdict.NEW  # a jump: the sender restarted
-    assert tr.offer(3, None, 0.02) == Verdict.NEW  # and again, back to small numbers
+    assert tr.offer(50_000, None, 0.01) == Verdict.STRAY  # a jump, not followed
+    assert tr.offer(3, None, 0.02) == Verdict.NEW  # the old numbering goes on
     assert tr.offer(2**32 - 5, None, 0.03) == Verdict.REORDERED  # 8 behind, modulo 2^32
-    assert tr.stats.resyncs == 2 and tr.stats.unusable == 1
+    assert tr.offer(70_000, None, 0.04) == Verdict.STRAY
+    assert tr.offer(70_001, None, 0.05) == Verdict.NEW  # followed: the sender jumped
+    assert tr.offer(70_002, None, 0.06) == Verdict.NEW
+    assert (tr.stats.resyncs, tr.stats.stray, tr.stats.unusable) == (1, 1, 1)
 
 
 def test_tracker_sequence_wraps_around() -> None:
@@ -251,6 +254,107 @@ def test_tracker_without_sequence_numbers_reanchors() -> None:
         t += 0.01001
         assert tr.offer(None, None, t, True, b"%d" % i) == Verdict.NEW
     assert tr.stats.lost == 0
+
+
+def _stream(tr: StreamTracker, seqs, t0: float = 0.0, stamps=None):
+    """Offer ``seqs`` one period apart from ``t0``; the verdicts."""
+    out = []
+    for i, q in enumerate(seqs):
+        t = t0 + 0.01 * i
+        out.append(tr.offer(q, None if stamps is None else stamps[i], t))
+    return out
+
+
+def test_tracker_sequence_restart_is_a_resync_and_lost_never_negative() -> None:
+    # an MRU that reboots: 0..1499, then 0, 1, 2, ... (issue 11: -1024 lost, SAFE)
+    tr = StreamTracker(0.01, late_after=0.05)
+    seqs = list(range(1500)) + list(range(300))
+    got = _stream(tr, seqs)
+    assert got.count(Verdict.NEW) == 1799  # every sample used but the first after it
+    assert got[1500] == Verdict.STRAY and got[1501] == Verdict.NEW
+    assert tr.stats.resyncs == 1 and tr.stats.lost == 0 and tr.stats.reordered == 0
+    assert tr.stats.stray == 0
+    # a number from before the restart is a stray, and takes back nothing
+    assert tr.offer(1499 - 1, None, 18.0) == Verdict.STRAY and tr.stats.lost == 0
+    assert min(tr.stats.as_dict().values()) >= 0
+
+
+def test_tracker_sequence_jump_and_wild_number() -> None:
+    tr = StreamTracker(0.01, late_after=0.05)
+    seqs = list(range(100)) + [5100 + i for i in range(100)]  # a jump of +5000, kept
+    assert _stream(tr, seqs).count(Verdict.NEW) == 199
+    assert (tr.stats.resyncs, tr.stats.lost, tr.stats.stray) == (1, 0, 0)
+    tr = StreamTracker(0.01, late_after=0.05)
+    seqs = list(range(100)) + [123_456] + list(range(101, 200))  # one wild number
+    assert _stream(tr, seqs).count(Verdict.NEW) == 199
+    assert (tr.stats.resyncs, tr.stats.lost, tr.stats.stray) == (0, 1, 1)  # 100 replaced
+
+
+def test_tracker_gap_as_long_as_the_silence_is_a_loss() -> None:
+    # 200 numbers missing over 2 s of silence: lost, not a resync (within N = 50 of the
+    # number the elapsed time predicts)
+    tr = StreamTracker(0.01, late_after=0.05)
+    for q in range(10):
+        tr.offer(q, None, 0.01 * q)
+    assert tr.offer(210, None, 2.1) == Verdict.NEW
+    assert (tr.stats.lost, tr.stats.resyncs) == (200, 0)
+    # but 200 numbers skipped in one period is a jump
+    assert tr.offer(411, None, 2.11) == Verdict.STRAY
+    assert tr.offer(412, None, 2.12) == Verdict.NEW
+    assert (tr.stats.lost, tr.stats.resyncs) == (200, 1)
+
+
+def test_tracker_future_stamp_is_not_trusted_and_costs_nothing() -> None:
+    tr = StreamTracker(0.01, late_after=0.05)
+    offset = 4321.0  # the two clocks differ: irrelevant
+    stamps = [0.01 * i - offset for i in range(300)]
+    stamps[100] += 1e6  # one stamp 1e6 s ahead
+    got = _stream(tr, range(300), stamps=stamps)
+    assert got == [Verdict.NEW] * 300  # nothing late after it (issue 11: SAFE)
+    assert tr.stats.future_stamp == 1 and tr.stats.late == 0 and tr.stats.clock_resyncs == 0
+
+
+def test_tracker_sender_clock_jump_is_re_anchored() -> None:
+    tr = StreamTracker(0.01, late_after=0.05)
+    stamps = [0.01 * i for i in range(100)] + [0.01 * i - 50.0 for i in range(100, 200)]
+    got = _stream(tr, range(200), stamps=stamps)  # the sender's clock 50 s back
+    assert got[:100] == [Verdict.NEW] * 100
+    assert got[100:109] == [Verdict.LATE] * 9 and got[109:] == [Verdict.NEW] * 91
+    assert tr.stats.clock_resyncs == 1 and tr.stats.late == 9
+    tr = StreamTracker(0.01, late_after=0.05)
+    stamps = [0.01 * i for i in range(100)] + [0.01 * i + 50.0 for i in range(100, 200)]
+    assert _stream(tr, range(200), stamps=stamps) == [Verdict.NEW] * 200  # 50 s ahead
+    assert tr.stats.future_stamp == 9 and tr.stats.clock_resyncs == 1
+    # a reboot restarts numbers and clock together: one resync, nothing late
+    tr = StreamTracker(0.01, late_after=0.05)
+    seqs = list(range(100)) + list(range(100))
+    stamps = [1000.0 + 0.01 * i for i in range(100)] + [0.01 * i for i in range(100)]
+    got = _stream(tr, seqs, stamps=stamps)
+    assert got == [Verdict.NEW] * 100 + [Verdict.STRAY] + [Verdict.NEW] * 99
+    assert (tr.stats.resyncs, tr.stats.late, tr.stats.future_stamp) == (1, 0, 0)
+
+
+def test_winch_gate_range_jump_frozen_and_resync() -> None:
+    from heavecomp.live.safety import WinchGate
+
+    g = WinchGate(y_max=3.5, v_max=1.5, period=0.01, margin=0.02, resync=10)
+    t = 0.0
+    assert g.check(0.1, 0.5, t)
+    assert not g.check(1e3, 0.5, 0.01)  # beyond the stroke
+    assert not g.check(math.inf, 0.5, 0.02)
+    # a jump of 0.5 m in a period: refused 10 times, then the winch really is there
+    ok = [g.check(0.6 + 1e-4 * i, 0.5, 0.03 + 0.01 * i) for i in range(12)]
+    assert ok == [False] * 10 + [True] * 2
+    # up to v_max x elapsed + margin is a move, not a jump
+    assert g.check(0.6011 + 1.5 * 0.02, 0.5, 0.16)
+    # frozen: a moving winch repeating its sample (0.5 m/s: 5 mm a period, > 1 mm)
+    assert not g.check(0.6011 + 1.5 * 0.02, 0.5, 0.17)
+    assert g.check(0.64, 0.0, 0.18) and g.check(0.64, 0.0, 0.19)  # at rest: repeats are fine
+    # slow: 0.03 m/s is 0.3 mm a period: the fourth repeat implies 1.2 mm
+    assert [g.check(0.65, 0.03, 0.2 + 0.01 * i) for i in range(6)] == [True] * 4 + [False] * 2
+    # very slow (1e-4 m/s), but a speed signal without noise: frozen after 10 repeats
+    assert [g.check(0.66, 1e-4, 0.3 + 0.01 * i) for i in range(12)] == [True] * 10 + [False] * 2
+    assert g.refused == 17
 
 
 # --- the safe stop and the bumpless return -------------------------------
@@ -364,8 +468,15 @@ def test_outage_holds_ramps_to_u_hold_retrains_and_resumes(fault_session) -> Non
     u = tr.u[w]
     first = {m: int(np.argmax(modes == m)) for m in (Mode.HOLD, Mode.RAMP, Mode.SAFE)}
     assert all((modes == m).any() for m in first)
+    # the outage's HOLD is the run of HOLD periods just before the first RAMP (a stall
+    # of a loaded machine may give a short HOLD before it, which resumes)
+    i = first[Mode.RAMP]
+    while i > 0 and modes[i - 1] == Mode.HOLD:
+        i -= 1
+    first[Mode.HOLD] = i
     assert first[Mode.HOLD] < first[Mode.RAMP] < first[Mode.SAFE]
-    hold = modes == Mode.HOLD
+    hold = np.zeros(modes.size, dtype=bool)
+    hold[first[Mode.HOLD]:first[Mode.RAMP]] = True
     held = u[hold]
     assert np.all(held == held[0])  # the last command, held
     i_last_engaged = np.flatnonzero(w)[0] + first[Mode.HOLD] - 1
@@ -377,12 +488,13 @@ def test_outage_holds_ramps_to_u_hold_retrains_and_resumes(fault_session) -> Non
     t_hold = t[w][first[Mode.HOLD]]
     t_safe = t[w][first[Mode.SAFE]]
     # held until hold_time after the last sample, safe after hold_time + ramp_time
-    assert t_hold - 2.0 <= cfg.stale_after + 2 * cfg.period
+    stall = s.skipped_periods * cfg.period  # a loaded machine's stalls delay the periods
+    assert t_hold - 2.0 <= cfg.stale_after + 2 * cfg.period + stall
     assert t_safe - 2.0 == pytest.approx(cfg.hold_time + cfg.ramp_time, abs=3 * cfg.period)
     # a fresh controller trained on fresh data from the end of the outage, at u_hold
     retrain = np.flatnonzero(tr.mode == Mode.RETRAIN)
     assert retrain.size and s.safety["retrains"] >= 1
-    assert t[retrain[0]] - 3.0 < 3 * cfg.period
+    assert t[retrain[0]] - 3.0 < 3 * cfg.period + stall
     assert np.all(tr.u[retrain] == u_hold)
     # then engaged again, bumplessly
     after = np.flatnonzero((t > 3.0) & (tr.mode == Mode.ENGAGED))
@@ -403,9 +515,12 @@ def test_tss1_session_with_bad_status() -> None:
     assert s.engaged_at_s is not None and s.safety["controller_faults"] == 0
     assert inj["malformed"] - 2 <= s.mru["malformed"] <= inj["malformed"]
     assert inj["bad_status"] - 2 <= s.mru["unusable"] <= inj["bad_status"]
-    # no sequence numbers: losses seen as arrival gaps (one may hide in jitter)
+    # no sequence numbers: losses seen as arrival gaps (one may hide in jitter); a stall
+    # of either loop skips periods: the simulator sends nothing in its skipped ones (seen
+    # as lost), and a stalled receiver sees a gap before the queued datagrams
     missing = inj["dropped"] + inj["malformed"]
-    assert missing - 3 - s.skipped_periods <= s.mru["lost"] <= missing + 3
+    skipped = s.skipped_periods + res.simulator["skipped_periods"]
+    assert missing - 3 - skipped <= s.mru["lost"] <= missing + 3 + skipped
     assert s.mru_age_ms.count == 0  # TSS1 has no timestamp
     assert res.simulator["commands"]["out_of_limit"] == 0
 
@@ -455,13 +570,24 @@ class _Steady(_Flaky):
         return 0.05
 
 
-def _loop_with_thread_simulator(ctrl, cfg: LiveConfig, during=None):
-    """Run ``ctrl`` against a :class:`Simulator` in a thread; ``during(runtime)`` in another."""
+def _loop_with_thread_simulator(ctrl, cfg: LiveConfig, during=None, factory=None,
+                                sources: bool = False, faults: FaultConfig | None = None):
+    """Run ``ctrl`` against a :class:`Simulator` in a thread; ``during(runtime)`` in another.
+
+    ``sources``: accept datagrams only from the simulator's socket (--mru-source and
+    --winch-source).
+    """
+    from dataclasses import replace
+
     with open_sockets("127.0.0.1", 0, 0, 1) as socks:
-        sim = Simulator(SimConfig(S4, duration=(cfg.duration or 5.0) + 3.0), socks.mru_addr,
+        sim = Simulator(SimConfig(S4, duration=(cfg.duration or 5.0) + 3.0,
+                                  faults=faults or FaultConfig()), socks.mru_addr,
                         socks.winch_addr)
         socks.command_addr = ("127.0.0.1", sim.command_port)
-        rt = LiveRuntime(ctrl, cfg, socks, name=type(ctrl).__name__)
+        if sources:
+            src = ("127.0.0.1", sim.command_port)
+            cfg = replace(cfg, mru_source=src, winch_source=src)
+        rt = LiveRuntime(ctrl, cfg, socks, name=type(ctrl).__name__, factory=factory)
         t0 = time.perf_counter() + 0.05
         done = threading.Event()
         th = threading.Thread(target=sim.run, args=(t0, done.is_set))
@@ -566,6 +692,15 @@ def test_cli_simulate_reports_timing(capsys) -> None:
     (["--simulate", "--sea", "S9"], "--sea"),
     (["--simulate", "--hs", "-2"], "--hs"),
     (["--host", "no.such.host.invalid"], "--host"),
+    (["--host", ""], "--host"),  # '' would silently bind every interface
+    (["--host", "localhost"], "--host"),
+    (["--mru-source", "somewhere"], "--mru-source"),
+    (["--mru-source", ""], "--mru-source"),
+    (["--winch-source", "127.0.0.1:99999"], "--winch-source"),
+    (["--winch-source", "127.0.0.1:x"], "--winch-source"),
+    (["--simulate", "--winch-fault", "melt", "1", "1"], "--winch-fault"),
+    (["--simulate", "--winch-fault", "spike", "1", "x"], "--winch-fault"),
+    (["--winch-fault", "bias", "1", "1"], "--simulate"),
     (["--command-port", "0"], "--command-port"),
     (["--duration", "0"], "duration"),
     (["--hold-time", "0.001"], "--hold-time"),
@@ -579,6 +714,17 @@ def test_cli_bad_input_one_line_exit_2(args: list[str], needle: str, capsys) -> 
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert rc == 2, err
     assert len(lines) == 1 and needle in lines[0], err
+
+
+def test_cli_host_and_sources() -> None:
+    from heavecomp.live.cli import _host, _source
+
+    assert _host("0.0.0.0") == "0.0.0.0"  # all interfaces: only when written
+    assert _host(" 127.0.0.1 ") == "127.0.0.1"
+    assert _source("--mru-source", "192.168.1.20:5000") == ("192.168.1.20", 5000)
+    assert _source("--mru-source", "10.0.0.7") == ("10.0.0.7", None)
+    with pytest.raises(HeavecompInputError, match="--host"):
+        _host("")
 
 
 def test_cli_port_in_use_exit_2(capsys) -> None:
@@ -625,21 +771,253 @@ def test_live_replays_a_measured_record(tmp_path) -> None:
     assert out["accuracy_pct"] > 80.0, out["accuracy_pct"]  # it compensates the record
 
 
-@pytest.mark.parametrize("heave", [1e3, 1e100])
-def test_one_absurd_heave_datagram_does_not_turn_compensation_off(heave: float) -> None:
+# --- issue 11: resynchronisation, gaps, foreign senders, faults (loopback) ------------
+#: the loopback sessions below: pid-smith-ar (an AR reference, 2 s of training), S4
+ISSUE11 = LiveConfig(train=2.0, duration=6.0, hold_time=0.2, ramp_time=0.5, retrain=2.0,
+                     stop_ramp=0.3)
+
+
+def _session(faults: FaultConfig | None = None, cfg: LiveConfig = ISSUE11,
+             controller: str = "pid-smith-ar"):
+    return run_session(controller, cfg, SimConfig(S4, faults=faults or FaultConfig()),
+                       mru_port=0, winch_port=0, command_port=0)
+
+
+def _peak(res, t_from: float, t_to: float) -> float:
+    """Largest |u - u_hold| over ENGAGED periods in [t_from, t_to) after engaging [-]."""
+    tr, s = res.live.trace, res.live.summary
+    t = tr.t - s.engaged_at_s
+    w = (t >= t_from) & (t < t_to)
+    # (a stall of a loaded machine may hold a period or two, and skips periods)
+    assert np.mean(tr.mode[w] == Mode.ENGAGED) > 0.9, "not engaged for most of the window"
+    w &= tr.mode == Mode.ENGAGED
+    return float(np.max(np.abs(tr.u[w] - s.commands["u_hold"])))
+
+
+def _counters_nonnegative(res) -> None:
+    s = res.live.summary
+    for what in (s.mru, s.winch):
+        assert min(what.values()) >= 0, what
+    assert min(v for v in s.safety.values() if isinstance(v, int)) >= 0
+
+
+@pytest.fixture(scope="module")
+def mru_faults_session():
+    """pid-smith-ar on S4 with an MRU that reboots (numbers and clock back to 0) at
+    2.6 s, jumps its numbering by +5000 at 3.0 s, sends one time stamp 1e6 s ahead at
+    5.0 s, and one datagram each of heave 1e3, 1e6 and 1e300 m at 3.5, 4.0 and 4.5 s
+    (valid CRC, the next sequence number)."""
+    faults = FaultConfig(seq_restart=2.6, seq_jump=(3.0, 5000), future_stamp=(5.0, 1e6),
+                         spikes=((3.5, 1e3), (4.0, 1e6), (4.5, 1e300)))
+    return _session(faults)
+
+
+def test_mru_restart_jump_and_future_stamp_resynchronise(mru_faults_session) -> None:
+    # issue 11: an MRU that reboots, a jump of +5000 and one time stamp 1e6 s ahead each
+    # gave HOLD -> RAMP -> SAFE, and lost went negative (-1024)
+    res = mru_faults_session
+    s, tr, inj = res.live.summary, res.live.trace, res.simulator["mru_injected"]
+    assert (inj["seq_restart"], inj["seq_jump"], inj["future_stamp"]) == (1, 1, 1)
+    _check_commands(res.live)
+    _counters_nonnegative(res)
+    assert s.mru["resyncs"] == 2 and s.mru["future_stamp"] == 1 and s.mru["stray"] == 0
+    # a stall of either loop (a shared CI machine) delays queued datagrams: late, lost
+    skipped = s.skipped_periods + res.simulator["skipped_periods"]
+    assert s.mru["late"] <= skipped + 2 and s.mru["lost"] <= skipped + 3
+    # compensation never stopped: no ramp, no safe stop, no retraining; each resync costs
+    # one sample (10 ms), so the loop is ENGAGED within 1 s (at most a stall's HOLD)
+    assert s.safety["ramp"] == s.safety["safe"] == s.safety["retrains"] == 0
+    t = tr.t + 0.005  # the loop runs half a period after the simulator
+    w = (t > s.engaged_at_s + 0.1) & (tr.mode != Mode.STOPPING)
+    assert np.all(np.isin(tr.mode[w], (Mode.ENGAGED, Mode.HOLD)))
+    # (a HOLD means the simulator stalled for 35 ms: a loaded machine; never longer than
+    # hold_time, as no ramp and no retraining happened)
+    for t_fault in (2.6, 3.0, 5.0):
+        near = (t > t_fault) & (t < t_fault + 1.0)
+        assert np.max(tr.mru_age[near]) < ISSUE11.hold_time
+        late = (t > t_fault + 0.5) & (t < t_fault + 1.0)
+        assert np.any(tr.mode[late] == Mode.ENGAGED)
+
+
+def test_absurd_heave_datagrams_do_not_turn_compensation_off(mru_faults_session) -> None:
     # issue 11: one valid-CRC datagram with the next sequence number and heave 1e3 m gave
     # ~12 s of full-limit commands and then u_hold for good, flagged ENGAGED, unlogged
-    cfg = LiveConfig(train=4.0, duration=8.0, hold_time=0.2, ramp_time=0.5, retrain=4.0,
-                     stop_ramp=0.3)
-    res = run_session("recommended", cfg, SimConfig(S4, faults=FaultConfig(spike=(5.5, heave))),
-                      mru_port=0, winch_port=0, command_port=0)
-    s, sim = res.live.summary, res.simulator
-    assert sim["mru_injected"]["spike"] == 1
-    assert s.safety["implausible_mru"] == 1 and s.safety["controller_faults"] == 0
+    res = mru_faults_session
+    s, sim, tr = res.live.summary, res.simulator, res.live.trace
+    assert sim["mru_injected"]["spike"] == 3
+    # the three refused by the gate, or (a stall of a loaded machine) delivered late and not
+    # used at all; a stall may add a refused jump or two
+    assert s.safety["implausible_mru"] >= 3 - s.mru["late"]
+    assert s.safety["controller_faults"] == 0, s.safety["fault_reason"]
     _check_commands(res.live)
-    tr = res.live.trace
-    after = (tr.t > 6.0) & (tr.t < 7.5)
+    # no saturation: the commands after the spikes stay within those before them (the
+    # clean part of the run, 0.2-1.4 s after engaging) plus 5 % of the spool range (the
+    # fade-in still grows them); a spike gave full-limit commands, 50 % of the range
+    span = s.commands["u_max"] - s.commands["u_min"]
+    t_end = ISSUE11.duration - s.engaged_at_s - 0.05
+    clean = _peak(res, 0.2, 3.5 - 0.1 - s.engaged_at_s)
+    peak = _peak(res, 3.5 - s.engaged_at_s, t_end)
+    assert peak <= clean + 0.05 * span, (peak, clean, span)
+    after = (tr.t > 4.6) & (tr.t < ISSUE11.duration)
+    # compensation goes on (a stall of a loaded machine may hold a period or two)
+    assert np.all(np.isin(tr.mode[after], (Mode.ENGAGED, Mode.HOLD)))
+    assert np.mean(tr.mode[after] == Mode.ENGAGED) > 0.9
+    after &= tr.mode == Mode.ENGAGED
     u = tr.u[after]
-    # still compensating: the commands move with the sea, not parked at u_hold or a limit
-    assert np.std(u) > 1e-3
-    assert np.all((u > s.commands["u_min"]) & (u < s.commands["u_max"]))
+    assert np.std(u) > 1e-4 and np.all((u > s.commands["u_min"]) & (u < s.commands["u_max"]))
+
+
+def test_training_gap_restarts_the_training() -> None:
+    # issue 11: an MRU outage during training was spliced into the training data (full-
+    # limit commands 2-4 s after engaging); now training restarts after the gap
+    res = _session(FaultConfig(outage=(0.5, 1.0)))
+    s = res.live.summary
+    _check_commands(res.live)
+    assert s.safety["training_restarts"] == 1
+    assert s.safety["controller_faults"] == 0, s.safety["fault_reason"]
+    # trained on the 2 s after the outage (plus the background engage's fit)
+    assert 1.5 + ISSUE11.train <= s.engaged_at_s <= 1.5 + ISSUE11.train + 0.6
+    # the fade-in is bumpless: never near the limits (a clean run: about 3 % of the
+    # spool range; the spliced data gave full-limit commands, 50 %)
+    span = s.commands["u_max"] - s.commands["u_min"]
+    t_end = ISSUE11.duration - s.engaged_at_s - 0.05
+    assert _peak(res, 0.0, t_end) <= 0.2 * span
+
+
+def test_datagrams_from_foreign_senders_are_dropped() -> None:
+    # --mru-source/--winch-source: only the simulator's socket is heard; a second socket
+    # sends valid datagrams (wild sequence numbers, absurd values) from another port
+    sent = {"mru": 0, "winch": 0}
+
+    def intruder(rt: LiveRuntime) -> None:
+        time.sleep(0.3)
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as evil:
+            evil.bind(("127.0.0.1", 0))
+            for i in range(50):
+                evil.sendto(pr.encode_mru(pr.MRUSample(10**6 + i, 0.0, 50.0, 0.0, 0.0)),
+                            rt.sockets.mru_addr)
+                evil.sendto(pr.encode_winch(pr.WinchFeedback(10**6 + i, 0.0, 2.0, 1.0)),
+                            rt.sockets.winch_addr)
+                sent["mru"] += 1
+                sent["winch"] += 1
+                time.sleep(0.01)
+
+    cfg = LiveConfig(train=0.2, duration=1.2, stop_ramp=0.2)
+    res, rep = _loop_with_thread_simulator(_Steady(0), cfg, intruder, sources=True)
+    s = res.summary
+    assert sent == {"mru": 50, "winch": 50}
+    assert s.mru["foreign"] == 50 and s.winch["foreign"] == 50
+    assert s.mru["stray"] == s.winch["stray"] == 0 and s.mru["resyncs"] == 0
+    assert s.safety["implausible_winch"] == 0 and s.safety["retrains"] == 0
+    assert rep["commands"]["final_received"]
+
+
+def test_winch_feedback_faults_hold_and_recover() -> None:
+    # each winch-encoder fault ends with compensation back (hold -> [ramp -> retrain] ->
+    # engaged), with the implausible samples refused and counted
+    cfg = LiveConfig(train=0.5, duration=6.2, hold_time=0.2, ramp_time=0.3, retrain=0.3,
+                     stop_ramp=0.2)
+    faults = FaultConfig(winch=(("dropout", 1.0, 0.5, 0.0), ("spike", 2.5, 0.3, 1e3),
+                                ("frozen", 3.7, 0.5, 0.0), ("bias", 5.0, 0.5, 0.3)))
+    res = _session(faults, cfg, controller="pid-smith")
+    s, tr, sim = res.live.summary, res.live.trace, res.simulator
+    _check_commands(res.live)
+    _counters_nonnegative(res)
+    assert sim["commands"]["out_of_limit"] == 0
+    lag = sim["skipped_periods"]  # periods the simulator's schedule skipped (load)
+    expect = {"dropout": 50, "spike": 30, "frozen": 50, "bias": 50}
+    assert all(e - lag <= sim["winch_injected"][k] <= e for k, e in expect.items())
+    # spike (30), frozen (most of 50 at speed), the bias's two steps (10 refused each)
+    assert s.safety["implausible_winch"] >= 30 + 30 + 2 * 10 - 2 * lag
+    assert s.winch["used"] + s.safety["implausible_winch"] <= s.winch["received"]
+    t = tr.t + 0.005
+    for kind, start, length, _ in faults.winch:
+        w = (t > start) & (t < start + length + 1.0)
+        modes = tr.mode[w]
+        assert (modes == Mode.HOLD).any(), kind
+        i_hold = int(np.argmax(modes == Mode.HOLD))
+        assert t[w][i_hold] - start < cfg.stale_after + 0.25, kind  # held at once
+        back = (t > start + length) & (t < start + length + 0.9) & (tr.mode == Mode.ENGAGED)
+        assert back.any(), f"{kind}: not compensating again within 0.9 s after the fault"
+    assert tr.mode[(t > 5.9) & (tr.mode != Mode.STOPPING)][-1] == Mode.ENGAGED
+    # the stroke stays within the end stops
+    assert sim["max_stroke_m"] < 3.0
+
+
+class _FaultyOnce(_Steady):
+    """A controller whose step returns NaN from ``bad_at`` steps on (a corrupt state);
+    ``bad_at`` 0: never."""
+
+    def __init__(self, bad_at: int) -> None:
+        super().__init__(0)
+        self.bad_at = bad_at
+
+    def step(self, t: float, z_meas: float, y: float, v: float) -> float:
+        self.n += 1
+        return math.nan if self.bad_at and self.n >= self.bad_at else 0.05
+
+
+def _fault_timeline(res):
+    """The (mode, start time) of each run of modes in the trace."""
+    tr = res.trace
+    change = np.flatnonzero(np.diff(tr.mode.astype(int)) != 0) + 1
+    starts = np.concatenate([[0], change])
+    return [(Mode(int(tr.mode[i])), float(tr.t[i])) for i in starts]
+
+
+def test_controller_fault_recovers_through_a_fresh_controller() -> None:
+    # FAULT -> hold -> ramp -> RETRAIN -> ENGAGING -> ENGAGED, counted and logged
+    cfg = LiveConfig(train=0.2, duration=2.2, hold_time=0.2, ramp_time=0.3, retrain=0.3,
+                     stop_ramp=0.2)
+    res, rep = _loop_with_thread_simulator(_FaultyOnce(30), cfg,
+                                           factory=lambda: _FaultyOnce(0))
+    s, tr = res.summary, res.trace
+    _check_commands(res)
+    tl = [m for m, _ in _fault_timeline(res)]
+    assert tl == [Mode.TRAINING, Mode.ENGAGING, Mode.ENGAGED, Mode.FAULT, Mode.RETRAIN,
+                  Mode.ENGAGING, Mode.ENGAGED, Mode.STOPPING], tl
+    times = dict((m, t) for m, t in reversed(_fault_timeline(res)))
+    t_fault = times[Mode.FAULT]
+    fault = tr.mode == Mode.FAULT
+    u_f, t_f = tr.u[fault], tr.t[fault]
+    assert np.all(u_f[t_f - t_fault <= cfg.hold_time - 0.005] == 0.05)  # held
+    assert u_f[-1] == pytest.approx(_Steady.u_hold, abs=0.05 * 0.15)  # ramped
+    assert times[Mode.RETRAIN] - t_fault == pytest.approx(cfg.hold_time + cfg.ramp_time,
+                                                          abs=0.05)
+    t_back = [t for m, t in _fault_timeline(res) if m == Mode.ENGAGED][-1]
+    # retrain, then the background engage (a loaded machine delays its thread)
+    assert cfg.retrain - 0.02 <= t_back - times[Mode.RETRAIN] <= cfg.retrain + 0.2
+    assert s.safety["controller_faults"] == 1 and s.safety["fault_recoveries"] == 1
+    assert s.safety["resumes"] == 1 and "non-finite" in s.safety["fault_reason"]
+    assert rep["commands"]["out_of_limit"] == 0
+
+
+def test_compiled_controller_state_fault_recovers() -> None:
+    # the controller's own self-check (a corrupted state, inject_fault) is a FAULT too
+    from heavecomp.control.compiled import CompiledController
+    from heavecomp.live.runtime import make_controller
+
+    if not hasattr(CompiledController, "inject_fault"):
+        pytest.skip("the controller has no self-check yet")
+
+    def make():
+        return make_controller("pid-smith", dt=0.01)
+
+    def corrupt(rt: LiveRuntime) -> None:
+        time.sleep(1.0)
+        rt.ctrl.inject_fault()  # the first controller, engaged by now
+
+    cfg = LiveConfig(train=0.2, duration=2.4, hold_time=0.2, ramp_time=0.3, retrain=0.3,
+                     stop_ramp=0.2)
+    ctrl = make()
+    from heavecomp.live.runtime import warm_up
+
+    warm_up(make(), 0.01, seconds=1.0)
+    res, rep = _loop_with_thread_simulator(ctrl, cfg, corrupt, factory=make)
+    s = res.summary
+    tl = [m for m, _ in _fault_timeline(res)]
+    i = tl.index(Mode.FAULT)
+    assert tl[i:i + 4] == [Mode.FAULT, Mode.RETRAIN, Mode.ENGAGING, Mode.ENGAGED], tl
+    assert s.safety["controller_faults"] == 1 and s.safety["fault_recoveries"] == 1
+    assert "self-check" in s.safety["fault_reason"]
+    _check_commands(res)

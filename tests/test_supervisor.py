@@ -124,21 +124,22 @@ def test_train_engage_compensate_then_stop_ramps_to_hold() -> None:
     assert calls == () and s.mode == Mode.ENGAGING and cmd.u == U_HOLD
     assert cmd.flags == CommandFlag.TRAINING and len(s.buffer) == 1
 
-    # engage done: the buffered periods are stepped (outputs discarded), then this period's
-    # step gives the command. As the loop always did, the finishing period's sample is both
-    # buffered and stepped, so the controller clock ends one sample ahead (7 dt for period 6).
+    # engage done: the buffered period is stepped (output discarded), then this period's
+    # step gives the command. The finishing period's sample is stepped once, by its own
+    # step (not buffered too): the controller's clock equals the sample count, 7 after
+    # the 7 samples of periods 0..6.
     s, cmd, ev, calls = period(s, 6, feed.at(6, engage=EngageResult(0.012)), output=0.3)
-    assert [c.t for c in calls] == [5 * DT, 6 * DT, 7 * DT]
-    assert [c.catch_up for c in calls] == [True, True, False]
-    assert [c.z for c in calls] == [z_at(5), z_at(6), z_at(6)]
+    assert [c.t for c in calls] == [5 * DT, 6 * DT]
+    assert [c.catch_up for c in calls] == [True, False]
+    assert [c.z for c in calls] == [z_at(5), z_at(6)]
     # bumpless: the winch position at the engage is an offset fading out over `fade`
     assert calls[0].y == pytest.approx(0.0, abs=1e-15) and calls[0].v == V_WINCH
     x = DT / S.fade
     assert calls[1].y == pytest.approx(Y_WINCH * smoothstep(x), abs=1e-15)
     assert calls[1].v == pytest.approx(V_WINCH + Y_WINCH * 6 * x * (1 - x) / S.fade, abs=1e-15)
     assert (s.mode, cmd.u, cmd.flags, cmd.mru_seq) == (Mode.ENGAGED, 0.3, CommandFlag.ENGAGED, 6)
-    assert s.engaged_at == 6 * DT and s.engage_s == 0.012 and s.clock == 8
-    assert "compensation engaged (engage took 12 ms, 2 periods caught up)" in messages(ev)
+    assert s.engaged_at == 6 * DT and s.engage_s == 0.012 and s.clock == 7
+    assert "compensation engaged (engage took 12 ms, 1 periods caught up)" in messages(ev)
     assert counts(ev) == Counter()
 
     s, cmd, ev, _ = period(s, 7, feed.at(7), output=5.0)  # beyond u_max: clipped
@@ -304,17 +305,19 @@ def test_both_lost_names_both() -> None:
     (-math.inf, None, "non-finite command -inf", 1),
 ])
 def test_step_fault_holds_then_ramps_and_is_final(output, raised, reason, nonfinite) -> None:
+    # without a factory (can_retrain False) a fault is final: hold 32 dt, ramp 64 dt, stand
     s, feed = engaged(u=0.5)
     s, cmd, ev, calls = period(s, 3, feed.at(3), output=output, raised=raised)
     assert len(calls) == 1
     assert (s.mode, cmd.u, cmd.flags, cmd.mru_seq) == (Mode.FAULT, 0.5, CommandFlag.FAULT, NO_SEQ)
-    assert s.fault_reason == reason
+    assert s.fault_reason == reason and s.fault_final
     assert counts(ev)["controller_faults"] == 1 and counts(ev)["nonfinite_replaced"] == nonfinite
-    assert f"controller fault: {reason}; ramping to the holding spool" in messages(ev)
+    assert (f"controller fault: {reason}; holding, ramping to the holding spool, for good"
+            in messages(ev))
     for k in range(4, 120):  # fresh inputs, but the controller is never asked again
         s, cmd, ev, calls = period(s, k, feed.at(k))
         assert calls == () and s.mode == Mode.FAULT and counts(ev) == Counter()
-        expect = 0.5 + (U_HOLD - 0.5) * min(k - 3, 64) / 64
+        expect = 0.5 + (U_HOLD - 0.5) * min(max(k - 3 - 32, 0), 64) / 64
         assert cmd.u == pytest.approx(expect, abs=1e-15)
     assert cmd.u == U_HOLD
     s, cmd, ev, _ = period(s, 120, feed.at(120, stop="interrupt"))  # at u_hold: final at once
@@ -342,10 +345,10 @@ def test_other_fault_sources_name_their_stage() -> None:
     s1, _, ev, calls = period(s, 3, feed.at(3, engage=EngageResult(0.2, "LinAlgError: singular")))
     assert calls == () and s1.mode == Mode.FAULT and s1.engage_s == 0.2
     assert s1.fault_reason == "engage failed: LinAlgError: singular"
-    # the second catch-up step raises: the period's own step is never made
+    # the catch-up step raises: the period's own step is never made
     s1, cmd, ev, calls = period(s, 3, feed.at(3, engage=EngageResult(0.2)),
-                                raised="RuntimeError: x", failed_at=1)
-    assert len(calls) == 3 and s1.mode == Mode.FAULT and cmd.u == U_HOLD
+                                raised="RuntimeError: x", failed_at=0)
+    assert len(calls) == 2 and s1.mode == Mode.FAULT and cmd.u == U_HOLD
     assert s1.fault_reason == "step after engage: RuntimeError: x" and s1.engaged_at is None
 
     s, feed = engaged(replace(S, can_retrain=True))
@@ -363,18 +366,150 @@ def test_first_fault_reason_is_kept() -> None:
     assert s.fault_reason == "non-finite command nan" and counts(ev)["controller_faults"] == 1
 
 
+def _fault_and_recover(s: SupervisorState, feed: Feed, k0: int, raised: str = "E: boom"):
+    """A step fault at period k0, then periods until ENGAGED again; the rows."""
+    rows = []
+    s, cmd, ev, calls = period(s, k0, feed.at(k0), raised=raised)
+    rows.append((k0, s, cmd, ev, calls))
+    k = k0
+    while True:
+        k += 1
+        engage = EngageResult(0.002) if s.mode == Mode.ENGAGING else None
+        s, cmd, ev, calls = period(s, k, feed.at(k, engage=engage), output=0.05)
+        rows.append((k, s, cmd, ev, calls))
+        if s.mode == Mode.ENGAGED or k > k0 + 400:
+            return s, rows
+
+
+def test_fault_recovers_hold_ramp_retrain_engaged() -> None:
+    s, feed = engaged(replace(S, can_retrain=True), u=0.5)
+    s, rows = _fault_and_recover(s, feed, 3)
+    modes = [r[1].mode for r in rows]
+    assert modes[0] == Mode.FAULT and s.mode == Mode.ENGAGED
+    by_k = {r[0]: r for r in rows}
+    # hold 32 dt at the last command, ramp 64 dt to u_hold (flagged FAULT throughout)
+    for k in range(3, 3 + 32 + 1):
+        assert by_k[k][1].mode == Mode.FAULT and by_k[k][2].u == 0.5
+        assert by_k[k][2].flags == CommandFlag.FAULT
+    for k in range(36, 3 + 96):
+        assert by_k[k][1].mode == Mode.FAULT
+        assert by_k[k][2].u == pytest.approx(0.5 + (U_HOLD - 0.5) * (k - 35) / 64, abs=1e-15)
+    # at hold_time + ramp_time: a fresh controller, trained for `retrain` (3 periods)
+    assert by_k[99][4] == (Renew(),) and by_k[99][1].mode == Mode.RETRAIN
+    assert by_k[99][2].u == U_HOLD
+    assert counts(by_k[99][3]) == Counter(retrains=1, fault_recoveries=1)
+    assert "after the controller fault: training a fresh controller for 0.0234375 s" in (
+        messages(by_k[99][3]))
+    assert [by_k[k][4] for k in (100, 101, 102)] == [(Observe(z_at(k)),) for k in (100, 101,
+                                                                                   102)]
+    assert by_k[102][1].mode == Mode.ENGAGING and by_k[103][1].mode == Mode.ENGAGED
+    assert counts(by_k[103][3]) == Counter(resumes=1)
+    order = [m for i, m in enumerate(modes) if i == 0 or m != modes[i - 1]]
+    assert order == [Mode.FAULT, Mode.RETRAIN, Mode.ENGAGING, Mode.ENGAGED]
+    total = sum((counts(r[3]) for r in rows), Counter())
+    assert total == Counter(controller_faults=1, retrains=1, fault_recoveries=1, resumes=1)
+    assert s.fault_reason == "E: boom" and not s.fault_final
+
+
+def test_third_fault_within_the_window_is_final() -> None:
+    cfg = replace(S, can_retrain=True, max_faults=3, fault_window=600 * DT)
+    s, feed = engaged(cfg, u=0.5)
+    s, rows = _fault_and_recover(s, feed, 3)
+    s, rows = _fault_and_recover(s, feed, rows[-1][0] + 1)
+    assert s.mode == Mode.ENGAGED and len(s.faults) == 2
+    k = rows[-1][0] + 1
+    s, cmd, ev, _ = period(s, k, feed.at(k), raised="E: third")
+    assert s.mode == Mode.FAULT and s.fault_final
+    assert "for good (3 faults within 4.6875 s)" in messages(ev)[0]
+    for j in range(k + 1, k + 200):  # never a fresh controller
+        s, cmd, ev, calls = period(s, j, feed.at(j))
+        assert calls == () and s.mode == Mode.FAULT
+    assert cmd.u == U_HOLD
+
+
+def test_faults_outside_the_window_are_forgotten() -> None:
+    cfg = replace(S, can_retrain=True, max_faults=2, fault_window=120 * DT)
+    s, feed = engaged(cfg, u=0.5)
+    s, rows = _fault_and_recover(s, feed, 3)  # recovered at about 103
+    k = 3 + 121
+    for k in range(rows[-1][0] + 1, 3 + 121):
+        s, _, _, _ = period(s, k, feed.at(k), output=0.05)
+    s, _, _, _ = period(s, k + 1, feed.at(k + 1), raised="E: again")
+    assert s.mode == Mode.FAULT and not s.fault_final and len(s.faults) == 1
+
+
+def test_input_faults_of_the_self_check_never_make_a_fault_final() -> None:
+    # the controller's self-check codes 1 (MRU) and 2 (winch): its inputs, not itself
+    cfg = replace(S, can_retrain=True, max_faults=1)
+    s, feed = engaged(cfg, u=0.5)
+    calls = controller_calls(s, feed.at(3), 3 * DT)
+    reply = ControllerReply(raised="self-check: MRU fault (1)", failed_at=0, fault=1)
+    s, cmd, ev, = transition(s, replace(feed.at(3), reply=reply), 3 * DT)
+    assert len(calls) == 1 and s.mode == Mode.FAULT and not s.fault_final
+    assert s.faults == () and counts(ev)["controller_faults"] == 1
+    s, cmd, ev, = transition(s._replace(mode=Mode.ENGAGED),
+                             replace(feed.at(4), reply=ControllerReply(raised="E: x")), 4 * DT)
+    assert s.mode == Mode.FAULT and s.fault_final  # its own fault: the first of max 1
+
+
+def test_a_gap_in_the_training_data_restarts_the_training() -> None:
+    # train 10 dt, train_gap 4 dt: no fresh sample for 5 periods (a gap of 10 dt, the
+    # last sample reused for 4 of them) after 3 samples throws them away with the
+    # controller
+    cfg = replace(S, can_retrain=True, train_gap=4 * DT, train=10 * DT)
+    feed, s = Feed(), initial_state(cfg)
+    for k in range(3):
+        s, _, _, _ = period(s, k, feed.at(k))
+    for k in range(3, 12):  # no MRU samples (the winch goes on): the last one held 4 dt
+        s, cmd, ev, calls = period(s, k, feed.at(k, mru=False))
+        assert calls == ((Observe(z_at(2)),) if k < 7 else ())
+        assert s.mode == Mode.TRAINING and cmd.u == U_HOLD
+    s, cmd, ev, calls = period(s, 12, feed.at(12))
+    assert calls == (Renew(), Observe(z_at(12)))
+    assert (s.trained, s.clock, s.mode) == (1, 1, Mode.TRAINING)  # 7 observed, thrown away
+    assert counts(ev) == Counter(training_restarts=1)
+    assert "MRU gap of 39 ms in the training data (> 31 ms): training restarts" in messages(ev)
+    for k in range(13, 22):  # 10 samples after the gap: engage
+        s, _, ev, _ = period(s, k, feed.at(k))
+    assert s.mode == Mode.ENGAGING and StartEngage(10 * DT, U_HOLD) in ev
+    # a gap up to train_gap is not a restart (4 periods reused, 4 without a sample)
+    feed, s = Feed(), initial_state(cfg)
+    for k in range(12):
+        s, _, ev, calls = period(s, k, feed.at(k, mru=k not in range(2, 10)))
+        assert Renew() not in calls
+    # nor are periods the loop skipped (a stall of the receiver)
+    feed, s = Feed(), initial_state(cfg)
+    s, _, _, _ = period(s, 0, feed.at(0))
+    s, _, ev, calls = period(s, 40, feed.at(40))
+    assert calls == (Observe(z_at(40)),) and s.trained == 2
+    # a Renew that raises is a final fault
+    feed, s = Feed(), initial_state(cfg)
+    for k in range(19):
+        s, _, _, _ = period(s, k, feed.at(k, mru=k == 0))
+    s, _, _, _ = period(s, 20, feed.at(20), raised="OSError: x", failed_at=0)
+    assert s.mode == Mode.FAULT and s.fault_final and s.fault_reason == "new controller: OSError: x"
+
+
+def test_a_training_gap_without_a_factory_is_logged() -> None:
+    feed, s = Feed(), initial_state(replace(S, train_gap=4 * DT, train=40 * DT))
+    for k in range(20):
+        s, _, ev, calls = period(s, k, feed.at(k, mru=k == 0 or k == 19))
+    assert calls == (Observe(z_at(19)),) and s.trained == 6  # 1 + 4 reused + 1
+    assert any(isinstance(e, Log) and e.kind == "training gap" for e in ev)
+
+
 # --- stopping ----------------------------------------------------------------------
-def test_immediate_stop_sends_the_final_hold_a_period_later() -> None:
-    # the stop's own period still sends the command in the valve (age 0 of a zero ramp:
-    # failsafe_command holds u_last), the next one the final holding command
+def test_immediate_stop_sends_the_final_hold_in_its_own_period() -> None:
+    # the stop's own period sends the final holding command (no extra period at u_last)
     s, feed = engaged(u=0.6)
     s, cmd, ev, calls = period(s, 3, feed.at(3, stop="interrupt", immediate=True))
-    assert calls == () and s.mode == Mode.STOPPING and not cmd.final and cmd.u == 0.6
-    assert cmd.flags == CommandFlag.STOPPING
-    assert "stopping (interrupt): ramping to the holding spool" in messages(ev)
-    s, cmd, ev, calls = period(s, 4, feed.at(4, stop="interrupt", immediate=True))
-    assert calls == () and cmd.final and cmd.u == U_HOLD
+    assert calls == () and s.mode == Mode.STOPPING and cmd.final and cmd.u == U_HOLD
     assert cmd.flags == CommandFlag.STOPPING | CommandFlag.FINAL
+    assert "stopping (interrupt): ramping to the holding spool" in messages(ev)
+    # the same with a zero stop ramp
+    s, feed = engaged(replace(S, stop_ramp=0.0), u=0.6)
+    s, cmd, _, _ = period(s, 3, feed.at(3, stop="duration"))
+    assert cmd.final and cmd.u == U_HOLD
 
 
 def test_second_request_cuts_the_stop_ramp_short() -> None:
@@ -446,9 +581,9 @@ def test_commands_always_finite_within_limits(periods, retrain) -> None:
         s, cmd, ev, = transition(s, replace(inp, reply=reply), k * DT)
         assert math.isfinite(cmd.u) and U_MIN <= cmd.u <= U_MAX
         assert not cmd.final or (s.mode == Mode.STOPPING and cmd.u == U_HOLD)
-        if faulted:
+        if faulted:  # a final fault: the controller is never asked again
             assert calls == () and s.mode in (Mode.FAULT, Mode.STOPPING)
-        faulted = faulted or s.mode == Mode.FAULT
+        faulted = faulted or (s.mode == Mode.FAULT and s.fault_final)
         if engage_left is not None:
             engage_left -= 1
         if any(isinstance(e, StartEngage) for e in ev):

@@ -33,6 +33,25 @@ def _host(text: str) -> str:
             " interfaces)") from None
 
 
+def _source(option: str, text: str) -> tuple[str, int | None]:
+    """HOST[:PORT] of --mru-source/--winch-source: an IP address and a port (None: any)."""
+    from heavecomp._validation import HeavecompInputError
+
+    host, sep, port = text.strip().rpartition(":")
+    if not sep:
+        host, port = text.strip(), ""
+    try:
+        ip = _host(host)
+    except HeavecompInputError:
+        raise HeavecompInputError(f"{option}: {text!r} is not HOST[:PORT] with HOST an IP"
+                                  " address (e.g. 192.168.1.20:5000)") from None
+    if not port:
+        return ip, None
+    if not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise HeavecompInputError(f"{option}: port {port!r} of {text!r} is not 1..65535")
+    return ip, int(port)
+
+
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register ``live`` on ``subparsers`` (the ``heavecomp`` parser's) and return it."""
     p = subparsers.add_parser(
@@ -56,6 +75,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--host", default="127.0.0.1",
                    help="IP address to bind and send to (default 127.0.0.1; all interfaces"
                    " only when 0.0.0.0 is written)")
+    p.add_argument("--mru-source", metavar="HOST[:PORT]",
+                   help="accept MRU datagrams only from this sender (others are dropped and"
+                   " counted as foreign; default: any)")
+    p.add_argument("--winch-source", metavar="HOST[:PORT]",
+                   help="accept winch feedback only from this sender (default: any)")
     p.add_argument("--mru-port", type=int, default=DEFAULT_PORTS[0],
                    help=f"UDP port the MRU datagrams arrive on (default {DEFAULT_PORTS[0]})")
     p.add_argument("--winch-port", type=int, default=DEFAULT_PORTS[1],
@@ -91,6 +115,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                      help="MRU datagrams flagged not valid [-]")
     sim.add_argument("--outage", type=float, nargs=2, metavar=("START", "LENGTH"),
                      help="no MRU datagrams from START for LENGTH seconds [s]")
+    sim.add_argument("--winch-fault", nargs=3, metavar=("KIND", "START", "LENGTH"),
+                     help="winch-feedback fault: dropout, spike (y 1000 m), frozen or bias"
+                     " (y + 0.2 m), from START for LENGTH seconds [s]")
     sim.add_argument("--motion", type=Path,
                      help="replay a measured record (CSV, CDIP netCDF, Spotter) as the crane"
                      " tip's motion instead of a synthetic sea; the session ends with it")
@@ -205,7 +232,24 @@ def _configs(args: argparse.Namespace):
                 f"{opt} must be >= {min_training(args.controller):g} s for {args.controller}"
                 f" (its predictor needs the data), got {value:g}")
     faulty = any((args.drop, args.duplicate, args.malformed, args.reorder, args.late,
-                  args.bad_status, args.outage))
+                  args.bad_status, args.outage, args.winch_fault))
+    winch_fault = None
+    if args.winch_fault is not None:
+        from heavecomp.live.simulator import WINCH_FAULTS
+
+        kind, start, length = args.winch_fault
+        require_choice("--winch-fault kind", kind, WINCH_FAULTS)
+        try:
+            start, length = float(start), float(length)
+        except ValueError:
+            raise HeavecompInputError(f"--winch-fault: START and LENGTH must be numbers [s],"
+                                      f" got {args.winch_fault[1]!r} {args.winch_fault[2]!r}"
+                                      ) from None
+        winch_fault = (kind, start, length, {"spike": 1e3, "bias": 0.2}.get(kind, 0.0))
+    sources = {}
+    for opt in ("mru_source", "winch_source"):
+        text = getattr(args, opt)
+        sources[opt] = None if text is None else _source("--" + opt.replace("_", "-"), text)
     if not args.simulate and (faulty or args.sea or args.hs is not None
                               or args.motion is not None):
         raise HeavecompInputError(
@@ -229,13 +273,14 @@ def _configs(args: argparse.Namespace):
         mode=args.mode, fmt=args.fmt, train=args.train, duration=duration,
         hold_time=args.hold_time, ramp_time=args.ramp_time, retrain=args.retrain,
         stop_ramp=args.ramp_time, tss1_ok_status=args.tss1_ok_status, realtime=args.realtime,
+        **sources,
     )
     sim = None
     if args.simulate:
         faults = FaultConfig(
             drop=args.drop, malformed=args.malformed, late=args.late, reorder=args.reorder,
             duplicate=args.duplicate, bad_status=args.bad_status,
-            outage=None if args.outage is None else tuple(args.outage),
+            outage=None if args.outage is None else tuple(args.outage), winch=winch_fault,
         )
         sim = SimConfig(_scenario(args), fmt=args.fmt, faults=faults, realtime=args.realtime,
                         record=record)
@@ -343,7 +388,10 @@ def _print_summary(out: dict) -> None:
          f" {sf['controller_faults']}"
          + (f" ({sf['fault_reason']})" if sf["fault_reason"] else "")
          + f", MRU sample reused {sf['mru_reused']}"
-         + f", implausible MRU samples refused {sf.get('implausible_mru', 0)}"),
+         + f", implausible MRU samples refused {sf.get('implausible_mru', 0)}"
+         + f", implausible winch samples refused {sf.get('implausible_winch', 0)}"
+         + f", training restarts {sf.get('training_restarts', 0)}"
+         + f", fault recoveries {sf.get('fault_recoveries', 0)}"),
         ("periods per mode", ", ".join(f"{k} {v}" for k, v in sf["mode_periods"].items() if v)),
     ]
     sim = out.get("simulator")

@@ -61,6 +61,7 @@ from heavecomp.live.protocol import (
     encode_command,
 )
 from heavecomp.live.results import LiveResult, LiveSummary, LiveTrace
+from heavecomp.live.safety import WinchGate
 from heavecomp.live.sockets import LiveSockets
 from heavecomp.live.supervisor import (
     COMMAND_COUNTERS,
@@ -269,6 +270,20 @@ class LiveConfig:
     realtime : bool
         Run the loop's thread under SCHED_FIFO (Linux, with the privilege; see
         :func:`heavecomp.live.timing.set_realtime`); the engage thread stays normal.
+    mru_source, winch_source : tuple of (str, int or None) or None
+        Accept MRU (winch) datagrams only from this sender: IP address and port
+        (None: any port); others are dropped and counted ``foreign`` (None: any sender).
+    winch_range : float
+        Largest plausible winch displacement |y| [m] (the stroke plus a margin).
+    winch_speed : float
+        Largest plausible winch speed [m/s] (the rated speed plus a margin), for
+        the jump check (:class:`~heavecomp.live.safety.WinchGate`).
+    train_gap : float
+        A longer gap between two training samples restarts the training [s].
+    max_faults : int
+        Controller faults within ``fault_window`` after which a fault is final [-].
+    fault_window : float
+        Window of ``max_faults`` [s].
     """
 
     period: float = 0.01
@@ -290,6 +305,13 @@ class LiveConfig:
     trace_capacity: int = 360_000
     switch_interval: float | None = 5e-4
     realtime: bool = False
+    mru_source: tuple[str, int | None] | None = None
+    winch_source: tuple[str, int | None] | None = None
+    winch_range: float = 3.5
+    winch_speed: float = 1.5
+    train_gap: float = 0.5
+    max_faults: int = 3
+    fault_window: float = 60.0
 
     def __post_init__(self) -> None:
         require_range("period [s]", self.period, 1e-4, 0.1)
@@ -315,6 +337,13 @@ class LiveConfig:
             )
         if self.max_drain < 1 or self.trace_capacity < 1:
             raise HeavecompInputError("max_drain and trace_capacity must be >= 1")
+        require_positive("winch_range [m]", self.winch_range)
+        require_positive("winch_speed [m/s]", self.winch_speed)
+        require_range("train_gap [s]", self.train_gap, self.period, 1e3)
+        require_positive("fault_window [s]", self.fault_window)
+        if not isinstance(self.max_faults, int) or self.max_faults < 1:
+            raise HeavecompInputError(f"max_faults must be an integer >= 1, got"
+                                      f" {self.max_faults!r}")
 
 
 @dataclass
@@ -376,6 +405,7 @@ class _Record:
         self.jitter, self.steps, self.work, self.ages = (RingStats(capacity) for _ in range(4))
         self.counts = dict.fromkeys(SAFETY_COUNTERS + COMMAND_COUNTERS, 0)
         self.implausible = 0  # MRU samples the controllers' plausibility gate refused
+        self.implausible_winch = 0  # winch samples the runtime's gate refused
         self.mode_periods = dict.fromkeys((m.name for m in Mode), 0)
         self.seq = self.sent = self.send_errors = 0
         self.u_lo, self.u_hi = math.inf, -math.inf
@@ -392,6 +422,10 @@ class _Record:
     def trace(self) -> LiveTrace:
         k = self.k
         return LiveTrace(self.t[:k], self.u[:k], self.mode[:k], self.age[:k])
+
+
+#: names of the controller's self-check codes (:mod:`heavecomp.control.health`)
+_FAULT_NAMES = {1: "MRU", 2: "winch", 3: "state"}
 
 
 def _as_float(out: object) -> float:
@@ -456,6 +490,7 @@ class LiveRuntime:
         p = config.period
         self.mru_tracker = StreamTracker(p, config.late_after)
         self.winch_tracker = StreamTracker(p, config.late_after)
+        self.winch_gate = WinchGate(config.winch_range, config.winch_speed, p)
         self.ok_status = frozenset(config.tss1_ok_status)
         self._buf = bytearray(MAX_DATAGRAM)
         self._stop: str | None = None
@@ -486,15 +521,22 @@ class LiveRuntime:
     def _drain(self, sock: socket.socket, mru: bool, latest: _Latest, now: float) -> None:
         tracker = self.mru_tracker if mru else self.winch_tracker
         what = "MRU" if mru else "winch"
+        source = self.cfg.mru_source if mru else self.cfg.winch_source
         latest.fresh = False
         for _ in range(self.cfg.max_drain):
             try:
-                n = sock.recv_into(self._buf)
+                n, sender = sock.recvfrom_into(self._buf)
             except BlockingIOError:
                 return
             except OSError as exc:
                 self.ratelog.warn(f"{what} socket", str(exc))
                 return
+            if source is not None and (sender[0] != source[0] or (
+                    source[1] is not None and sender[1] != source[1])):
+                tracker.stats.foreign += 1
+                self.ratelog.warn(f"{what} foreign", f"datagram from {sender[0]}:{sender[1]}"
+                                  " dropped (not the configured source)")
+                continue
             data = bytes(self._buf[:n])
             msg = decode_mru_datagram(data, self.cfg.fmt, self.ok_status) if mru else (
                 decode_winch(data))
@@ -509,6 +551,11 @@ class LiveRuntime:
                 valid = bool(msg.flags & WinchFlag.VALID)
                 value = (msg.y, msg.v)
             verdict = tracker.offer(msg.seq, msg.timestamp, now, valid, data)
+            if verdict == Verdict.NEW and not mru and not self.winch_gate.check(*value, now):
+                tracker.stats.used -= 1  # refused by the gate (implausible_winch)
+                self.ratelog.warn("winch implausible", f"seq {msg.seq}: y {msg.y:.4g} m,"
+                                  f" v {msg.v:.4g} m/s refused")
+                continue
             if verdict == Verdict.NEW:
                 latest.value, latest.arrival, latest.fresh = value, now, True
                 latest.seq = NO_SEQ if msg.seq is None else msg.seq
@@ -608,7 +655,8 @@ class LiveRuntime:
             train=cfg.train, retrain=cfg.retrain, stale_after=cfg.stale_after,
             hold_time=cfg.hold_time, ramp_time=cfg.ramp_time, stop_ramp=cfg.stop_ramp,
             fade=self.fade, displacement=cfg.mode == "displacement",
-            can_retrain=self.factory is not None)
+            can_retrain=self.factory is not None, train_gap=cfg.train_gap,
+            max_faults=cfg.max_faults, fault_window=cfg.fault_window)
 
     def _ask(self, ctrl: Controller, calls: tuple[ControllerCall, ...], now: float,
              mru: _Latest, rec: _Record) -> tuple[ControllerReply, Controller]:
@@ -624,6 +672,11 @@ class LiveRuntime:
                     ctrl = self.factory()
                 else:
                     ret = ctrl.step(call.t, call.z, call.y, call.v)
+                    code = int(getattr(ctrl, "fault", 0))  # the controller's self-check
+                    if code:
+                        name = _FAULT_NAMES.get(code, "unknown")
+                        return ControllerReply(raised=f"self-check: {name} fault ({code})",
+                                               failed_at=i, fault=code), ctrl
             except Exception as exc:  # never crash on the controller: a safe stop instead
                 return ControllerReply(raised=f"{type(exc).__name__}: {exc}", failed_at=i), ctrl
             if isinstance(call, Step) and not call.catch_up:
@@ -688,6 +741,7 @@ class LiveRuntime:
                       "u_min_sent": rec.u_lo, "u_max_sent": rec.u_hi,
                       "u_min": self.u_min, "u_max": self.u_max, "u_hold": self.u_hold},
             safety={**{k: c[k] for k in SAFETY_COUNTERS}, "implausible_mru": rec.implausible,
+                    "implausible_winch": self.winch_gate.refused,
                     "fault_reason": state.fault_reason,
                     "mode_periods": rec.mode_periods},
             stop_reason="immediate" if self._immediate else str(self._stop),

@@ -89,6 +89,12 @@ def run_session(
         raise HeavecompInputError("--command-port 0 (any free port) needs --simulate")
     # with a simulator, the command port is the one it binds (it says which)
     name = getattr(controller, "name", controller)
+    spec = getattr(winch, "spec", None)
+    if spec is not None:  # the winch gate's range and speed from the rig's drive
+        from dataclasses import replace
+
+        config = replace(config, winch_range=max(config.winch_range, spec.stroke + 0.5),
+                         winch_speed=max(config.winch_speed, 1.5 * spec.max_speed))
     sockets = open_sockets(host, mru_port, winch_port, command_port or 1)
     proc = conn = stop = None
     started = False

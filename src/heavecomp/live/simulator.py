@@ -64,14 +64,16 @@ from heavecomp.live.timing import DeadlineSchedule, RingStats, set_realtime
 from heavecomp.live.tracking import StreamTracker, Verdict
 from heavecomp.scenarios import Scenario
 
-__all__ = ["FaultConfig", "SimConfig", "Simulator", "simulator_process"]
+__all__ = ["WINCH_FAULTS", "FaultConfig", "SimConfig", "Simulator", "simulator_process"]
 
 CHUNK = 100  # [samples] sea synthesised per chunk (1 s at 100 Hz)
+WINCH_FAULTS = ("dropout", "spike", "frozen", "bias")
 
 
 @dataclass(frozen=True)
 class FaultConfig:
-    """Faults injected into the MRU stream (probabilities per datagram, independent draws).
+    """Faults injected into the MRU stream (probabilities per datagram, independent draws),
+    at given times into the MRU's numbering and clock, and into the winch feedback.
 
     Attributes
     ----------
@@ -95,6 +97,22 @@ class FaultConfig:
     spike : tuple of float or None
         (time [s], heave [m]): the one datagram at that time carries this finite but
         absurd heave, with a valid checksum and the next sequence number.
+    spikes : tuple of (float, float)
+        More such (time [s], heave [m]) datagrams.
+    seq_restart : float or None
+        Time [s] the MRU reboots: from then on its sequence numbers count from 0 and
+        its time stamps from 0 s again.
+    seq_jump : tuple of (float, int) or None
+        (time [s], n): from then on the MRU's sequence numbers are n higher [-].
+    future_stamp : tuple of float or None
+        (time [s], offset [s]): the one datagram at that time carries a time stamp
+        ``offset`` ahead of the clock.
+    winch : tuple of (str, float, float, float), a tuple of them, or None
+        (kind, start [s], length [s], size) of a winch-feedback fault (or several, at
+        different times): "dropout"
+        (no feedback datagrams), "spike" (y replaced by ``size`` [m]), "frozen" (the
+        (y, v) at the start repeated, with new sequence numbers) or "bias"
+        (y + ``size`` [m]), from ``start`` for ``length``.
     """
 
     drop: float = 0.0
@@ -106,6 +124,11 @@ class FaultConfig:
     late_delay: float = 0.1
     outage: tuple[float, float] | None = None
     spike: tuple[float, float] | None = None
+    spikes: tuple[tuple[float, float], ...] = ()
+    seq_restart: float | None = None
+    seq_jump: tuple[float, int] | None = None
+    future_stamp: tuple[float, float] | None = None
+    winch: tuple | None = None
 
     def __post_init__(self) -> None:
         for name in ("drop", "malformed", "late", "reorder", "duplicate", "bad_status"):
@@ -118,10 +141,34 @@ class FaultConfig:
             start, length = self.outage
             require_nonnegative("outage start [s]", start)
             require_range("outage length [s]", length, 0.0, 1e7, lo_open=True)
-        if self.spike is not None:
-            require_nonnegative("spike time [s]", self.spike[0])
-            if not math.isfinite(self.spike[1]):
+        for spike in (() if self.spike is None else (self.spike,)) + tuple(self.spikes):
+            require_nonnegative("spike time [s]", spike[0])
+            if not math.isfinite(spike[1]):
                 raise HeavecompInputError("spike heave must be finite (a NaN is malformed)")
+        if self.seq_restart is not None:
+            require_nonnegative("seq_restart time [s]", self.seq_restart)
+        if self.seq_jump is not None:
+            require_nonnegative("seq_jump time [s]", self.seq_jump[0])
+            if not isinstance(self.seq_jump[1], int) or not 0 <= self.seq_jump[1] < 2**31:
+                raise HeavecompInputError(f"seq_jump size must be an integer 0..2^31, got"
+                                          f" {self.seq_jump[1]!r}")
+        if self.future_stamp is not None:
+            require_nonnegative("future_stamp time [s]", self.future_stamp[0])
+            require_range("future_stamp offset [s]", self.future_stamp[1], -1e9, 1e9)
+        if self.winch is not None and isinstance(self.winch[0], str):  # one fault
+            object.__setattr__(self, "winch", (tuple(self.winch),))
+        for kind, start, length, size in self.winch or ():
+            if kind not in WINCH_FAULTS:
+                raise HeavecompInputError(f"unknown winch fault {kind!r}; choose one of"
+                                          f" {', '.join(WINCH_FAULTS)}")
+            require_nonnegative("winch fault start [s]", start)
+            require_range("winch fault length [s]", length, 0.0, 1e7, lo_open=True)
+            require_range("winch fault size", size, -1e300, 1e300)
+
+    def all_spikes(self, dt: float) -> list[tuple[int, float]]:
+        """(sample index, heave [m]) of every spike, in time order."""
+        both = (() if self.spike is None else (self.spike,)) + tuple(self.spikes)
+        return sorted((int(round(t / dt)), float(h)) for t, h in both)
 
 
 @dataclass(frozen=True)
@@ -375,7 +422,18 @@ class Simulator:
         buf = bytearray(MAX_DATAGRAM)
         injected = dict.fromkeys(
             ("sent", "dropped", "malformed", "late", "reordered", "duplicated", "bad_status",
-             "outage", "spike"), 0)
+             "outage", "spike", "seq_restart", "seq_jump", "future_stamp"), 0)
+        winch_injected = dict.fromkeys(WINCH_FAULTS, 0)  # periods of each
+        k_restart = (None if faults.seq_restart is None
+                     else int(round(faults.seq_restart / dt)))
+        t_restart = 0.0  # the rebooted MRU's clock starts here
+        # one-shot events fire in the first period at or after their time (a period the
+        # schedule skipped does not lose them)
+        k_jump = None if faults.seq_jump is None else int(round(faults.seq_jump[0] / dt))
+        k_future = (None if faults.future_stamp is None
+                    else int(round(faults.future_stamp[0] / dt)))
+        spikes = faults.all_spikes(dt)
+        frozen: tuple[float, float] | None = None
         cmd_stats = {"malformed": 0, "out_of_limit": 0, "final_received": False,
                      "watchdog_periods": 0}
         u_cmd, t_cmd = self.u_hold, t0
@@ -455,15 +513,27 @@ class Simulator:
                 valid = not (faults.bad_status and rng.random() < faults.bad_status)
                 injected["bad_status"] += not valid
                 z_sent = float(cur["z_meas"][j])
-                if faults.spike is not None and k == int(round(faults.spike[0] / dt)):
-                    z_sent = float(faults.spike[1])
+                if spikes and k >= spikes[0][0]:
+                    z_sent = spikes.pop(0)[1]
                     injected["spike"] += 1
+                seq, stamp = k, now
+                if k_restart is not None and k >= k_restart:  # rebooted: from 0, both
+                    if not injected["seq_restart"]:
+                        k_restart, t_restart = k, now
+                        injected["seq_restart"] += 1
+                    seq, stamp = k - k_restart, now - t_restart
+                if k_jump is not None and k >= k_jump:
+                    seq = (seq + faults.seq_jump[1]) % 2**32
+                    injected["seq_jump"] = 1
+                if k_future is not None and k >= k_future and not injected["future_stamp"]:
+                    stamp += faults.future_stamp[1]
+                    injected["future_stamp"] += 1
                 if cfg.fmt == "tss1":
                     data = encode_tss1(z_sent, float(cur["roll"][j]),
                                        float(cur["pitch"][j]), "F" if valid else "f",
                                        float(cur["az"][j]))
                 else:
-                    data = encode_mru(MRUSample(k, now, z_sent,
+                    data = encode_mru(MRUSample(seq, stamp, z_sent,
                                                 float(cur["roll"][j]), float(cur["pitch"][j]),
                                                 valid))
                 r = rng.random()
@@ -491,9 +561,26 @@ class Simulator:
                 pending = [(kk, d) for kk, d in pending if kk > k]
                 for d in due:
                     injected["sent"] += self._send(d, self.mru_addr)
-            # 3. winch feedback
+            # 3. winch feedback, through its fault injector
             flags = WinchFlag.VALID | (WinchFlag.WATCHDOG if watchdog else WinchFlag(0))
-            self._send(encode_winch(WinchFeedback(k, now, y, v, flags)), self.winch_addr)
+            y_sent, v_sent, send = y, v, True
+            wf = next((f for f in faults.winch or () if f[1] <= t_k < f[1] + f[2]), None)
+            if wf is None:
+                frozen = None
+            else:
+                winch_injected[wf[0]] += 1
+                if wf[0] == "dropout":
+                    send = False
+                elif wf[0] == "spike":
+                    y_sent = wf[3]
+                elif wf[0] == "bias":
+                    y_sent = y + wf[3]
+                else:  # frozen at the last sample before the start
+                    frozen = (y, v) if frozen is None else frozen
+                    y_sent, v_sent = frozen
+            if send:
+                self._send(encode_winch(WinchFeedback(k, now, y_sent, v_sent, flags)),
+                           self.winch_addr)
             # 4. the drive, as in run_reference (no operator travel)
             first, second = line.push(u_app)
             accel = GRAVITY + 0.5 * (cur["az"][j] + cur["az"][j + 1])
@@ -509,6 +596,7 @@ class Simulator:
         arrays = {key: np.concatenate(v) if v else np.zeros(0) for key, v in rec.items()}
         self._report = self._summarise(arrays, (engaged_k, engaged_last), sched, jitter,
                                        latency, injected, tracker, cmd_stats, (u_lo, u_hi))
+        self._report["winch_injected"] = winch_injected
         return self.report()
 
     def _send(self, data: bytes, addr: tuple[str, int]) -> int:

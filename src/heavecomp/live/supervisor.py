@@ -16,13 +16,23 @@ clocks or sockets: ``now`` [s] comes in as an argument.
 Modes (the command datagram's flags say which one is active, :data:`MODE_FLAGS`):
 
 - ``TRAINING``: the controller observes the MRU samples (the AR model's training
-  data) for ``train`` seconds while the winch is held at ``u_hold``;
+  data) for ``train`` seconds while the winch is held at ``u_hold``. Training data
+  must have no gaps: when a training sample follows more than ``train_gap``
+  seconds (default 0.5 s, 50 periods) of periods without a fresh MRU sample (an
+  MRU outage; a sample younger than ``stale_after`` is reused, as when engaged;
+  periods the loop itself skipped, a stall of this machine, are not counted), the
+  samples before the gap are thrown away with the controller (:class:`Renew`) and
+  training restarts from the first sample after it (counted
+  ``training_restarts``, logged), so that an outage is never spliced into the AR
+  model's data;
 - ``ENGAGING``: the controller is trained and engaged in the background (fitting
   the AR and Kalman models takes 10-500 ms, which would otherwise cost up to 50
   deadlines); the command is held and the inputs are buffered, and handed to
   ``step()`` once the engage is done (outputs discarded: the valve held the
   command meanwhile, and the fade-in weight is still about zero), so that the
-  controller's sample clock stays in step with the MRU;
+  controller's sample clock stays in step with the MRU. The period in which the
+  engage is seen done is not buffered: its sample is stepped once, by that
+  period's own step, so that the controller's clock equals the MRU sample count;
 - ``ENGAGED``: ``step()`` every period, with the newest MRU sample (held for a
   period or two if none arrived) and winch feedback;
 - ``HOLD`` / ``RAMP`` / ``SAFE``: inputs older than ``stale_after``: the last
@@ -37,10 +47,23 @@ Modes (the command datagram's flags say which one is active, :data:`MODE_FLAGS`)
   zero and the winch's position at that moment as a displacement offset that
   fades out (:mod:`heavecomp.live.safety`). Without ``can_retrain`` the winch
   stays at ``u_hold``;
-- ``FAULT``: the controller raised or returned a non-finite value: ramp from the
-  last command to ``u_hold`` over ``ramp_time`` and stay there (final);
-- ``STOPPING``: on a stop request: ramp to ``u_hold`` over ``stop_ramp`` (at once
-  if ``immediate``); the command that reaches ``u_hold`` is flagged FINAL.
+- ``FAULT``: the controller raised, returned a non-finite value, or reported a
+  failed self-check (its ``fault`` attribute nonzero, read by the loop after every
+  step and passed in as a raised reply): the last command is held for
+  ``hold_time``, then ramped to ``u_hold`` over ``ramp_time`` (flagged FAULT
+  throughout, counted ``controller_faults``, logged). Then a fresh controller is
+  made (:class:`Renew`, counted ``fault_recoveries`` and ``retrains``) and trained
+  as in RETRAIN, and compensation comes back bumplessly: FAULT -> hold -> ramp ->
+  RETRAIN -> ENGAGING -> ENGAGED. The fault is final (the winch stays at
+  ``u_hold``) when there is no factory (``can_retrain`` False), when making the
+  fresh controller fails, or when this is the ``max_faults``-th fault (default 3)
+  within ``fault_window`` seconds (default 60 s): a controller that keeps failing
+  is not restarted for ever. Faults its self-check puts down to its inputs (codes
+  :data:`INPUT_FAULTS`: MRU or encoders stale, refused or frozen) always recover
+  and do not count towards ``max_faults``, as a loss of inputs never is final;
+- ``STOPPING``: on a stop request: ramp to ``u_hold`` over ``stop_ramp`` (at once,
+  in the request's own period, if ``immediate`` or ``stop_ramp`` is 0); the
+  command that reaches ``u_hold`` is flagged FINAL.
 
 Whatever happens, the command sent is finite and within [u_min, u_max]
 (:func:`~heavecomp.live.safety.clip_command`, counted as ``clipped``).
@@ -100,6 +123,7 @@ __all__ = [
     "SupervisorState",
     "EngageResult",
     "ControllerReply",
+    "INPUT_FAULTS",
     "SupervisorInputs",
     "Observe",
     "Step",
@@ -146,7 +170,12 @@ MODE_FLAGS = {
 
 #: :class:`Count` names of the run summary's ``safety`` dictionary, in its order.
 SAFETY_COUNTERS = ("hold", "ramp", "safe", "retrains", "resumes", "controller_faults",
-                   "mru_reused")
+                   "fault_recoveries", "training_restarts", "mru_reused")
+#: Self-check codes of the controller that are faults of its inputs, not of itself
+#: (:mod:`heavecomp.control.health`: 1 MRU, 2 winch encoders stale, refused or frozen
+#: for longer than its stale time). They do not count towards ``max_faults``.
+INPUT_FAULTS = (1, 2)
+
 #: :class:`Count` names of the run summary's ``commands`` dictionary.
 COMMAND_COUNTERS = ("clipped", "nonfinite_replaced")
 
@@ -181,8 +210,16 @@ class SupervisorSettings:
     displacement : bool
         Displacement compensation (the bumpless offset applies); False: speed.
     can_retrain : bool
-        A fresh controller can be made (:class:`Renew`) after a long loss;
-        False: the winch stays at ``u_hold``.
+        A fresh controller can be made (:class:`Renew`) after a long loss or a
+        fault; False: the winch stays at ``u_hold``.
+    train_gap : float
+        Longest time between two training samples [s]; a longer gap restarts the
+        training (needs ``can_retrain``; without it the gap is only logged).
+    max_faults : int
+        This many controller faults within ``fault_window`` make the last one
+        final [-], >= 1.
+    fault_window : float
+        Window of ``max_faults`` [s].
     """
 
     period: float
@@ -198,6 +235,9 @@ class SupervisorSettings:
     fade: float = 10.0
     displacement: bool = True
     can_retrain: bool = False
+    train_gap: float = 0.5
+    max_faults: int = 3
+    fault_window: float = 60.0
 
     def __post_init__(self) -> None:
         require_positive("period [s]", self.period)
@@ -212,6 +252,11 @@ class SupervisorSettings:
         require_positive("stale_after [s]", self.stale_after)
         require_range("hold_time [s]", self.hold_time, self.stale_after, math.inf)
         require_positive("fade [s]", self.fade)
+        require_range("train_gap [s]", self.train_gap, self.period, math.inf)
+        if not isinstance(self.max_faults, int) or self.max_faults < 1:
+            raise HeavecompInputError(f"max_faults must be an integer >= 1, got"
+                                      f" {self.max_faults!r}")
+        require_nonnegative("fault_window [s]", self.fault_window)
 
 
 class SupervisorState(NamedTuple):
@@ -252,6 +297,12 @@ class SupervisorState(NamedTuple):
         ``now`` of the first engage [s] (None: never engaged).
     engage_s : float or None
         How long the first engage took [s].
+    missing : int
+        Periods since the last training sample without a fresh MRU sample [-].
+    faults : tuple of float
+        When the controller faults within the last ``fault_window`` happened [s].
+    fault_final : bool
+        The current FAULT is final (no fresh controller follows).
     """
 
     settings: SupervisorSettings
@@ -270,6 +321,9 @@ class SupervisorState(NamedTuple):
     fault_reason: str = ""
     engaged_at: float | None = None
     engage_s: float | None = None
+    missing: int = 0
+    faults: tuple[float, ...] = ()
+    fault_final: bool = False
 
 
 def _samples(seconds: float, period: float) -> int:
@@ -324,11 +378,16 @@ class ControllerReply:
         not made); None: every call returned.
     failed_at : int
         Index of that call in the tuple of calls [-].
+    fault : int
+        The controller's self-check code if that is why the call failed (its
+        ``fault`` attribute after the call; 0: it raised) [-]: 1 and 2 are faults of
+        its inputs (:data:`INPUT_FAULTS`), 3 of its own state.
     """
 
     output: float = math.nan
     raised: str | None = None
     failed_at: int = 0
+    fault: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -490,6 +549,11 @@ class _Period:
                              " inputs.reply (see controller_calls)")
         return r.raised if r.raised is not None and r.failed_at == len(self.calls) - 1 else None
 
+    def fault_code(self) -> int:
+        """The self-check code of the failed call (0: none, or it raised)."""
+        r = self.inputs.reply
+        return 0 if self.planning or r is None else r.fault
+
     def output(self, default: float) -> float:
         """Output of the period's step [-] (``default`` while planning)."""
         r = self.inputs.reply
@@ -502,12 +566,52 @@ class _Period:
         self.events.append(Log(level, message, kind))
 
 
-def _fault(s: SupervisorState, p: _Period, reason: str) -> SupervisorState:
-    """FAULT: ramp from the command in the valve to u_hold, for good."""
+def _fault(s: SupervisorState, p: _Period, reason: str,
+           final: bool = False) -> SupervisorState:
+    """FAULT: hold the command in the valve, ramp to u_hold; a fresh controller unless final."""
+    cfg = s.settings
     p.count("controller_faults")
-    p.log(logging.ERROR, f"controller fault: {reason}; ramping to the holding spool")
+    recent = tuple(t for t in s.faults if p.now - t < cfg.fault_window)
+    if p.fault_code() not in INPUT_FAULTS:  # the controller's own fault: counted
+        recent = (*recent, p.now)
+    many = len(recent) >= cfg.max_faults
+    final = final or not cfg.can_retrain or many
+    if not final:
+        then = "then training a fresh controller"
+    elif many:
+        then = (f"for good ({len(recent)} faults within {cfg.fault_window:g} s)")
+    else:
+        then = "for good"
+    p.log(logging.ERROR, f"controller fault: {reason}; holding, ramping to the holding spool,"
+                         f" {then}")
     return s._replace(mode=Mode.FAULT, fault_reason=s.fault_reason or reason, t_fault=p.now,
-                   u_ref=s.u)
+                      u_ref=s.u, faults=recent, fault_final=final)
+
+
+def _renew(s: SupervisorState, p: _Period, why: str) -> SupervisorState:
+    """RETRAIN: a fresh, untrained controller to observe ``retrain`` seconds; a final FAULT
+    if making it fails."""
+    cfg = s.settings
+    err = p.call(Renew())
+    if err is not None:
+        return _fault(s, p, f"new controller: {err}", final=True)
+    p.count("retrains")
+    p.log(logging.WARNING, f"{why}: training a fresh controller for {cfg.retrain:g} s")
+    return s._replace(mode=Mode.RETRAIN, trained=0, clock=0, missing=0,
+                      target=_samples(cfg.retrain, cfg.period))
+
+
+def _recover(s: SupervisorState, p: _Period) -> SupervisorState:
+    """FAULT: once held and ramped to u_hold, a fresh controller (RETRAIN) unless final."""
+    cfg = s.settings
+    if s.fault_final or p.now - s.t_fault < cfg.hold_time + cfg.ramp_time:
+        return s
+    new = _renew(s._replace(u=cfg.u_hold), p, "after the controller fault")
+    if new.mode == Mode.RETRAIN:
+        p.count("fault_recoveries")
+        # RETRAIN's own hold and ramp start from u_hold: the winch already stands
+        new = new._replace(u=cfg.u_hold, u_ref=cfg.u_hold, t_lost=p.now)
+    return new
 
 
 def _step_call(s: SupervisorState, clock: int, z: float, y: float, v: float,
@@ -560,27 +664,44 @@ def _train(s: SupervisorState, p: _Period) -> SupervisorState:
                              cfg.ramp_time)
     s = s._replace(u=u)
     if p.fresh_m:
+        gap = s.missing * cfg.period
+        if s.trained and gap > cfg.train_gap:  # never splice an outage into the data
+            if cfg.can_retrain:
+                err = p.call(Renew())
+                if err is not None:
+                    return _fault(s, p, f"new controller: {err}", final=True)
+                s = s._replace(trained=0, clock=0)
+                p.count("training_restarts")
+                p.log(logging.WARNING, f"MRU gap of {1e3 * gap:.0f} ms in the training data"
+                                       f" (> {1e3 * cfg.train_gap:.0f} ms): training restarts")
+            else:
+                p.log(logging.WARNING, f"MRU gap of {1e3 * gap:.0f} ms in the training data"
+                                       " (no factory: cannot restart the training)",
+                      kind="training gap")
+            s = s._replace(missing=0)
         err = p.call(Observe(p.inputs.mru_z))
         if err is not None:
-            s = _fault(s, p, f"observe: {err}")
-        s = s._replace(clock=s.clock + 1, trained=s.trained + 1)
-        if (s.mode != Mode.FAULT and s.trained >= s.target and p.fresh_w
-                and s.u == cfg.u_hold):
+            return _fault(s, p, f"observe: {err}")
+        s = s._replace(clock=s.clock + 1, trained=s.trained + 1, missing=0)
+        if s.trained >= s.target and p.fresh_w and s.u == cfg.u_hold:
             s = _begin_engage(s, p)
     elif s.mode == Mode.RETRAIN and p.now - p.inputs.mru_arrival > cfg.hold_time:
         s = s._replace(mode=Mode.SAFE if s.u == cfg.u_hold else Mode.RAMP)  # lost again
+    else:
+        s = s._replace(missing=s.missing + 1)
     return s
 
 
 def _engaging(s: SupervisorState, p: _Period) -> SupervisorState:
     """ENGAGING: buffer the inputs; once the engage is done, catch up and engage."""
     inp = p.inputs
-    if p.fresh_m and p.fresh_w:
-        y, v = inp.winch
-        s = s._replace(buffer=(*s.buffer, (inp.mru_z, y, v)))
     res = inp.engage
     if res is None:
+        if p.fresh_m and p.fresh_w:
+            y, v = inp.winch
+            s = s._replace(buffer=(*s.buffer, (inp.mru_z, y, v)))
         return s
+    # done: this period's sample is not buffered but stepped once, by _engaged
     s = s._replace(engage_s=res.seconds if s.engage_s is None else s.engage_s)
     if res.error is not None:
         return _fault(s, p, f"engage failed: {res.error}")
@@ -628,13 +749,7 @@ def _failsafe(s: SupervisorState, p: _Period) -> SupervisorState:
               kind=f"failsafe {new.name}")
     s = s._replace(u=u, mode=new)
     if s.mode != Mode.HOLD and p.fresh_m and cfg.can_retrain:
-        err = p.call(Renew())  # the old controller's state is stale: train a fresh one
-        if err is not None:
-            return _fault(s, p, f"new controller: {err}")
-        s = s._replace(mode=Mode.RETRAIN, trained=0, clock=0,
-                    target=_samples(cfg.retrain, cfg.period))
-        p.count("retrains")
-        p.log(logging.WARNING, f"inputs back: training a fresh controller for {cfg.retrain:g} s")
+        s = _renew(s, p, "inputs back")  # the old controller's state is stale
     return s
 
 
@@ -643,10 +758,13 @@ def _command(s: SupervisorState, p: _Period) -> tuple[SupervisorState, SpoolComm
     cfg = s.settings
     u, final = s.u, False
     if s.mode == Mode.FAULT:
-        u = failsafe_command(s.u_ref, cfg.u_hold, p.now - s.t_fault, 0.0, cfg.ramp_time)
+        u = failsafe_command(s.u_ref, cfg.u_hold, p.now - s.t_fault, cfg.hold_time,
+                             cfg.ramp_time)
     if s.mode == Mode.STOPPING:
-        ramp = 0.0 if p.inputs.immediate else cfg.stop_ramp
-        u = failsafe_command(s.u_ref, cfg.u_hold, p.now - s.t_stop, 0.0, ramp)
+        if p.inputs.immediate or cfg.stop_ramp <= 0.0:
+            u = cfg.u_hold  # at once, in the request's own period
+        else:
+            u = failsafe_command(s.u_ref, cfg.u_hold, p.now - s.t_stop, 0.0, cfg.stop_ramp)
         final = u == cfg.u_hold
     u, changed = clip_command(u, cfg.u_min, cfg.u_max, cfg.u_hold)
     if changed:
@@ -675,6 +793,8 @@ def _period(
         s = _engaged(s, p)
     if s.mode in (Mode.HOLD, Mode.RAMP, Mode.SAFE):  # also just lost
         s = _failsafe(s, p)
+    if s.mode == Mode.FAULT and s.t_fault < now:  # held and ramped: a fresh controller
+        s = _recover(s, p)
     s, command = _command(s, p)
     if s.mode != state.mode:
         p.events.append(ModeChange(state.mode, s.mode))

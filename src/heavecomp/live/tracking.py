@@ -16,7 +16,40 @@ winch feedback) and says whether it is the newest sample to use. Its
   machines); late datagrams are not used;
 - **unusable**: intact, but the sender flags the data as not valid (an MRU still
   settling, a TSS1 status other than settled);
-- **malformed**: counted by the caller, which owns the decoding.
+- **malformed**, **foreign**: counted by the caller, which owns the decoding and
+  the sender check (``--mru-source``/``--winch-source``);
+- **resyncs**, **stray**: sequence resynchronisations, and numbers that jumped
+  but were not followed (below);
+- **future_stamp**: time stamps not trusted (below);
+- **clock_resyncs**: re-anchorings of the delivery-delay baseline (below).
+
+Sequence rule (a sender that reboots or jumps): with ``newest`` the newest number
+received, ``elapsed`` the periods since it arrived and ``N = resync`` (default 50):
+
+- a number 1..N ahead of ``newest``, or more than N ahead but within N of
+  ``newest + elapsed`` (a gap as long as the silence), is the next sample; the
+  numbers skipped are **lost**;
+- any other number more than N ahead, or more than N behind (an MRU that
+  rebooted to 0, a jump of +5000, a wild number) is a candidate: not used, and
+  counted **stray**. If the next number follows it (1..N ahead of it), the
+  sender really did restart or jump: a **resync**, the second number is taken
+  as the new reference and used, the candidate is no longer counted stray, the
+  numbers in between are not counted lost, and the delivery-delay baseline
+  starts afresh (a restarted sender restarts its clock too). A resync thus
+  costs one sample (10 ms), and a single wild number costs nothing but itself;
+- a number 1..N behind is reordered (or a duplicate), and takes back a loss
+  counted at its gap; ``lost`` never goes below zero and never counts numbers
+  from before a resync.
+
+Time stamp rule (the delivery delay is ``arrival - stamp``, compared with its
+windowed minimum, the baseline): a delay more than ``stamp_tolerance`` (default
+1 s) *shorter* than the baseline is a time stamp in the future that no network
+explains: it is not trusted (the datagram is judged by its sequence number
+alone, never late, and the stamp is kept out of the baseline), counted
+**future_stamp**. After ``clock_resync`` (default 10) consecutive datagrams whose
+delay is more than ``stamp_tolerance`` from the baseline, either way, the
+sender's clock has jumped: the baseline starts afresh from them, counted
+**clock_resyncs** (until then those more than a second behind stay late).
 
 TSS1 sentences carry neither a sequence number nor a timestamp: for them, the
 lost count is the number of sentences the elapsed time calls for at the nominal
@@ -36,7 +69,9 @@ from dataclasses import dataclass
 __all__ = ["StreamStats", "StreamTracker", "Verdict"]
 
 SEQ_MOD = 1 << 32
-RESYNC = 10_000  # [samples] a jump this far back (or forward) means the sender restarted
+RESYNC = 50  # [samples] a number further than this from the expected one: a resync
+STAMP_TOLERANCE = 1.0  # [s] delivery delay further than this from the baseline: untrusted
+CLOCK_RESYNC = 10  # [-] that many untrusted stamps in a row: the sender's clock jumped
 
 
 class Verdict:
@@ -47,6 +82,7 @@ class Verdict:
     REORDERED = "reordered"
     LATE = "late"
     UNUSABLE = "unusable"
+    STRAY = "stray"
 
 
 @dataclass
@@ -61,7 +97,11 @@ class StreamStats:
     late: int = 0
     malformed: int = 0
     unusable: int = 0
+    foreign: int = 0
     resyncs: int = 0
+    stray: int = 0
+    future_stamp: int = 0
+    clock_resyncs: int = 0
 
     def as_dict(self) -> dict[str, int]:
         """The counters by name."""
@@ -84,6 +124,12 @@ class StreamTracker:
         minimum spans one to two blocks.
     block : int
         Sentences per re-anchoring of the lost count of an unsequenced stream [-].
+    resync : int
+        Sequence numbers further than this from the expected one resynchronise [-].
+    stamp_tolerance : float
+        Delivery delay further than this from the baseline: the stamp is untrusted [s].
+    clock_resync : int
+        Untrusted stamps in a row that re-anchor the baseline [-].
     """
 
     def __init__(
@@ -93,6 +139,9 @@ class StreamTracker:
         window: int = 1024,
         latency_window: int = 500,
         block: int = 1000,
+        resync: int = RESYNC,
+        stamp_tolerance: float = STAMP_TOLERANCE,
+        clock_resync: int = CLOCK_RESYNC,
     ) -> None:
         self.period = float(period)
         self.late_after = float(late_after)
@@ -110,11 +159,40 @@ class StreamTracker:
         self._n_block = 0  # sentences received in the current block
         self._lost_closed = 0  # lost in the closed blocks
         self._last_payload = b""
+        self.resync = int(resync)
+        self.stamp_tolerance = float(stamp_tolerance)
+        self.clock_resync = int(clock_resync)
+        self._t_newest = math.nan  # arrival of the newest number [s]
+        self._base = 0  # number taken as the reference at the last reset
+        self._untrusted = 0  # stamps in a row further than stamp_tolerance from the baseline
+        self._candidate: int | None = None  # a number that jumped, not yet followed
 
     # -- delivery delay ----------------------------------------------------
+    def _restart_delay(self) -> None:
+        """Forget the delivery-delay baseline (a new sender clock)."""
+        self._block_min = self._prev_min = math.inf
+        self._block_n = self._untrusted = 0
+
     def _excess_delay(self, stamp: float, arrival: float) -> float:
-        """Delivery delay minus the windowed minimum of it [s] (0 for the fastest)."""
+        """Delivery delay minus the windowed minimum of it [s] (0 for the fastest).
+
+        NaN: the stamp is not trusted (a future stamp, see the module docstring).
+        """
         d = arrival - stamp
+        if not math.isfinite(d):
+            return math.nan
+        base = min(self._block_min, self._prev_min)
+        if math.isfinite(base) and abs(d - base) > self.stamp_tolerance:
+            self._untrusted += 1
+            if self._untrusted < self.clock_resync:
+                if d < base:
+                    self.stats.future_stamp += 1
+                    return math.nan
+                return d - base  # more than a second late
+            self.stats.clock_resyncs += 1  # the sender's clock jumped: start afresh
+            self._restart_delay()
+        else:
+            self._untrusted = 0
         self._block_min = min(self._block_min, d)
         self._block_n += 1
         base = min(self._block_min, self._prev_min)
@@ -131,7 +209,7 @@ class StreamTracker:
     def _reset(self, seq: int) -> None:
         self._seen.clear()
         self._order.clear()
-        self.newest = seq
+        self.newest = self._base = seq
         self._remember(seq)
 
     # -- the decision ------------------------------------------------------
@@ -168,8 +246,7 @@ class StreamTracker:
         if seq is None:
             verdict = self._offer_unsequenced(arrival, payload)
         else:
-            late = stamp is not None and self._excess_delay(stamp, arrival) > self.late_after
-            verdict = self._offer_sequenced(seq, late)
+            verdict = self._offer_sequenced(seq, stamp, arrival)
         if verdict == Verdict.NEW and not valid:
             verdict = Verdict.UNUSABLE
         if verdict == Verdict.NEW:
@@ -180,38 +257,61 @@ class StreamTracker:
             st.reordered += 1
         elif verdict == Verdict.LATE:
             st.late += 1
+        elif verdict == Verdict.STRAY:
+            st.stray += 1
         else:
             st.unusable += 1
         return verdict
 
-    def _offer_sequenced(self, seq: int, late: bool) -> str:
+    def _late(self, stamp: float | None, arrival: float) -> bool:
+        # an untrusted stamp (NaN) is never late: the sequence number decides
+        return stamp is not None and self._excess_delay(stamp, arrival) > self.late_after
+
+    def _offer_sequenced(self, seq: int, stamp: float | None, arrival: float) -> str:
         st = self.stats
+        n = self.resync
         if self.newest is None:
             self._reset(seq)
-            return Verdict.LATE if late else Verdict.NEW
+            self._t_newest = arrival
+            return Verdict.LATE if self._late(stamp, arrival) else Verdict.NEW
         ahead = (seq - self.newest) % SEQ_MOD
         if ahead == 0:
             return Verdict.DUPLICATE
+        behind = SEQ_MOD - ahead
         if ahead < SEQ_MOD // 2:  # newer
-            if ahead > RESYNC:
-                st.resyncs += 1
-                self._reset(seq)
-            else:
+            elapsed = (arrival - self._t_newest) / self.period
+            if ahead <= n or abs(ahead - elapsed) <= n:  # the next one, after a gap or not
+                self._candidate = None
                 st.lost += ahead - 1
                 self.newest = seq
                 self._remember(seq)
-            return Verdict.LATE if late else Verdict.NEW
-        behind = SEQ_MOD - ahead
-        if behind > RESYNC:  # the sender restarted its numbering
-            st.resyncs += 1
-            self._reset(seq)
-            return Verdict.LATE if late else Verdict.NEW
+                self._t_newest = arrival
+                return Verdict.LATE if self._late(stamp, arrival) else Verdict.NEW
+            return self._jump(seq, stamp, arrival)
+        if behind > n:  # the sender restarted its numbering (or a wild number)
+            return self._jump(seq, stamp, arrival)
         if seq in self._seen:
             return Verdict.DUPLICATE
-        if behind <= self.window:  # it was counted lost at the gap: it is not
+        late = self._late(stamp, arrival)
+        # it was counted lost at its gap (if it is after the reference): it is not
+        if (seq - self._base) % SEQ_MOD < SEQ_MOD // 2 and st.lost > 0:
             st.lost -= 1
-            self._remember(seq)
+        self._remember(seq)
         return Verdict.LATE if late else Verdict.REORDERED
+
+    def _jump(self, seq: int, stamp: float | None, arrival: float) -> str:
+        """A number far from the expected one: a candidate, or the resync it confirms."""
+        c = self._candidate
+        if c is not None and 0 < (seq - c) % SEQ_MOD <= self.resync:
+            self.stats.resyncs += 1
+            self.stats.stray -= 1  # the candidate was the first of the new numbering
+            self._candidate = None
+            self._reset(seq)
+            self._restart_delay()
+            self._t_newest = arrival
+            return Verdict.LATE if self._late(stamp, arrival) else Verdict.NEW
+        self._candidate = seq
+        return Verdict.STRAY
 
     def _offer_unsequenced(self, arrival: float, payload: bytes) -> str:
         if not math.isfinite(self._t_anchor):
