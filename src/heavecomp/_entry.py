@@ -29,15 +29,27 @@ class Parser(argparse.ArgumentParser):
 
 
 def run_guarded(func: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
-    """``func(args)``; bad input is one line on stderr and status 2, Ctrl-C status 130."""
+    """``func(args)``; bad input is one line on stderr and status 2; SIGINT (Ctrl-C) and
+    SIGTERM one line and status 130 and 143 (:mod:`heavecomp._interrupt`)."""
+    from heavecomp import _interrupt
+
+    _interrupt.install()
+    _interrupt.set_note("")
+    _interrupt.mark_interrupted(None)
     try:
         return func(args)
     except HeavecompInputError as exc:
         print(f"heavecomp: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("heavecomp: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM (Terminated)
+        _interrupt.quiet()  # a second Ctrl-C while the workers are ended: no traceback
+        name = "SIGTERM" if isinstance(exc, _interrupt.Terminated) else "SIGINT"
+        note = _interrupt.note()
+        print(f"heavecomp: interrupted ({name})" + (f"; {note}" if note else ""),
+              file=sys.stderr, flush=True)
+        status = _interrupt.exit_status(exc)
+        _interrupt.mark_interrupted(status)
+        return status
     except BrokenPipeError:  # output piped into `head` and the like: stop quietly
         sys.stderr.close()
         return 0

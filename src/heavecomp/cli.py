@@ -28,6 +28,12 @@ __all__ = ["main"]
 CONTROLLERS = tuple(REGISTRY)  # the registry's names (heavecomp.controllers)
 
 
+#: How a run's files replace the previous run's in --out (heavecomp._staging), for --help.
+_REPLACE_RULE = (" The run writes into a staging folder there and, only once it has finished,"
+                 " replaces the files of the previous '{cmd}' run (listed in"
+                 " .heavecomp-run-{cmd}.json) as a whole; an interrupted run changes nothing;"
+                 " other files in the folder are kept")
+
 #: What `reproduce` runs: AHC-Bench's four controllers and the recommended one.
 REPRODUCE = REPRODUCE_CONTROLLERS
 
@@ -38,7 +44,8 @@ def _build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
 
     r = sub.add_parser("reproduce", help="run AHC-Bench, print Tables 1 and 2, write figures")
-    r.add_argument("--out", type=out_folder, default=Path("results"), help="output folder")
+    r.add_argument("--out", type=out_folder, default=Path("results"),
+                   help="output folder (default results)." + _REPLACE_RULE.format(cmd="reproduce"))
     r.add_argument("--seeds", type=int, default=5, help="number of seeds, 1..5 (default 5)")
     r.add_argument("--rig", type=Path, help="your rig (TOML, see `heavecomp init`): its drive,"
                    " vessel, MRU and loop replace AHC-Bench's")
@@ -77,6 +84,17 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--operator-speed", type=float, default=0.0,
                    help="operator's lowering (+) / lifting (-) speed [m/min]")
+    s.add_argument("--fault", choices=("dropout", "spike", "frozen", "bias"),
+                   help="inject an MRU fault: no samples, a burst of +-SIZE outliers, a"
+                        " frozen output, or a SIZE offset; the JSON's 'fault' says when it"
+                        " was detected, the fail-safe, the peak residual and the recovery")
+    s.add_argument("--fault-at", type=float, default=400.0, metavar="S",
+                   help="when the fault begins [s] (default 400)")
+    s.add_argument("--fault-for", type=float, default=2.0, metavar="S",
+                   help="how long it lasts [s] (default 2)")
+    s.add_argument("--fault-size", type=float, metavar="M",
+                   help="outlier size of a spike (default 5 m), offset of a bias (default"
+                        " 2 m) [m]")
     s.add_argument("--rao-csv", type=Path,
                    help="your own RAO table (format of heavecomp/data/default_vessel_raos.csv)")
     s.add_argument("--hours", type=float,
@@ -98,13 +116,17 @@ def _build_parser() -> argparse.ArgumentParser:
                    help="the record is the crane tip's vertical motion (default) or the"
                    " vessel's heave at its origin")
     s.add_argument("--out", type=out_folder,
-                   help="also write the time series, run.json and run.png into this folder")
+                   help="also write the time series, run.json and run.png into this folder;"
+                   " they replace the previous simulate run's files there as a whole"
+                   " (.heavecomp-run-simulate.json lists them)")
     s.add_argument("--format", choices=("parquet", "csv"), default="parquet",
                    help="time series format with --out (parquet needs the io extra: pyarrow)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
 
     c = sub.add_parser("compare", help="every controller on AHC-Bench, delay sweep, robustness")
-    c.add_argument("--out", type=out_folder, default=Path("results/compare"), help="output folder")
+    c.add_argument("--out", type=out_folder, default=Path("results/compare"),
+                   help="output folder (default results/compare)."
+                   + _REPLACE_RULE.format(cmd="compare"))
     c.add_argument("--seeds", type=int, default=5, help="number of seeds, 1..5 (default 5)")
     c.add_argument("--rig", type=Path, help="your rig (TOML, see `heavecomp init`)")
     c.add_argument("--quick", action="store_true",
@@ -116,6 +138,12 @@ def _build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", type=out_folder, help="also write bench.json into this folder")
     b.add_argument("--quick", action="store_true",
                    help="a smoke run with small sizes (figures NOT comparable to the targets)")
+    b.add_argument("--check", action="store_true",
+                   help="exit 1 if any target is not met, naming the failed targets and the"
+                   " CPU (0 if all are met)")
+    b.add_argument("--results", type=Path, metavar="BENCH_JSON",
+                   help="judge (and show) a bench.json written earlier instead of running"
+                   " the suite")
 
     live_cli.add_parser(sub)
     operability_cli.add_parser(sub)
@@ -151,7 +179,9 @@ def _build_parser() -> argparse.ArgumentParser:
     q.add_argument("--rig", type=Path, help="your rig (TOML): on a synthetic sea, its vessel,"
                    " MRU noise and period")
     q.add_argument("--out", type=out_folder, help="also write forecast.csv, fig4.png and"
-                   " predict.json into this folder (--rolling: predict.json)")
+                   " predict.json into this folder (--rolling: predict.json); they replace"
+                   " the previous predict run's files there as a whole"
+                   " (.heavecomp-run-predict.json lists them)")
     q.add_argument("--json", action="store_true")
     r.set_defaults(func=_reproduce)
     i.set_defaults(func=_init)
@@ -166,7 +196,12 @@ def _build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``heavecomp`` console script."""
     args = _build_parser().parse_args(argv)
-    return run_guarded(args.func, args)
+    rc = run_guarded(args.func, args)
+    if argv is None:  # the process's own command line: an interrupted one ends now
+        from heavecomp._interrupt import exit_if_interrupted
+
+        exit_if_interrupted()
+    return rc
 
 
 # --- simulate -------------------------------------------------------------
@@ -237,7 +272,8 @@ def _simulate(args: argparse.Namespace) -> int:
         hours = _check_range("--hours", args.hours, 0.0, HOURS_MAX, "h")
         timeline = {"t_end": AHC_BENCH.t_on + 3600.0 * hours}
     sc = Scenario(sea=sea, mode=args.mode, seed=args.seed,
-                  operator_speed=args.operator_speed / 60.0, **fields, **timeline)
+                  operator_speed=args.operator_speed / 60.0, fault=_fault(args), **fields,
+                  **timeline)
     _require_run_memory(args, sc)
     _prepare_out(args)  # before the run, not after it
     if args.hours is not None:  # long run: piecewise, metrics streamed, flat memory
@@ -246,18 +282,22 @@ def _simulate(args: argparse.Namespace) -> int:
         from heavecomp._console import console as _console
         from heavecomp.simulation.stream import simulate_long
 
+        con = _console(stderr=True)
         with Progress(TextColumn("simulated {task.completed:.0f} of {task.total:.0f} s"),
-                      BarColumn(), TimeRemainingColumn(),
-                      console=_console(stderr=True), transient=True) as bar:
+                      BarColumn(), TimeRemainingColumn(), console=con, transient=True,
+                      disable=not con.is_terminal) as bar:  # a log file gets no blank line
             task = bar.add_task("run", total=sc.t_end)
             res = simulate_long(sc, controller,
                                 progress=lambda t_s: bar.update(task, completed=t_s))
     else:
-        res = simulate(sc, controller, keep_traces=args.out is not None)
+        res = simulate(sc, controller,
+                       keep_traces=args.out is not None or sc.fault is not None)
     out = _run_summary(sc, res, rig, hs, tp, AHC_BENCH.version, {
         "heading_deg": math.degrees(sea.heading), "spectrum": sea.spectrum,
         "gamma": sea.gamma if sea.spectrum == "jonswap" else None,
         "spreading_s": sea.spreading})
+    if sc.fault is not None:
+        out["fault"] = _fault_report(sc, controller, res)
     heading = (f"{controller.name} {sc.mode} Hs={hs:g} m Tp={tp:g} s tau={sc.delay:g} s"
                f" seed={sc.seed}")
     rc = _print_run(args, out, heading, res.ar_order)
@@ -267,6 +307,47 @@ def _simulate(args: argparse.Namespace) -> int:
         motion = None if res.traces is None else prepare(sc, controller).motion
         _write_outputs(args, out, res, motion, sc)
     return rc
+
+
+def _fault(args: argparse.Namespace):
+    """``--fault``: the MRU fault to inject (None without it)."""
+    if args.fault is None:
+        if args.fault_size is not None:
+            raise HeavecompInputError("--fault-size needs --fault spike or --fault bias")
+        return None
+    from heavecomp.simulation.faults import SensorFault
+
+    size = args.fault_size
+    if size is None:
+        size = 5.0 if args.fault == "spike" else 2.0
+    for option, value in (("--fault-at", args.fault_at), ("--fault-for", args.fault_for)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise HeavecompInputError(f"{option} must be a time > 0 s, got {value:g} s")
+    return SensorFault(args.fault, args.fault_at, args.fault_for, size)
+
+
+def _fault_report(sc, controller, res) -> dict:
+    """The ``fault`` object of ``simulate --json``: what the controller made of the fault."""
+    import numpy as np
+
+    from heavecomp.simulation.faults import fault_report
+    from heavecomp.simulation.setup import FAULT, prepare
+
+    out = {"faults": res.metrics.faults, "fault_fraction": res.metrics.fault_fraction}
+    tr = res.traces
+    if tr is None:  # a long run keeps no traces: the counts only
+        return out
+    motion = prepare(sc, controller).motion
+    t = tr.t
+    # the operator's travel as delivered (tau late), as the metrics take it
+    late = t - sc.delay - sc.t_on
+    op_y = sc.operator_speed * np.maximum(late, 0.0)
+    op_v = np.where(late >= 0.0, sc.operator_speed, 0.0)
+    disp = motion.z - (tr.y - op_y)
+    comp = motion.vz - (tr.v - op_v) if sc.speed_mode else disp
+    rep = fault_report(sc.fault, t, comp, tr.flags, FAULT,
+                       displacement=disp if sc.speed_mode else None)
+    return {**out, **rep, "residual_unit": "m/s" if sc.speed_mode else "m"}
 
 
 #: The --hs range [m] and the --tp range [s] of a synthetic sea (simulate, predict): below
@@ -332,7 +413,9 @@ def _write_outputs(args: argparse.Namespace, out: dict, res, motion, sc) -> None
     """``--out DIR``: the run's files (heavecomp.outputs), listed on stderr."""
     from heavecomp.outputs import write_run
 
-    paths = write_run(args.out, _json_safe(out), res.traces, motion, sc, args.format)
+    with _staged(args.out, "simulate", args) as stage:
+        written = write_run(stage, _json_safe(out), res.traces, motion, sc, args.format)
+    paths = [args.out / p.relative_to(stage) for p in written]
     note = "" if res.traces is not None else " (a long run keeps no time series)"
     print(f"wrote {', '.join(str(p) for p in paths)}{note}", file=sys.stderr)
 
@@ -551,7 +634,9 @@ def _predict(args: argparse.Namespace) -> int:
     if args.out is not None:
         from heavecomp.outputs import write_prediction
 
-        paths = write_prediction(args.out, _json_safe(out), case)
+        with _staged(args.out, "predict", args) as stage:
+            written = write_prediction(stage, _json_safe(out), case)
+        paths = [args.out / p.relative_to(stage) for p in written]
         print(f"wrote {', '.join(str(p) for p in paths)}", file=sys.stderr)
     if args.json:
         print(json.dumps(_json_safe(out), allow_nan=False))
@@ -598,7 +683,9 @@ def _predict_rolling(args: argparse.Namespace) -> int:
     if args.out is not None:
         from heavecomp.outputs import write_prediction
 
-        paths = write_prediction(args.out, _json_safe(out))
+        with _staged(args.out, "predict", args) as stage:
+            written = write_prediction(stage, _json_safe(out))
+        paths = [args.out / p.relative_to(stage) for p in written]
         print(f"wrote {', '.join(str(p) for p in paths)}", file=sys.stderr)
     if args.json:
         print(json.dumps(_json_safe(out), allow_nan=False))
@@ -630,14 +717,33 @@ def _output_and_seeds(args: argparse.Namespace) -> tuple[Path, tuple[int, ...]]:
     return args.out, AHC_BENCH.seeds[: args.seeds]
 
 
+def _staged(out: Path, command: str, args: argparse.Namespace, **meta: Any):
+    """``command``'s files go to a staging folder in ``out`` and replace its previous run's
+    files as a whole only when the command has finished (:mod:`heavecomp._staging`)."""
+    from heavecomp._staging import staged_run
+
+    options = {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()
+               if k not in ("func", "command") and isinstance(v, (str, int, float, bool, Path,
+                                                                  type(None)))}
+    return staged_run(out, command, {"options": options, **meta})
+
+
 def _reproduce(args: argparse.Namespace) -> int:
+    rig = _rig(args)
+    out, seeds = _output_and_seeds(args)
+    with _staged(out, "reproduce", args, seeds=list(seeds)) as stage:
+        n_runs, wall = _reproduce_into(stage, rig, seeds)
+    print(f"{n_runs} runs in {wall:.1f} s; tables, summary.json and figures in {out}/")
+    return 0
+
+
+def _reproduce_into(out: Path, rig: Any, seeds: tuple[int, ...]) -> tuple[int, float]:
+    """Run reproduce, its files written into ``out``: (runs, wall time [s])."""
     from rich.progress import Progress
 
     from heavecomp import experiments, reporting
     from heavecomp.scenarios import AHC_BENCH
 
-    rig = _rig(args)
-    out, seeds = _output_and_seeds(args)
     t0 = time.perf_counter()
     with Progress(transient=True) as bar:
         task = bar.add_task("AHC-Bench", total=None)
@@ -677,20 +783,28 @@ def _reproduce(args: argparse.Namespace) -> int:
     reporting.print_noise_diagnosis(diagnosis)
     reporting.write_csv(out / "diagnosis_noise.csv", diagnosis, list(diagnosis[0]))
     reporting.plot_paper_figures(experiments.paper_figures(rig.scenario_fields()), out)
-    print(f"{len(rows)} runs in {wall:.1f} s; tables, summary.json and figures in {out}/")
-    return 0
+    return len(rows), wall
 
 
 # --- compare --------------------------------------------------------------
 def _compare(args: argparse.Namespace) -> int:
+    rig = _rig(args)
+    out, seeds = _output_and_seeds(args)
+    with _staged(out, "compare", args, seeds=list(seeds)) as stage:
+        n_runs, wall = _compare_into(stage, rig, seeds, args.quick)
+    print(f"compare: {n_runs} bench runs + sweep + robustness in {wall:.1f} s; files in {out}/")
+    return 0
+
+
+def _compare_into(out: Path, rig: Any, seeds: tuple[int, ...], quick: bool
+                  ) -> tuple[int, float]:
+    """Run compare, its files written into ``out``: (bench runs, wall time [s])."""
     from rich.progress import Progress
 
     from heavecomp import experiments, reporting
     from heavecomp.scenarios import AHC_BENCH
 
-    rig = _rig(args)
     fields = rig.scenario_fields()
-    out, seeds = _output_and_seeds(args)
     ctrls = experiments.COMPARE_CONTROLLERS
     t0 = time.perf_counter()
     with Progress(transient=True) as bar:
@@ -699,8 +813,8 @@ def _compare(args: argparse.Namespace) -> int:
         def tick(done: int, total: int, label: str) -> None:
             bar.update(task, completed=done, total=total, description=label)
 
-        cases = AHC_BENCH.cases[1:4:2] if args.quick else AHC_BENCH.cases
-        delays = (0.0, 0.5, 1.0) if args.quick else experiments.SWEEP_DELAYS
+        cases = AHC_BENCH.cases[1:4:2] if quick else AHC_BENCH.cases
+        delays = (0.0, 0.5, 1.0) if quick else experiments.SWEEP_DELAYS
         rows = experiments.run_bench(
             seeds=seeds, controllers=ctrls, cases=cases, progress=tick, workers=None,
             rig_fields=fields,
@@ -720,8 +834,7 @@ def _compare(args: argparse.Namespace) -> int:
         reporting.print_table(summary, mode, f"All controllers, {mode} mode, {title}", ctrls)
     reporting.print_delay_sweep(sweep, delays, ctrls)
     reporting.print_robustness(robust)
-    print(f"compare: {len(rows)} bench runs + sweep + robustness in {wall:.1f} s; files in {out}/")
-    return 0
+    return len(rows), wall
 
 
 # --- readme ---------------------------------------------------------------
@@ -746,9 +859,9 @@ def _readme(args: argparse.Namespace) -> int:
         print(f"{args.file} agrees with {args.results}/")
         return 0
     if new != text:
-        tmp = args.file.with_name(args.file.name + ".tmp")
-        tmp.write_text(new, encoding="utf-8")
-        tmp.replace(args.file)
+        from heavecomp._files import write_text_atomic
+
+        write_text_atomic(args.file, new)
     print(f"{args.file}: generated blocks written from {args.results}/")
     return 0
 
@@ -757,12 +870,18 @@ def _readme(args: argparse.Namespace) -> int:
 def _bench(args: argparse.Namespace) -> int:
     import json
 
-    from heavecomp.bench.suite import headline, run_suite
+    from heavecomp.bench.suite import run_suite
 
     def say(name: str) -> None:
         if not args.json:
             print(f"bench: {name} ...", file=sys.stderr, flush=True)
 
+    if args.results is not None:
+        if args.quick or args.out is not None:
+            raise HeavecompInputError("--results judges a bench.json already written: leave"
+                                      " out --quick and --out")
+        result = _read_bench_json(args.results)
+        return _bench_report(args, result)
     if args.out is not None:  # before the suite: its minutes are not lost to a bad folder
         from heavecomp.outputs import prepare_folder
 
@@ -773,15 +892,61 @@ def _bench(args: argparse.Namespace) -> int:
 
         write_text_atomic(args.out / "bench.json",
                           json.dumps(_json_safe(result), indent=2, default=str))
+    return _bench_report(args, result)
+
+
+def _read_bench_json(path: Path) -> dict[str, Any]:
+    """A ``bench.json`` (``bench --out``), or one line."""
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise HeavecompInputError(f"cannot read --results {path}: {exc.strerror}") from None
+    except ValueError as exc:
+        raise HeavecompInputError(f"--results {path} is not JSON ({exc.msg}, line"
+                                  f" {exc.lineno}); give a bench.json") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("details"), dict):
+        raise HeavecompInputError(f"--results {path} is not a bench.json written by"
+                                  " 'heavecomp bench --out'")
+    return doc
+
+
+def _bench_check(args: argparse.Namespace, result: dict[str, Any]) -> int:
+    """``bench --check``: 1 and the failed targets (with the CPU) on stderr, else 0."""
+    from heavecomp.bench.suite import cpu_model, evaluate_targets
+
+    targets = evaluate_targets(result)
+    failed = [t for t in targets if not t["met"]]
+    cpu = result.get("cpu") or cpu_model()
+    quick = " (--quick figures)" if result.get("quick") else ""
+    if not failed:
+        print(f"bench --check: all {len(targets)} targets met{quick} on {cpu}",
+              file=sys.stderr if args.json else sys.stdout)
+        return 0
+    print(f"bench --check: {len(failed)} of {len(targets)} targets failed{quick} on {cpu}:",
+          file=sys.stderr)
+    for t in failed:
+        v = t["value"]
+        shown = "not measured" if v is None else (f"{v:.4g}" if isinstance(v, float) else str(v))
+        print(f"  {t['key']}: {t['what']}: {shown}, target {t['target']}", file=sys.stderr)
+    return 1
+
+
+def _bench_report(args: argparse.Namespace, result: dict[str, Any]) -> int:
+    """The bench's figures (a table, or JSON with --json), then --check's verdict."""
+    from heavecomp.bench.suite import evaluate_targets
+
+    result = {**result, "targets": evaluate_targets(result)}  # a file's judged afresh
+    rc = _bench_check(args, result) if args.check else 0
     if args.json:
         print(json.dumps(_json_safe(result), default=str))
-        return 0
+        return rc
     from rich.table import Table
 
     from heavecomp._console import console as _console
+    from heavecomp.bench.suite import headline
 
-    t = Table(title="heavecomp bench" + (" (--quick: NOT the target figures)" if args.quick
-                                         else ""))
+    t = Table(title="heavecomp bench" + (" (--quick: NOT the target figures)"
+                                         if result.get("quick") else ""))
     for col in ("figure", "value", "target", "met"):
         t.add_column(col, justify="left" if col == "figure" else "right")
     for row in headline(result):
@@ -789,7 +954,7 @@ def _bench(args: argparse.Namespace) -> int:
     _console().print(t)
     print(f"bench: all figures in {result['suite_wall_s']:.0f} s on {result['cpu']}; BLAS"
           f" threads: {result['blas_threads']}")
-    return 0
+    return rc
 
 
 if __name__ == "__main__":  # pragma: no cover

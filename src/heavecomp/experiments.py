@@ -97,13 +97,23 @@ def run_bench(
 
     _warm_up(groups[0][0], set(modes), controllers, fields_)  # inherited by the workers
 
+    from heavecomp._interrupt import prepare_fork, stop_pool
+
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
     ctx = multiprocessing.get_context(method)
-    with ProcessPoolExecutor(n_workers, mp_context=ctx, initializer=_one_blas_thread) as ex:
+    prepare_fork()
+    ex = ProcessPoolExecutor(n_workers, mp_context=ctx, initializer=_worker_init,
+                             initargs=(os.getpid(),))
+    futures = []
+    try:
         futures = [ex.submit(_bench_group, c, m, s, controllers, fields_)
                    for c, m, s in groups]
         for fut in futures:  # in submission order: deterministic row order
             collect(fut.result())
+    except BaseException:  # Ctrl-C, SIGTERM, a failed run: end the workers, wait on nothing
+        stop_pool(ex, futures)
+        raise
+    ex.shutdown(wait=True)
     return _in_order(rows, modes)
 
 
@@ -116,9 +126,18 @@ def _in_order(rows: list[BenchRow], modes: tuple[str, ...]) -> list[BenchRow]:
     return sorted(rows, key=lambda r: (cases[r.case.case], rank[r.mode]))  # stable: seeds
 
 
+def _worker_init(parent_pid: int) -> None:
+    """Worker initialiser: the interrupt rules of :func:`heavecomp._interrupt.worker_init`
+    (SIGINT ignored, dies with its parent), then BLAS on one thread."""
+    from heavecomp._interrupt import worker_init
+
+    worker_init(parent_pid)
+    _one_blas_thread()
+
+
 def _one_blas_thread() -> None:
-    """Worker initialiser: BLAS on one thread (workers already use every core; a
-    multi-threaded BLAS per worker oversubscribes them and runs several times slower)."""
+    """BLAS on one thread (workers already use every core; a multi-threaded BLAS per
+    worker oversubscribes them and runs several times slower)."""
     from threadpoolctl import threadpool_limits
 
     global _BLAS_LIMIT

@@ -34,21 +34,29 @@ TABLE_COLUMNS = (
 
 
 def write_csv(path: Path, records: Sequence[dict[str, object]], columns: Sequence[str]) -> None:
-    """Write ``records`` to ``path`` with the given column order."""
+    """Write ``records`` to ``path`` with the given column order (atomically: a temporary
+    name, then a rename)."""
+    from heavecomp._files import write_atomic
+
+    def write(tmp: Path) -> None:
+        with tmp.open("w", newline="", encoding="utf-8") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(columns), extrasaction="ignore")
+            w.writeheader()
+            for r in records:
+                w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(columns), extrasaction="ignore")
-        w.writeheader()
-        for r in records:
-            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    write_atomic(path, write)
 
 
 def write_json(path: Path, obj: object) -> None:
-    """Write ``obj`` as indented JSON, stamped with the package version."""
+    """Write ``obj`` as indented JSON, stamped with the package version (atomically)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     if isinstance(obj, dict):
         obj = {"heavecomp_version": __version__, **obj}
-    path.write_text(json.dumps(obj, indent=2, default=float) + "\n", encoding="utf-8")
+    from heavecomp._files import write_text_atomic
+
+    write_text_atomic(path, json.dumps(obj, indent=2, default=float) + "\n")
 
 
 def paper_table(summary: Sequence[dict[str, object]], mode: str) -> list[dict[str, object]]:
@@ -117,6 +125,14 @@ def read_csv(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
+def _save(fig: object, path: Path) -> None:
+    """``fig.savefig`` to ``path`` atomically (a temporary name, then a rename)."""
+    from heavecomp._files import write_atomic
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110))
+
+
 def _plt():
     import matplotlib
 
@@ -146,8 +162,7 @@ def plot_prediction_cases(cases: Sequence[object], path: Path) -> None:
     axes[-1, 0].set_xlabel("time from end of 100 s training [s]")
     axes[0, 0].legend(fontsize=8, ncol=4, loc="upper left")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    _save(fig, path)
     plt.close(fig)
 
 
@@ -171,8 +186,7 @@ def plot_compensation(
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, ncol=3, loc="upper left")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    _save(fig, path)
     plt.close(fig)
 
 
@@ -199,8 +213,7 @@ def plot_compare_bars(summary: Sequence[dict[str, object]], controllers: Sequenc
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, fontsize=8, ncol=len(controllers), loc="lower center")
     fig.tight_layout(rect=(0, 0.05, 1, 1))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    _save(fig, path)
     plt.close(fig)
 
 
@@ -221,8 +234,7 @@ def plot_delay_sweep(records: Sequence[dict[str, object]], path: Path) -> None:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    _save(fig, path)
     plt.close(fig)
 
 

@@ -22,7 +22,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["TARGETS", "run_suite", "headline", "cpu_model"]
+__all__ = ["TARGETS", "run_suite", "evaluate_targets", "failed_targets", "headline", "cpu_model"]
 
 #: (key, comparison, target, unit, what): the targets of issues 4, 8 and 10.
 TARGETS = (
@@ -142,14 +142,41 @@ def run_suite(
         "details": {"ahc_bench": ahc, "python_control": pc, "statsmodels": sm, "step": st,
                     "long_run": lg, "spectral": sp, "campaign": cp, "both": both},
     }
-    out["targets"] = [
-        {"key": k, "value": out[k], "target": f"{op} {tgt:g} {unit}".rstrip()
-         if not isinstance(tgt, bool) else f"{op} {tgt}", "what": what.format(runs=ahc["runs"],
-                             campaign_runs=cp.get("measured_runs", cp["runs"])),
-         "met": _met(out[k], op, tgt)}
-        for k, op, tgt, unit, what in TARGETS
-    ]
+    out["targets"] = evaluate_targets(out)
     return out
+
+
+def evaluate_targets(result: dict[str, Any]) -> list[dict[str, Any]]:
+    """Each target of :data:`TARGETS` judged on the figures of ``result``.
+
+    A pure function of the dict :func:`run_suite` returns (or of a ``bench.json``
+    written from it): a figure that is missing or null (not measured, NaN) fails.
+
+    Returns
+    -------
+    list of dict
+        ``key``, ``value``, ``target`` (e.g. ``"< 5 s"``), ``what`` and ``met`` (bool),
+        in the order of :data:`TARGETS`.
+    """
+    cp = (result.get("details") or {}).get("campaign") or {}
+    runs = result.get("bench_runs", "?")
+    campaign_runs = cp.get("measured_runs", cp.get("runs", "?"))
+    out = []
+    for k, op, tgt, unit, what in TARGETS:
+        value = result.get(k)
+        shown = f"{op} {tgt}" if isinstance(tgt, bool) else f"{op} {tgt:g} {unit}".rstrip()
+        try:
+            met = bool(_met(value, op, tgt))
+        except TypeError:  # a figure of the wrong type (a hand-edited file): not met
+            met = False
+        out.append({"key": k, "value": value, "target": shown,
+                    "what": what.format(runs=runs, campaign_runs=campaign_runs), "met": met})
+    return out
+
+
+def failed_targets(result: dict[str, Any]) -> list[dict[str, Any]]:
+    """The targets of :func:`evaluate_targets` that ``result`` does not meet."""
+    return [t for t in evaluate_targets(result) if not t["met"]]
 
 
 def cpu_model() -> str:
