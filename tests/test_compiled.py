@@ -48,9 +48,10 @@ def _feed(ctrl, k_on, z, y, v):
 
 @pytest.mark.parametrize("name", ["recommended", "pid-smith-ar", "pid"])
 def test_lost_samples_and_dead_encoders_same_as_the_readable_controller(name: str) -> None:
-    # NaN MRU samples (lost datagrams) hold the last good one; NaN encoder readings send the
-    # holding spool for that period; both controllers do the same, sample by sample, and
-    # never send NaN or a command outside the limits
+    # NaN MRU samples (lost datagrams) hold the last good one; a NaN encoder reading
+    # (shorter than the self-check's stale_time) holds the last command for that period;
+    # both controllers do the same, sample by sample, and never send NaN or a command
+    # outside the limits
     sc = bench_scenario(S4, "displacement", 0, **SHORT)
     setup = prepare(sc, name)
     rng = np.random.default_rng(5)
@@ -67,7 +68,9 @@ def test_lost_samples_and_dead_encoders_same_as_the_readable_controller(name: st
     assert np.all(np.isfinite(b)) and np.all((b >= lo) & (b <= hi))
     np.testing.assert_allclose(b, a, rtol=0, atol=1e-9)
     bad = ~(np.isfinite(y) & np.isfinite(v))[setup.k_on :]
-    assert np.all(b[bad] == setup.new_controller().u_hold)
+    bad[0] = False  # (the first engaged period has no previous command here)
+    assert bad.sum() > 50
+    np.testing.assert_array_equal(b[1:][bad[1:]], b[:-1][bad[1:]])
 
 
 def test_garbage_inputs_never_give_a_bad_command() -> None:

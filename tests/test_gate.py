@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from heavecomp.control.kernels import gate_sample
 from heavecomp.scenarios import AHC_BENCH, bench_scenario
 from heavecomp.simulation.setup import prepare
 
@@ -42,16 +41,3 @@ def test_one_absurd_sample_is_refused_and_counted(spike: float, readable: bool) 
     assert np.max(np.abs(spiked - clean)) < 0.05 * span
     assert np.array_equal(spiked[:500], clean[:500])
 
-
-def test_a_real_jump_after_an_outage_is_taken_after_the_resync() -> None:
-    z_last, have, n_jump = 0.2, 1.0, 0.0
-    for k in range(50):  # the motion is elsewhere now (e.g. after an MRU outage)
-        z, have, n_jump, code = gate_sample(2.0, z_last, have, n_jump, 30.0, 0.6, 50.0)
-        assert code == 2 and z == z_last
-        z_last = z
-    z, have, n_jump, code = gate_sample(2.0, z_last, have, n_jump, 30.0, 0.6, 50.0)
-    assert code == 0 and z == 2.0 and n_jump == 0.0
-    # the first sample is taken without a jump test; NaN is lost, not implausible
-    assert gate_sample(5.0, 0.0, 0.0, 0.0, 30.0, 0.6, 50.0)[3] == 0
-    assert gate_sample(float("nan"), 1.0, 1.0, 0.0, 30.0, 0.6, 50.0)[3] == 1
-    assert gate_sample(31.0, 1.0, 0.0, 0.0, 30.0, 0.6, 50.0)[3] == 2

@@ -91,6 +91,14 @@ class RunMetrics:
         optimal causal (Wiener) forecast of the crane tip from the noisy MRU, on the
         true spectrum, perfectly: what no causal controller fed this MRU can beat
         (in expectation). NaN where it was not computed.
+    fault_fraction : float
+        Fraction of periods the controller spent in its fail-safe after a fault
+        (:mod:`heavecomp.control.health`): not compensating [-].
+    faults : int
+        Faults declared (fail-safe stretches begun) in the metric window [-].
+    operator_limited_fraction : float
+        Fraction of periods in which the operator's hoisting speed was limited to
+        keep the compensation's share of the speed limit [-].
     """
 
     accuracy: float
@@ -108,6 +116,9 @@ class RunMetrics:
     stroke_guard_fraction: float
     limit_fraction: float
     information_limit: float = float("nan")
+    fault_fraction: float = 0.0
+    faults: int = 0
+    operator_limited_fraction: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
         """The metrics as a plain dict (SI units)."""
@@ -131,6 +142,9 @@ class RunMetrics:
             "speed_limit_fraction": self.speed_limit_fraction,
             "stroke_guard_fraction": self.stroke_guard_fraction,
             "limit_fraction": self.limit_fraction,
+            "fault_fraction": self.fault_fraction,
+            "faults": self.faults,
+            "operator_limited_fraction": self.operator_limited_fraction,
         }
 
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,6 +21,9 @@ from heavecomp._validation import (
 from heavecomp.hydraulics import HydraulicWinch
 from heavecomp.sea import SeaState
 from heavecomp.vessel import CraneVessel
+
+if TYPE_CHECKING:
+    from heavecomp.simulation.faults import SensorFault
 
 __all__ = [
     "BenchCase",
@@ -151,6 +155,9 @@ class Scenario:
     end_stop : bool
         Whether the hard end stop at +-stroke acts (False: only the controllers'
         stroke guard keeps the hook within the stroke).
+    fault : SensorFault or None
+        A fault of the MRU's output injected into the run
+        (:class:`heavecomp.simulation.faults.SensorFault`); None: a healthy MRU.
     """
 
     sea: SeaState
@@ -170,9 +177,21 @@ class Scenario:
     plant: str = "orifice"
     plant_step: float = AHC_BENCH.plant_step
     end_stop: bool = True
+    fault: SensorFault | None = None
 
     def __post_init__(self) -> None:
         from heavecomp.plant import PLANTS
+        from heavecomp.simulation.faults import SensorFault
+
+        if self.fault is not None:
+            if not isinstance(self.fault, SensorFault):
+                raise HeavecompInputError("fault must be a heavecomp.simulation.faults."
+                                          "SensorFault or None")
+            if self.fault.start <= self.t_on or self.fault.end >= self.t_end:
+                raise HeavecompInputError(
+                    f"--fault-at/--fault-for: the fault ({self.fault.start:g} to"
+                    f" {self.fault.end:g} s) must lie within the compensated run"
+                    f" ({self.t_on:g} to {self.t_end:g} s)")
 
         require_choice("mode", self.mode, MODES)
         require_choice("plant", self.plant, PLANTS)

@@ -32,17 +32,17 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from heavecomp._validation import HeavecompInputError, require_positive, require_range
+from heavecomp.control.health import REBASE_TIME, FaultRecovery, mru_gate
 from heavecomp.control.kernels import (
     MRU_JUMP_NOISE,
     MRU_MAX_HEAVE,
     MRU_MAX_RATE,
     MRU_RESYNC,
     fade_weight,
-    gate_sample,
     lowpass_coefficient,
     smoothstep,
 )
-from heavecomp.control.law import LawParams, initial_state, law, select_reference
+from heavecomp.control.law import LawParams, clear_reset, initial_state, law, select_reference
 from heavecomp.control.pid import PIDGains
 from heavecomp.control.reference import ARHeavePredictor, FilteredDifferentiator
 from heavecomp.control.smith import SmithPredictor
@@ -113,9 +113,12 @@ class AHCController:
         predictors forecast :attr:`forecast_horizon` = tau + latency ahead.
     mru_max_heave : float
         The plausibility gate's range: a sample beyond +-this is refused [m]
-        (:func:`heavecomp.control.kernels.gate_sample`; counted in :attr:`implausible`).
+        (:func:`heavecomp.control.health.mru_gate`; counted in :attr:`implausible`).
     mru_max_jump : float or None
         The gate's largest jump from the last good sample [m] (None: 10 m/s x dt + 0.5 m).
+    recovery : FaultRecovery or None
+        The self-check's limits and the fail-safe's times
+        (:class:`heavecomp.control.health.FaultRecovery`; None: its defaults).
     """
 
     def __init__(
@@ -133,6 +136,7 @@ class AHCController:
         mru_latency: float = 0.0,
         mru_max_heave: float = MRU_MAX_HEAVE,
         mru_max_jump: float | None = None,
+        recovery: FaultRecovery | None = None,
     ) -> None:
         ramp = config.ramp if ramp is None else ramp
         stroke_margin = config.stroke_margin if stroke_margin is None else stroke_margin
@@ -146,7 +150,13 @@ class AHCController:
         self.mru_max_jump = require_positive("mru_max_jump [m]", (
             MRU_MAX_RATE * model.dt + MRU_JUMP_NOISE) if mru_max_jump is None else mru_max_jump)
         self.mru_resync = float(MRU_RESYNC)
+        self.recovery = FaultRecovery() if recovery is None else recovery
+        self.mru_jump_rate = MRU_MAX_RATE * model.dt  # jump allowance per missed sample
+        self.mru_frozen_n = float(math.ceil(self.recovery.frozen_time / model.dt))
         self._have_z, self._n_jump = 0.0, 0.0
+        self._z_raw, self._n_same, self._n_bad, self._run_ok = math.nan, 0.0, 0.0, 0.0
+        self._z_off, self._z_jump0 = 0.0, 0.0  # the gate's re-sync offset, run start [m]
+        self.mru_rebase_decay = math.exp(-model.dt / REBASE_TIME)
         self.lost = 0  # MRU samples lost (not finite) so far
         self.implausible = 0  # MRU samples refused by the plausibility gate so far
         self.requested = config
@@ -211,7 +221,11 @@ class AHCController:
             g_prior=float(ga.prior), g_lo=float(ga.bounds[0]), g_hi=float(ga.bounds[1]),
             d_alpha=float(self._alpha_d),
             pos_alpha=float(self._alpha_pos), inv_pos_time=1.0 / self.position_time,
-            inv_dt=1.0 / model.dt)
+            inv_dt=1.0 / model.dt, stale_time=float(self.recovery.stale_time),
+            hold_time=float(self.recovery.hold_time),
+            fault_ramp=float(self.recovery.ramp_time),
+            recover_time=float(self.recovery.recover_time), z_max=float(self.mru_max_heave),
+            v_max=float(MRU_MAX_RATE))
 
     @property
     def gain_ratio(self) -> float:
@@ -270,6 +284,9 @@ class AHCController:
             self._train_kalman()
         if self.ar is not None and self.ar.model is None:
             self._train_ar()
+        if self.ar is not None:  # the trained model, restored after a state fault
+            self._ar_trained = (self.ar.model.coefficients.copy(),
+                                self.ar.model.covariance.copy())
         u = float(self.last_u)  # the PID starts from the command in the valve
         self.state = self.state._replace(integral=u, derivative=0.0, e_prev=0.0,
                                          have_prev=0.0, last_u=u)
@@ -346,12 +363,16 @@ class AHCController:
         self.k += 1
 
     def _measure(self, z_meas: float) -> float:
-        # a lost, out-of-range or jumping sample: hold the last good one (and count it)
-        z_meas, self._have_z, self._n_jump, code = gate_sample(
-            float(z_meas), self._z_last, self._have_z, self._n_jump, self.mru_max_heave,
-            self.mru_max_jump, self.mru_resync)
+        # a lost, out-of-range, jumping or frozen sample: hold the last good one (count it)
+        (z_meas, self._have_z, self._n_jump, self._z_raw, self._n_same, self._n_bad,
+         self._run_ok, self._z_off, self._z_jump0, code) = mru_gate(
+            float(z_meas), self._z_last, self._have_z, self._n_jump, self._z_raw,
+            self._n_same, self._n_bad, self._run_ok, self._z_off, self._z_jump0,
+            self.mru_max_heave,
+            self.mru_max_jump, self.mru_jump_rate, self.mru_resync, self.mru_frozen_n,
+            self.mru_rebase_decay)
         self.lost += code == 1
-        self.implausible += code == 2
+        self.implausible += code >= 2
         self._z_last = z_meas
         v_est = self.differentiator.step(z_meas)
         ar_input = z_meas
@@ -408,11 +429,45 @@ class AHCController:
         r_pos, r_vel = select_reference(source.code, z, v_est, fc_ref, float(pz), float(pv))
         u, self.state = law(self.params, self.state, float(t), r_pos, r_vel, z, float(y),
                             float(v), float(operator_y), float(operator_v),
-                            *self.smith.outputs())
+                            *self.smith.outputs(), self._n_bad * self.model.dt)
+        if self.state.reset != 0.0:  # re-engaging after a fault
+            self._reengage(u, z)
         self.smith.update(u)
         self.last_u = u
         self.k += 1
         return u
+
+    def _reengage(self, u: float, z: float) -> None:
+        """The Smith model at its holding equilibrium with ``u`` in its line, and after a
+        state fault the predictors as trained, their regressors at the last good sample
+        ``z`` (as :func:`heavecomp.control.compiled.reengage_`)."""
+        if self.state.reset == 2.0:  # a predictor whose state is not finite restarts
+            ar = self.ar
+            if ar is not None and ar.model is not None and not all(
+                    np.all(np.isfinite(x)) for x in (ar.model.coefficients,
+                                                     ar.model.covariance,
+                                                     ar.model.history, ar.forecasts)):
+                a0, P0 = self._ar_trained
+                ar.model.restore(a0, P0, z)
+                ar.forecasts[:] = z
+            if self.kalman is not None and not np.all(np.isfinite(self.kalman.state)):
+                self.kalman.reset(np.zeros_like(self.kalman.state))
+        self.smith.reset(u)
+        self.state = clear_reset(self.state)
+
+    @property
+    def fault(self) -> int:
+        """The fault being handled (:mod:`heavecomp.control.health` code, 0: none)."""
+        return int(self.state.fault)
+
+    @property
+    def faults(self) -> int:
+        """Faults declared so far [-]."""
+        return int(self.state.faults)
+
+    def inject_fault(self) -> None:
+        """Corrupt the state (PID integral NaN): the next period declares a state fault."""
+        self.state = self.state._replace(integral=math.nan)
 
     def _forecast(self, t: float) -> tuple[float, float]:
         """The predictor's reference (z, dz/dt) at t + tau; (0, 0) without one."""

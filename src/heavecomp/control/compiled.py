@@ -44,6 +44,7 @@ for that period (its PID and estimates are left untouched).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numba
@@ -51,10 +52,12 @@ import numpy as np
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from heavecomp.control.ahc import AHCController, ControllerConfig
-from heavecomp.control.kernels import fade_weight, gate_sample
+from heavecomp.control.health import mru_gate
+from heavecomp.control.kernels import fade_weight
 from heavecomp.control.law import (
     LawParams,
     LawState,
+    clear_reset,
     law,
     select_reference,
 )
@@ -67,7 +70,7 @@ from heavecomp.predict._kernels import ar_forecast, kalman_step, rls_update
 
 __all__ = [
     "ControllerArrays", "CompiledController", "MeasureParams", "MeasureState", "measure",
-    "command", "differentiate_", "acquire_", "forecast_", "delay_push", "step",
+    "command", "differentiate_", "acquire_", "forecast_", "delay_push", "reengage_", "step",
     "STATE_FIELDS", "load_state", "store_state", "load_params",
 ]
 
@@ -99,9 +102,13 @@ class MeasureParams(NamedTuple):
     ref : int
         Reference source's code (``code`` of a :mod:`heavecomp.controllers` source).
     z_max, jump_max, resync : float
-        The MRU plausibility gate (:func:`heavecomp.control.kernels.gate_sample`):
+        The MRU plausibility gate (:func:`heavecomp.control.health.mru_gate`):
         largest |z| [m], largest jump between samples [m], refused jumps before a
         re-sync [-].
+    jump_rate, frozen_n, rebase_decay : float
+        The jump allowance's growth per sample without a fresh one [m], the bit-identical samples
+        that make a frozen MRU [-] and the re-sync offset's decay per sample [-]
+        (:func:`heavecomp.control.health.mru_gate`).
     """
 
     dt: float
@@ -121,12 +128,18 @@ class MeasureParams(NamedTuple):
     z_max: float
     jump_max: float
     resync: float
+    jump_rate: float
+    frozen_n: float
+    rebase_decay: float
 
 
 class MeasureState(NamedTuple):
     """What :func:`measure` remembers: the last good sample, the differentiator's
     inputs and outputs, the AR block in progress and the last AR sample's time, and
-    the plausibility gate's state and counters (samples lost, samples refused)."""
+    the plausibility gate's state and counters (samples lost, samples refused), the
+    previous raw sample, how often in a row it repeated, the samples in a row without
+    a fresh one, whether the run of refused samples is the motion, the re-base offset
+    and the run's first sample (:func:`heavecomp.control.health.mru_gate`)."""
 
     z_last: float
     have: float
@@ -139,6 +152,12 @@ class MeasureState(NamedTuple):
     y2: float
     acc: float
     t_last: float
+    z_raw: float
+    n_same: float
+    n_bad: float
+    run_ok: float
+    z_off: float
+    z_jump0: float
 
 
 #: the parameter arrays' layouts: the fields of LawParams and MeasureParams (stored as
@@ -163,9 +182,12 @@ class ControllerArrays(NamedTuple):
     :func:`load_params`), ``s`` the scalar state (layout
     :data:`STATE_FIELDS`), ``smith`` the Smith model as a tuple of floats
     (:func:`heavecomp.control.smith.smith_tuple`; ``split``: its dead time is not a
-    whole number of periods), ``xf``/``xs`` its two copies' states (the compiled
+    whole number of periods), ``xh`` its holding equilibrium (a 4-tuple; a
+    re-engagement after a fault starts there), ``xf``/``xs`` its two copies' states (the compiled
     functions carry them as tuples, in registers) and ``ring`` the model's dead-time
-    delay line; ``a, P, hist, fc`` the AR model (size 0: none) and its forecasts;
+    delay line; ``a, P, hist, fc`` the AR model (size 0: none) and its forecasts,
+    ``a0, P0`` its coefficients and covariance as trained (restored after a state
+    fault);
     ``kf_*`` the steady-state Kalman filter (size 1, unused, when the controller has
     none).
     """
@@ -175,6 +197,7 @@ class ControllerArrays(NamedTuple):
     s: np.ndarray
     smith: tuple
     split: bool
+    xh: tuple
     xf: np.ndarray
     xs: np.ndarray
     ring: np.ndarray
@@ -182,6 +205,8 @@ class ControllerArrays(NamedTuple):
     P: np.ndarray
     hist: np.ndarray
     fc: np.ndarray
+    a0: np.ndarray
+    P0: np.ndarray
     kf_phi: np.ndarray
     kf_gain: np.ndarray
     kf_c: np.ndarray
@@ -241,14 +266,15 @@ def differentiate_(mp, m, zk):
     Returns ``(v_est, zk, m)``: the speed estimate [m/s], the sample used [m] (the
     last good one if ``zk`` is not finite) and the new :class:`MeasureState`.
     """
-    # a lost, out-of-range or jumping sample: hold the last good one (and count it)
-    zk, have, n_jump, code = gate_sample(zk, m.z_last, m.have, m.n_jump, mp.z_max,
-                                         mp.jump_max, mp.resync)
+    # a lost, out-of-range, jumping or frozen sample: hold the last good one (count it)
+    zk, have, n_jump, z_raw, n_same, n_bad, run_ok, z_off, z_jump0, code = mru_gate(
+        zk, m.z_last, m.have, m.n_jump, m.z_raw, m.n_same, m.n_bad, m.run_ok, m.z_off,
+        m.z_jump0, mp.z_max, mp.jump_max, mp.jump_rate, mp.resync, mp.frozen_n, mp.rebase_decay)
     v_est, x1, x2, y1, y2 = differentiate(mp.b0, mp.b1, mp.b2, mp.a1, mp.a2, m.x1, m.x2,
                                           m.y1, m.y2, zk)
     return v_est, zk, MeasureState(zk, have, n_jump, m.lost + (code == 1),
-                                   m.implausible + (code == 2), x1, x2, y1, y2, m.acc,
-                                   m.t_last)
+                                   m.implausible + (code >= 2), x1, x2, y1, y2, m.acc,
+                                   m.t_last, z_raw, n_same, n_bad, run_ok, z_off, z_jump0)
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -271,7 +297,8 @@ def acquire_(mp, m, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk):
             fc[0] = value
             ar_forecast(a, hist, fc.shape[0] - 1, fc[1:])  # eq. (28)
     return MeasureState(m.z_last, m.have, m.n_jump, m.lost, m.implausible, m.x1, m.x2,
-                        m.y1, m.y2, acc, t_last)
+                        m.y1, m.y2, acc, t_last, m.z_raw, m.n_same, m.n_bad, m.run_ok,
+                        m.z_off, m.z_jump0)
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -312,13 +339,39 @@ def forecast_(mp, m, fc, kf_x, kf_rowp, kf_rowv, k):
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def law_(lp, mp, cs, sm, xf, xs, k, zk, v_est, y, v, op_y, op_v, fc_ref, pz, pv):
+def law_(lp, mp, m, cs, sm, xf, xs, k, zk, v_est, y, v, op_y, op_v, fc_ref, pz, pv):
     """:func:`heavecomp.control.law.law` at sample ``k`` with the reference of source
-    ``mp.ref`` and the Smith model's outputs: ``(u, cs)``, no arrays."""
+    ``mp.ref``, the Smith model's outputs and the MRU's freshness (``m.n_bad``):
+    ``(u, cs)``, no arrays."""
     r_pos, r_vel = select_reference(mp.ref, zk, v_est, fc_ref, pz, pv)
     corr_pos, corr_vel, v_model = smith_outputs(sm, xf, xs)
     return law(lp, cs, k * lp.dt, r_pos, r_vel, zk, y, v, op_y, op_v, corr_pos, corr_vel,
-               v_model)
+               v_model, m.n_bad * mp.dt)
+
+
+@numba.njit(cache=True)
+def reset_line(ring, u):
+    """Fill the Smith model's dead-time line with ``u`` (a re-engagement); returns the
+    index 0. (Not inlined, as :func:`delay_push`.)"""
+    ring[:] = u
+    return 0
+
+
+@numba.njit(cache=True)
+def reset_predictors(a, P, hist, fc, a0, P0, kf_x, zk):
+    """After a state fault, a predictor whose state is not finite is restarted: the AR
+    model at its trained coefficients and covariance with its regressors and
+    forecasts at the last good sample ``zk``, the Kalman filter's state at zero. A
+    finite predictor is left alone (it never saw a refused sample). (Not inlined,
+    as :func:`delay_push`.)"""
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(P)) and np.all(np.isfinite(hist))
+            and np.all(np.isfinite(fc))):
+        a[:] = a0
+        P[:, :] = P0
+        hist[:] = zk
+        fc[:] = zk
+    if not np.all(np.isfinite(kf_x)):
+        kf_x[:] = 0.0
 
 
 @numba.njit(cache=True)
@@ -339,16 +392,29 @@ def delay_push(ring, im, u):
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def command_(lp, mp, m, cs, im, sm, xf, xs, ring, fc, kf_x, kf_rowp, kf_rowv, k, zk, v_est,
-             y, v, op_y, op_v, pz, pv, split):
+def command_(lp, mp, m, cs, im, sm, xh, xf, xs, ring, a, P, hist, fc, a0, P0, kf_x, kf_rowp,
+             kf_rowv, k, zk, v_est, y, v, op_y, op_v, pz, pv, split):
     """:func:`command` on unpacked arrays and the state tuples: the reference
     (:func:`forecast_`), the law (:func:`law_`), the delay line and the Smith model
     copies (:func:`heavecomp.control.smith.smith_update`). Returns ``(u, cs, im, xf, xs)``."""
     fc_ref = forecast_(mp, m, fc, kf_x, kf_rowp, kf_rowv, k)
-    u, cs = law_(lp, mp, cs, sm, xf, xs, k, zk, v_est, y, v, op_y, op_v, fc_ref, pz, pv)
+    u, cs = law_(lp, mp, m, cs, sm, xf, xs, k, zk, v_est, y, v, op_y, op_v, fc_ref, pz, pv)
+    if cs.reset != 0.0:  # a re-engagement after a fault (rare: not in the common path)
+        im, xf, xs, cs = reengage_(cs, xh, ring, a, P, hist, fc, a0, P0, kf_x, zk, u)
     u1, u2, im = delay_push(ring, im, u)
     xf, xs = smith_update(sm, xf, xs, u, u1, u2, split)
     return u, cs, im, xf, xs
+
+
+@numba.njit(cache=True, error_model="numpy")
+def reengage_(cs, xh, ring, a, P, hist, fc, a0, P0, kf_x, zk, u):
+    """The arrays' part of a re-engagement (``cs.reset``): the Smith model at its
+    holding equilibrium with command ``u`` in its line, and after a state fault
+    (reset 2) :func:`reset_predictors`. Returns ``(im, xf, xs, cs)``. (Not inlined:
+    it takes arrays, and runs only in the period of a re-engagement.)"""
+    if cs.reset == 2.0:
+        reset_predictors(a, P, hist, fc, a0, P0, kf_x, zk)
+    return reset_line(ring, u), xh, xh, clear_reset(cs)
 
 
 @numba.njit(cache=True)
@@ -364,9 +430,9 @@ def command(c, k, zk, v_est, y, v, op_y, op_v, pz, pv):
     zk = m.z_last  # the sample measure() took (or held) for this period
     xf, xs = load_smith(c.xf, c.xs)
     lp, mp = load_params(c)
-    u, cs, im, xf, xs = command_(lp, mp, m, cs, im, c.smith, xf, xs, c.ring, c.fc,
-                                 c.kf_x, c.kf_rowp, c.kf_rowv, k, zk, v_est, y, v, op_y, op_v,
-                                 pz, pv, c.split)
+    u, cs, im, xf, xs = command_(lp, mp, m, cs, im, c.smith, c.xh, xf, xs, c.ring, c.a,
+                                 c.P, c.hist, c.fc, c.a0, c.P0, c.kf_x, c.kf_rowp, c.kf_rowv,
+                                 k, zk, v_est, y, v, op_y, op_v, pz, pv, c.split)
     store_state(c.s, m, cs, im)
     store_smith(c.xf, c.xs, xf, xs)
     return u
@@ -380,9 +446,9 @@ def step(c, k, zk, y, v, op_y, op_v):
     v_est, zk, m = measure_(mp, m, c.a, c.P, c.hist, c.fc, c.kf_phi, c.kf_gain, c.kf_c,
                             c.kf_x, c.kf_tmp, k, zk)
     xf, xs = load_smith(c.xf, c.xs)
-    u, cs, im, xf, xs = command_(lp, mp, m, cs, im, c.smith, xf, xs, c.ring, c.fc, c.kf_x,
-                                 c.kf_rowp, c.kf_rowv, k, zk, v_est, y, v, op_y, op_v, 0.0,
-                                 0.0, c.split)
+    u, cs, im, xf, xs = command_(lp, mp, m, cs, im, c.smith, c.xh, xf, xs, c.ring, c.a,
+                                 c.P, c.hist, c.fc, c.a0, c.P0, c.kf_x, c.kf_rowp, c.kf_rowv,
+                                 k, zk, v_est, y, v, op_y, op_v, 0.0, 0.0, c.split)
     store_state(c.s, m, cs, im)
     store_smith(c.xf, c.xs, xf, xs)
     return u
@@ -401,14 +467,17 @@ def replay(c, z):
 
 
 @numba.njit(cache=True)
-def gate_series(z, z_max, jump_max, resync):
-    """``z`` [m] through :func:`heavecomp.control.kernels.gate_sample` from a fresh state:
+def gate_series(z, z_max, jump_max, jump_rate, resync, frozen_n, decay):
+    """``z`` [m] through :func:`heavecomp.control.health.mru_gate` from a fresh state:
     the samples the controller takes (refused ones replaced by the last good one)."""
     out = np.empty_like(z)
-    z_last, have, n_jump = 0.0, 0.0, 0.0
+    z_last, have, n_jump, z_raw, n_same, n_bad, ok = 0.0, 0.0, 0.0, math.nan, 0.0, 0.0, 0.0
+    off, z_jump0 = 0.0, 0.0
     for k in range(z.shape[0]):
-        z_last, have, n_jump, _ = gate_sample(z[k], z_last, have, n_jump, z_max, jump_max,
-                                              resync)
+        z_last, have, n_jump, z_raw, n_same, n_bad, ok, off, z_jump0, _ = mru_gate(
+            z[k], z_last, have, n_jump, z_raw, n_same, n_bad, ok, off, z_jump0, z_max,
+            jump_max,
+            jump_rate, resync, frozen_n, decay)
         out[k] = z_last
     return out
 
@@ -473,17 +542,21 @@ def pack(
         dt=float(dt), b0=b0, b1=b1, b2=b2, a1=a1, a2=a2, use_kf=bool(ctrl.uses_kalman),
         prefilter=bool(ctrl.prefilter), k_on=int(k_on), k_blk0=int(k_blk0), dec=int(dec),
         lam=float(lam), horizon=float(ctrl.forecast_horizon), ref=cfg.reference.code,
-        z_max=ctrl.mru_max_heave, jump_max=ctrl.mru_max_jump, resync=ctrl.mru_resync)
+        z_max=ctrl.mru_max_heave, jump_max=ctrl.mru_max_jump, resync=ctrl.mru_resync,
+        jump_rate=ctrl.mru_jump_rate, frozen_n=ctrl.mru_frozen_n,
+        rebase_decay=ctrl.mru_rebase_decay)
     state = np.zeros(_NS)
     state[_NM:_NM + _NL] = ctrl.state  # the law's state at engagement (bumpless)
     state[_INDEX["acc"]] = acc
     state[_INDEX["t_last"]] = t_last
+    state[_INDEX["z_raw"]] = math.nan
     return ControllerArrays(
         np.array([float(v) for v in ctrl.params]), np.array([float(v) for v in meas]), state,
         smith_tuple(model),
-        model.dead_time.fraction > 0.0, model.x_hold.astype(float),
-        model.x_hold.astype(float), np.full(model.dead_time.whole + 1, float(u_now)), a, P,
-        hist, fc, *kf, np.zeros(kf[3].shape[0]),
+        model.dead_time.fraction > 0.0, tuple(float(v) for v in model.x_hold),
+        model.x_hold.astype(float), model.x_hold.astype(float),
+        np.full(model.dead_time.whole + 1, float(u_now)), a, P, hist, fc, a.copy(), P.copy(),
+        *kf, np.zeros(kf[3].shape[0]),
     )
 
 
@@ -550,7 +623,8 @@ class CompiledController:
                    ramp=ctrl.ramp, stroke_margin=ctrl.stroke_margin, ar=ctrl.ar,
                    modal=ctrl.modal, speed_margin=ctrl.speed_margin,
                    position_time=ctrl.position_time, mru_latency=ctrl.mru_latency,
-                   mru_max_heave=ctrl.mru_max_heave, mru_max_jump=ctrl.mru_max_jump)
+                   mru_max_heave=ctrl.mru_max_heave, mru_max_jump=ctrl.mru_max_jump,
+                   recovery=ctrl.recovery)
 
     @property
     def last_u(self) -> float:
@@ -581,6 +655,24 @@ class CompiledController:
     def lost(self) -> int:
         """MRU samples lost (not finite) so far [-]."""
         return self._py.lost if self.arrays is None else int(self._state("lost"))
+
+    @property
+    def fault(self) -> int:
+        """The fault being handled (:mod:`heavecomp.control.health` code, 0: none): while
+        it is not 0 the controller runs its fail-safe, not compensation."""
+        return 0 if self.arrays is None else int(self._state("fault"))
+
+    @property
+    def faults(self) -> int:
+        """Faults declared so far [-]."""
+        return 0 if self.arrays is None else int(self._state("faults"))
+
+    def inject_fault(self) -> None:
+        """Corrupt the controller's state (its PID integral becomes NaN), so that the
+        next period's self-check declares a state fault: for drills and tests."""
+        if self.arrays is None:
+            raise RuntimeError("inject_fault() needs an engaged controller")
+        self.arrays.s[_INDEX["integral"]] = math.nan
 
     def _state(self, name: str) -> float:
         """A field of the state array (:data:`STATE_FIELDS`)."""
@@ -619,7 +711,8 @@ class CompiledController:
         raw = np.array(self._samples, dtype=float)
         # the samples as the plausibility gate takes them (lost and implausible ones held,
         # 0 before the first good one), as measure() and AHCController do
-        z = gate_series(raw, py.mru_max_heave, py.mru_max_jump, py.mru_resync)
+        z = gate_series(raw, py.mru_max_heave, py.mru_max_jump, py.mru_jump_rate,
+                        py.mru_resync, py.mru_frozen_n, py.mru_rebase_decay)
         k_blk0 = k_on
         if py.uses_kalman:
             py.preload(z)

@@ -19,7 +19,6 @@ run the same arithmetic; the tests check the two controllers sample by sample.
 - :func:`smoothstep` and :func:`fade_weight`: the bumpless fade of the compensation in
   and out;
 - :func:`gain_update`: the online estimate of the real drive's gain over its model's;
-- :func:`gate_sample`: the MRU sample's plausibility gate (range, jump, re-sync).
 
 The kernels of the other parts live beside their readable classes: the PID of eq.
 (9)-(10) in :mod:`heavecomp.control.pid`, the Smith model of eq. (11)-(14) in
@@ -30,12 +29,10 @@ them all is :func:`heavecomp.control.law.law`.
 
 from __future__ import annotations
 
-import math
-
 import numba
 
 __all__ = ["speed_limits", "disturbance_update", "position_hold", "stroke_guard",
-           "lowpass_coefficient", "smoothstep", "fade_weight", "gain_update", "gate_sample",
+           "lowpass_coefficient", "smoothstep", "fade_weight", "gain_update",
            "MRU_MAX_HEAVE", "MRU_MAX_RATE", "MRU_JUMP_NOISE", "MRU_RESYNC"]
 
 #: the MRU plausibility gate's defaults: a crane tip moves less than 30 m from its mean
@@ -151,27 +148,6 @@ def gain_update(g_num: float, g_den: float, phi: float, v: float, lam: float, ga
         g_den = lam * g_den + phi * phi
     ratio = min(max((g_num + prior) / (g_den + prior), lo), hi)
     return ratio, g_num, g_den
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def gate_sample(z: float, z_last: float, have: float, n_jump: float, z_max: float,
-                jump_max: float, resync: float) -> tuple[float, float, float, int]:
-    """The MRU sample ``z`` [m] through the plausibility gate.
-
-    A sample that is not finite (lost), beyond +-``z_max`` [m], or (once a good sample
-    has been seen, ``have`` = 1) more than ``jump_max`` [m] from the last good one
-    ``z_last`` is refused and the last good one held. ``resync`` refused jumps in a row
-    (``n_jump`` counts them) mean the motion really is elsewhere (after an outage):
-    the next in-range sample is taken. Returns ``(z_used, have, n_jump, code)``, code
-    0 taken, 1 lost (not finite), 2 implausible (range or jump).
-    """
-    if not math.isfinite(z):
-        return z_last, have, n_jump, 1
-    if abs(z) > z_max:
-        return z_last, have, n_jump, 2
-    if have != 0.0 and abs(z - z_last) > jump_max and n_jump < resync:
-        return z_last, have, n_jump + 1.0, 2
-    return z, 1.0, 0.0, 0
 
 
 def lowpass_coefficient(dt: float, time_constant: float) -> float:

@@ -28,18 +28,27 @@ from typing import NamedTuple
 
 import numba
 
+from heavecomp.control.health import (
+    FAULT_MRU,
+    FAULT_STATE,
+    FAULT_WINCH,
+    failsafe_u,
+    state_ok,
+    winch_ok,
+)
 from heavecomp.control.kernels import (
     disturbance_update,
     fade_weight,
     gain_update,
     position_hold,
+    smoothstep,
     speed_limits,
     stroke_guard,
 )
 from heavecomp.control.pid import pid_step
 from heavecomp.controllers import REF_AR, REF_KALMAN, REF_MEASURED
 
-__all__ = ["LawParams", "LawState", "law", "select_reference", "initial_state"]
+__all__ = ["LawParams", "LawState", "law", "select_reference", "initial_state", "clear_reset"]
 
 
 class LawParams(NamedTuple):
@@ -79,6 +88,10 @@ class LawParams(NamedTuple):
         Speed mode's position hold: low-pass coefficient [-], 1 / pay-back time [1/s].
     inv_dt : float
         1 / dt [1/s].
+    stale_time, hold_time, fault_ramp, recover_time : float
+        The self-check's :class:`heavecomp.control.health.FaultRecovery` [s].
+    z_max, v_max : float
+        The MRU gate's range [m] and largest rate [m/s]: the reference's envelope.
     """
 
     dt: float
@@ -113,6 +126,12 @@ class LawParams(NamedTuple):
     pos_alpha: float
     inv_pos_time: float
     inv_dt: float
+    stale_time: float
+    hold_time: float
+    fault_ramp: float
+    recover_time: float
+    z_max: float
+    v_max: float
 
 
 class LawState(NamedTuple):
@@ -133,6 +152,21 @@ class LawState(NamedTuple):
         Measured-minus-model hook speed, low-passed [m/s], and its rate [m/s^2].
     pos_lp : float
         Speed mode: low-passed measured residual [m].
+    fault : float
+        The fault being handled (:mod:`heavecomp.control.health` code; 0: none).
+    t_fault, u_fault : float
+        When it was declared [s] and the last good command then [-].
+    faults : float
+        Faults declared so far [-].
+    t_good, t_winch_bad : float
+        Since when the inputs have been fresh, and since when the encoders have
+        given no plausible reading [s] (inf: not so now).
+    t_rec, y_off : float
+        The last re-engagement after a fault [s] (-inf: none) and the winch's
+        position then [m] (faded out as a displacement offset).
+    reset : float
+        In the period of a re-engagement the caller resets the Smith model (1), and
+        after a state fault the predictors too (2), then clears it (0).
     """
 
     integral: float
@@ -147,13 +181,24 @@ class LawState(NamedTuple):
     dist: float
     d_slope: float
     pos_lp: float
+    fault: float
+    t_fault: float
+    u_fault: float
+    faults: float
+    t_good: float
+    t_winch_bad: float
+    t_rec: float
+    y_off: float
+    reset: float
 
 
 def initial_state(u_now: float) -> LawState:
     """The state at engagement: the PID's integral preset to the command in the valve
     (bumpless transfer), gain ratio 1, nothing else remembered."""
     u = float(u_now)
-    return LawState(u, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, u, 0.0, 0.0, 0.0, 0.0)
+    inf = math.inf
+    return LawState(u, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, u, 0.0, 0.0, 0.0, 0.0,
+                    0.0, 0.0, u, 0.0, -inf, inf, -inf, 0.0, 0.0)
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -168,7 +213,7 @@ def select_reference(ref, zk, v_est, fc_ref, pz, pv):
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def law(p, st, t, r_pos, r_vel, zk, y, v, op_y, op_v, corr_pos, corr_vel, v_model):
+def law(p, st, t, r_pos, r_vel, zk, y, v, op_y, op_v, corr_pos, corr_vel, v_model, stale):
     """One period of the law: ``(u, state)``.
 
     Parameters
@@ -182,25 +227,60 @@ def law(p, st, t, r_pos, r_vel, zk, y, v, op_y, op_v, corr_pos, corr_vel, v_mode
     zk : float
         MRU crane-tip displacement (last good sample) [m].
     y, v : float
-        Winch compensation displacement [m] and speed [m/s]; not finite: no
-        encoder, the holding spool is sent and the state is left alone.
+        Winch compensation displacement [m] and speed [m/s]; not finite or not
+        plausible: no encoder (the last command is held; a fault after
+        ``stale_time``).
     op_y, op_v : float
         Operator's commanded hook travel [m] and speed [m/s].
     corr_pos, corr_vel, v_model : float
         The Smith model's corrections and delayed speed
         (:func:`heavecomp.control.smith.smith_outputs`) [m, m/s, m/s].
+    stale : float
+        Time since the last fresh MRU sample [s] (0: this one is fresh).
 
     Returns
     -------
     u : float
         Spool command, within [u_min, u_max] and finite [-].
     state : LawState
+
+    Notes
+    -----
+    The self-check of :mod:`heavecomp.control.health` runs first: a fault hands the
+    period to :func:`_fail_safe`, which also re-engages once the inputs are back.
     """
-    if not (math.isfinite(y) and math.isfinite(v)):  # no encoder: hold the load
-        return p.u_hold, LawState(st.integral, st.derivative, st.e_prev, st.have_prev,
-                                  st.ratio, st.g_num, st.g_den, p.u_hold, 1.0, st.dist,
-                                  st.d_slope, st.pos_lp)
+    good_w = winch_ok(y, v, p.stroke, p.v_limit)
+    t_winch_bad = st.t_winch_bad
+    if good_w:
+        t_winch_bad = math.inf
+    elif t_winch_bad == math.inf:
+        t_winch_bad = t
+    fresh = good_w and stale <= p.stale_time
+    t_good = st.t_good
+    if not fresh:
+        t_good = math.inf
+    elif t_good == math.inf:
+        t_good = t
     w = fade_weight(t, p.t_on, p.w_on, p.t_off, p.w_off, p.ramp)
+    w_rec = 1.0 if t - st.t_rec >= p.fault_ramp else smoothstep((t - st.t_rec) / p.fault_ramp)
+    w *= w_rec
+    fault = st.fault
+    if fault == 0.0:
+        if stale > p.stale_time:
+            fault = float(FAULT_MRU)
+        elif t - t_winch_bad > p.stale_time:
+            fault = float(FAULT_WINCH)
+        elif not state_ok(st.integral, st.derivative, st.ratio, st.dist, st.d_slope,
+                          st.pos_lp, w * r_pos, w * r_vel, corr_pos, corr_vel, v_model,
+                          p.u_hold,
+                          p.u_max - p.u_min, p.stroke, p.v_limit, p.z_max, p.v_max):
+            fault = float(FAULT_STATE)
+        if fault != 0.0:
+            return _fail_safe(p, _declare(p, st, t, fault), t, y, op_y, t_good, t_winch_bad)
+    else:
+        return _fail_safe(p, st, t, y, op_y, t_good, t_winch_bad)
+    if not good_w:  # an encoder gap shorter than stale_time: hold the last command
+        return st.last_u, _with_health(st, st.last_u, st.limited, t_good, t_winch_bad, 0.0)
     ratio, g_num, g_den = st.ratio, st.g_num, st.g_den
     if p.adapt_gain:  # EWLS of the hook speed on the delayed model's speed
         ratio, g_num, g_den = gain_update(g_num, g_den, v_model, v, p.g_lam, p.g_gate,
@@ -216,8 +296,8 @@ def law(p, st, t, r_pos, r_vel, zk, y, v, op_y, op_v, corr_pos, corr_vel, v_mode
         pos_lp, v_pos = position_hold(pos_lp, zk - (y - op_y), p.pos_alpha, p.inv_pos_time)
         r = w * r_vel + v_pos + op_v
         f = v
-    else:
-        r = w * r_pos + op_y
+    else:  # (after a fault: the winch's position then, faded out)
+        r = w * r_pos + op_y + (1.0 - w_rec) * st.y_off
         f = y
     corr = ratio * corr_pos
     if p.smith:  # eq. (11)-(14)
@@ -228,7 +308,61 @@ def law(p, st, t, r_pos, r_vel, zk, y, v, op_y, op_v, corr_pos, corr_vel, v_mode
         st.have_prev, r - f, u_ff, u_lo, u_hi)
     # speed and stroke guard on the model-predicted displacement
     u, code = stroke_guard(u, y + corr - op_y, p.u_hold, u_lo, u_hi, p.stroke, p.inv_margin)
-    if not math.isfinite(u):
-        u = p.u_hold
+    if not math.isfinite(u):  # never the holding spool silently: a state fault
+        return _fail_safe(p, _declare(p, st, t, float(FAULT_STATE)), t, y, op_y, t_good,
+                          t_winch_bad)
     return u, LawState(integral, derivative, e_prev, have_prev, ratio, g_num, g_den, u,
-                       float(code), dist, d_slope, pos_lp)
+                       float(code), dist, d_slope, pos_lp, 0.0, st.t_fault, st.u_fault,
+                       st.faults, t_good, t_winch_bad, st.t_rec, st.y_off, 0.0)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def clear_reset(st):
+    """``st`` with its re-engagement flag cleared (the caller has reset the arrays)."""
+    return _with_health(st, st.last_u, st.limited, st.t_good, st.t_winch_bad, 0.0)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _with_health(st, u, limited, t_good, t_winch_bad, reset):
+    """``st`` with the last command, the input-freshness times and the reset flag."""
+    return LawState(st.integral, st.derivative, st.e_prev, st.have_prev, st.ratio, st.g_num,
+                    st.g_den, u, limited, st.dist, st.d_slope, st.pos_lp, st.fault,
+                    st.t_fault, st.u_fault, st.faults, t_good, t_winch_bad, st.t_rec,
+                    st.y_off, reset)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _declare(p, st, t, fault):
+    """``st`` with fault ``fault`` declared at ``t``: the last good command is kept."""
+    u = st.last_u
+    if not (math.isfinite(u) and p.u_min <= u <= p.u_max):
+        u = p.u_hold
+    return LawState(st.integral, st.derivative, st.e_prev, st.have_prev, st.ratio, st.g_num,
+                    st.g_den, u, 0.0, st.dist, st.d_slope, st.pos_lp, fault, t, u,
+                    st.faults + 1.0, st.t_good, st.t_winch_bad, st.t_rec, st.y_off, 0.0)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _fail_safe(p, st, t, y, op_y, t_good, t_winch_bad):
+    """A period in fault: hold, ramp to the holding spool, re-engage when inputs are back
+    (at the holding spool, so that the PID's preset is that of a first engagement).
+
+    Re-engaging presets the PID to the command in the valve and restarts the fade
+    (``t_rec``) with the winch's position as an offset; a state fault also resets
+    the gain estimate, the disturbance and the position hold.
+    """
+    since = t - st.t_fault
+    u = failsafe_u(since, st.u_fault, p.u_hold, p.hold_time, p.fault_ramp)
+    if since >= p.hold_time + p.fault_ramp and t - t_good >= p.recover_time:
+        state_fault = st.fault == float(FAULT_STATE)
+        ratio = 1.0 if state_fault else st.ratio
+        g_num = 0.0 if state_fault else st.g_num
+        g_den = 0.0 if state_fault else st.g_den
+        pos_lp = 0.0 if state_fault else st.pos_lp
+        return u, LawState(u, 0.0, 0.0, 0.0, ratio, g_num, g_den, u, 0.0, 0.0, 0.0,
+                           pos_lp, 0.0, st.t_fault, st.u_fault, st.faults, t_good,
+                           t_winch_bad, t, y - op_y, 1.0 + state_fault)
+    return u, LawState(st.integral, st.derivative, st.e_prev, st.have_prev, st.ratio,
+                       st.g_num, st.g_den, u, 0.0, st.dist, st.d_slope, st.pos_lp, st.fault,
+                       st.t_fault, st.u_fault, st.faults, t_good, t_winch_bad, st.t_rec,
+                       st.y_off, 0.0)

@@ -411,6 +411,13 @@ class RecursiveAR:
         """Copy of the last ``p`` samples, most recent first (signal units)."""
         return self._history.copy()
 
+    def restore(self, coefficients: ArrayLike, covariance: ArrayLike, fill: float) -> None:
+        """Set the coefficients and covariance (e.g. back to a trained model's) and every
+        regressor to ``fill`` (signal units): a restart after a corrupt state."""
+        self._a[:] = np.asarray(coefficients, dtype=float)
+        self._P[:, :] = np.asarray(covariance, dtype=float)
+        self._history[:] = float(fill)
+
     @property
     def order(self) -> int:
         """Model order ``p``."""

@@ -36,13 +36,14 @@ from heavecomp.control.compiled import (
     load_params,
     load_smith,
     load_state,
+    reengage_,
     smith_update,
     store_smith,
     store_state,
 )
 from heavecomp.hydraulics import GRAVITY
 from heavecomp.plant import PlantParams, plant_step
-from heavecomp.simulation.setup import RunSetup, Traces
+from heavecomp.simulation.setup import FAULT, RunSetup, Traces
 
 __all__ = ["PlantArrays", "plant_arrays", "run_chunk", "run_fast", "Engine"]
 
@@ -112,7 +113,7 @@ def _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out, pk_
     m, cst, im = load_state(c.s)  # the state as locals for the whole chunk (see load_state)
     ip = int(q[Q_IP])
     kf_phi, kf_gain, kf_c, kf_x, kf_tmp = c.kf_phi, c.kf_gain, c.kf_c, c.kf_x, c.kf_tmp
-    sm, cring = c.smith, c.ring
+    sm, cring, xh, ca0, cP0 = c.smith, c.ring, c.xh, c.a0, c.P0
     xf, xs = load_smith(c.xf, c.xs)
     kf_rowp, kf_rowv = c.kf_rowp, c.kf_rowv
     split = c.split
@@ -133,12 +134,16 @@ def _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out, pk_
             m = acquire_(mp, m, ca, cP, chist, cfc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk)
             fc_ref = forecast_(mp, m, cfc, kf_x, kf_rowp, kf_rowv, k)
         op_y = op_speed * (t - t_on) if op_speed != 0.0 else 0.0
-        u, cst = law_(lp, mp, cst, sm, xf, xs, k, zk, v_est, y, v, op_y, op_speed, fc_ref,
+        u, cst = law_(lp, mp, m, cst, sm, xf, xs, k, zk, v_est, y, v, op_y, op_speed, fc_ref,
                       pz[j], pv[j])
+        if cst.reset != 0.0:  # re-engaging after a fault (controller.health)
+            im, xf, xs, cst = reengage_(cst, xh, cring, ca, cP, chist, cfc, ca0, cP0, kf_x, zk,
+                                        u)
         u1c, u2c, im = delay_push(cring, im, u)
         xf, xs = smith_update(sm, xf, xs, u, u1c, u2c, split)
         u_out[j] = u
-        ctrl_flags = int(cst.limited) << 3  # the controller's speed limit (8), stroke guard (16)
+        # the controller's speed limit (8), stroke guard (16), fail-safe after a fault (32)
+        ctrl_flags = (int(cst.limited) << 3) | (FAULT if cst.fault != 0.0 else 0)
         if k == n - 1:
             flag_out[j] = ctrl_flags
             pk_out[j] = abs(x[1])

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 from heavecomp.delay import DelayLine
 from heavecomp.hydraulics import GRAVITY
 from heavecomp.plant import plant_step
-from heavecomp.simulation.setup import RunSetup, Traces
+from heavecomp.simulation.setup import FAULT, RunSetup, Traces
 
 if TYPE_CHECKING:
     from heavecomp.control.ahc import AHCController
@@ -70,7 +70,7 @@ def run_reference(setup: RunSetup, ctrl: Controller | None = None) -> Traces:
         op_y, op_v = setup.operator(t)
         u = ctrl.step(t, m.z_meas[k], y, v, op_y, op_v, (m.preview_z[k], m.preview_vz[k]))
         tr.u[k] = u
-        tr.flags[k] = ctrl.limit_flags
+        tr.flags[k] = ctrl.limit_flags | (FAULT if ctrl.fault else 0)
         if k == n - 1:
             break
         first, second = line.push(u)

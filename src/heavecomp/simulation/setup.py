@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -113,6 +114,10 @@ def robust_tuning(winch: HydraulicWinch, delay: float, dt: float, speed: bool) -
 #: bits of :attr:`Traces.flags` set by the controller (the plant's are
 #: :data:`heavecomp.plant.RELIEF`, ``END_STOP``, ``SPOOL_SATURATION``: 1, 2, 4)
 SPEED_LIMIT, STROKE_GUARD = 8, 16
+#: the bit of a period the controller spent in its fail-safe after a fault
+#: (:mod:`heavecomp.control.health`), and of one the operator's speed was limited
+FAULT, OPERATOR_LIMITED = 32, 64
+LIMIT_BITS = 1 | 2 | 4 | SPEED_LIMIT | STROKE_GUARD  # the physical and controller limits
 
 
 @dataclass
@@ -132,7 +137,8 @@ class Traces:
     flags : np.ndarray
         Limits that acted from each sample to the next (uint8 bits): relief valve 1,
         end stop 2, spool saturation 4 (the plant, at its sub-steps), speed limit 8,
-        stroke guard 16 (the controller clipped its command).
+        stroke guard 16 (the controller clipped its command), fault 32 (the
+        controller's fail-safe after a fault) and operator limited 64.
     p_peak, v_peak : np.ndarray
         Largest |load pressure| [Pa] and |hook compensation speed| [m/s] over the
         plant's sub-steps from each sample to the next.
@@ -158,8 +164,8 @@ class Traces:
 
     @property
     def limited(self) -> np.ndarray:
-        """True where any limit acted (:attr:`flags` not 0)."""
-        return self.flags != 0
+        """True where any limit acted (:attr:`flags`' limit bits 1-16 not 0)."""
+        return (self.flags & LIMIT_BITS) != 0
 
     @property
     def t(self) -> np.ndarray:
@@ -290,6 +296,11 @@ def prepare(
             raise HeavecompInputError(
                 f"the motion has {motion.z.shape[0]} samples at {motion.dt:g} s; the run needs"
                 f" {n} at {scenario.dt:g} s")
+        if scenario.fault is not None:
+            from heavecomp.simulation.faults import FaultInjector
+
+            z_meas = FaultInjector(scenario.fault, scenario.dt).apply(motion.z_meas, 0)
+            motion = dataclasses.replace(motion, z_meas=z_meas)
         return _fit_kalman(RunSetup(scenario, config, drive, model, tuning, motion, plant))
     motion = tip_motion(
         scenario.sea, scenario.seed, scenario.dt, n, scenario.noise_std, preview, scenario.vessel,
@@ -297,6 +308,11 @@ def prepare(
     )
     if config.reference.needs_sea:  # the Wiener forecasts take the oracle's place
         motion = wiener_preview(scenario.sea, scenario.vessel, motion, scenario.noise_std)
+    if scenario.fault is not None:  # the MRU's output as a faulty sensor sends it
+        from heavecomp.simulation.faults import FaultInjector
+
+        z_meas = FaultInjector(scenario.fault, scenario.dt).apply(motion.z_meas, 0)
+        motion = dataclasses.replace(motion, z_meas=z_meas)
     return _fit_kalman(RunSetup(scenario, config, drive, model, tuning, motion, plant))
 
 

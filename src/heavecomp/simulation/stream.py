@@ -12,6 +12,7 @@ piece's worth of samples is ever held.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numba
@@ -22,7 +23,16 @@ from heavecomp.metrics import RunMetrics, running_mean_extreme
 from heavecomp.plant import DiscreteDrive
 from heavecomp.scenarios import Scenario
 from heavecomp.simulation.run import RunResult
-from heavecomp.simulation.setup import SPEED_LIMIT, STROKE_GUARD, RunSetup, Traces, prepare
+from heavecomp.simulation.setup import (
+    FAULT,
+    LIMIT_BITS,
+    OPERATOR_LIMITED,
+    SPEED_LIMIT,
+    STROKE_GUARD,
+    RunSetup,
+    Traces,
+    prepare,
+)
 from heavecomp.simulation.signals import TipMotion, tip_motion_chunks
 
 __all__ = ["MetricSums", "simulate_long", "information_limit_predictor"]
@@ -55,8 +65,11 @@ class MetricSums:
         self.k1 = int(round(sc.t_metric_end / sc.dt)) + 1
         self.abs_err = self.abs_ref = self.sq_err = self.sq_ref = 0.0
         self.count = 0
-        self.limits = {bit: 0 for bit in (1, 2, 4, SPEED_LIMIT, STROKE_GUARD)}
+        self.limits = {bit: 0 for bit in (1, 2, 4, SPEED_LIMIT, STROKE_GUARD, FAULT,
+                                          OPERATOR_LIMITED)}
         self.any_limit = 0
+        self.faults = 0  # fail-safe stretches begun in the window
+        self._in_fault = False
         self.peak = self.stroke = self.speed = self.pressure = 0.0
         self.res_sum = self.res_sq = 0.0
         self.window = max(1, int(round(drift_window / sc.dt)))
@@ -88,7 +101,12 @@ class MetricSums:
         flags = tr.flags[j0:j1]
         for bit in self.limits:
             self.limits[bit] += int(np.count_nonzero(flags & bit))
-        self.any_limit += int(np.count_nonzero(flags))
+        self.any_limit += int(np.count_nonzero(flags & LIMIT_BITS))
+        fault = (flags & FAULT) != 0
+        if fault.size:
+            self.faults += int(np.count_nonzero(fault[1:] & ~fault[:-1]))
+            self.faults += int(bool(fault[0]) and not self._in_fault)
+            self._in_fault = bool(fault[-1])
         self.peak = max(self.peak, peak)
         self.res_sum += res_sum
         self.res_sq += res_sq
@@ -150,6 +168,9 @@ class MetricSums:
             speed_limit_fraction=self.limits[SPEED_LIMIT] / n,
             stroke_guard_fraction=self.limits[STROKE_GUARD] / n,
             limit_fraction=self.any_limit / n,
+            fault_fraction=self.limits[FAULT] / n,
+            faults=self.faults,
+            operator_limited_fraction=self.limits[OPERATOR_LIMITED] / n,
             information_limit=(1.0 - self.info_err / self.abs_ref) if self.wiener is not None
             else float("nan"),
         )
@@ -280,7 +301,14 @@ def _simulate_long(scenario: Scenario, controller: str, chunk_s: float,
         with_preview=setup.config.needs_future,
         latency=sc.mru_latency,
     )
+    inject = None
+    if sc.fault is not None:
+        from heavecomp.simulation.faults import FaultInjector
+
+        inject = FaultInjector(sc.fault, sc.dt)
     for k0, m, az_next in pieces:
+        if inject is not None:  # the MRU's output as a faulty sensor sends it
+            m = dataclasses.replace(m, z_meas=inject.apply(m.z_meas, k0))
         L = len(m.z)
         part = tr if L == chunk else Traces.empty(L, sc.dt)
         az = np.append(m.az, az_next) if np.isfinite(az_next) else m.az
