@@ -341,8 +341,8 @@ def _fault_report(sc, controller, res) -> dict:
     t = tr.t
     # the operator's travel as delivered (tau late), as the metrics take it
     late = t - sc.delay - sc.t_on
-    op_y = sc.operator_speed * np.maximum(late, 0.0)
-    op_v = np.where(late >= 0.0, sc.operator_speed, 0.0)
+    op_y = res.metrics.operator_speed * np.maximum(late, 0.0)
+    op_v = np.where(late >= 0.0, res.metrics.operator_speed, 0.0)
     disp = motion.z - (tr.y - op_y)
     comp = motion.vz - (tr.v - op_v) if sc.speed_mode else disp
     rep = fault_report(sc.fault, t, comp, tr.flags, FAULT,

@@ -98,7 +98,10 @@ class RunMetrics:
         Faults declared (fail-safe stretches begun) in the metric window [-].
     operator_limited_fraction : float
         Fraction of periods in which the operator's hoisting speed was limited to
-        keep the compensation's share of the speed limit [-].
+        keep the compensation's share of the speed limit [-]
+        (:mod:`heavecomp.control.operator`).
+    operator_speed : float
+        The operator's hoisting speed as delivered [m/s].
     """
 
     accuracy: float
@@ -119,6 +122,7 @@ class RunMetrics:
     fault_fraction: float = 0.0
     faults: int = 0
     operator_limited_fraction: float = 0.0
+    operator_speed: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
         """The metrics as a plain dict (SI units)."""
@@ -145,6 +149,7 @@ class RunMetrics:
             "fault_fraction": self.fault_fraction,
             "faults": self.faults,
             "operator_limited_fraction": self.operator_limited_fraction,
+            "operator_speed_m_per_min": 60.0 * self.operator_speed,
         }
 
 

@@ -678,6 +678,11 @@ class CompiledController:
         """A field of the state array (:data:`STATE_FIELDS`)."""
         return float(self.arrays.s[_INDEX[name]])
 
+    @property
+    def observed(self) -> np.ndarray:
+        """The MRU samples observed before engaging (the training window) [m]."""
+        return np.array(self._samples, dtype=float)
+
     def observe(self, z_meas: float) -> None:
         """Take one MRU sample [m] while compensation is off (training data)."""
         if self.engaged:

@@ -7,8 +7,9 @@ use. A FAULT is declared when
   (samples lost, refused by the plausibility gate, or frozen: bit-identical for
   ``frozen_time``, :func:`mru_gate`);
 * ``FAULT_WINCH`` (2): the winch encoders give no finite, plausible (y, v) for more
-  than ``stale_time`` (|y| beyond twice the stroke plus 1 m, |v| beyond five times
-  the speed limit plus 1 m/s: no real drive gets there);
+  than ``stale_time`` (the compensation's part, less the operator's hoisting: |y|
+  beyond twice the stroke plus 1 m, |v| beyond five times the speed limit plus
+  1 m/s: no real drive gets there);
 * ``FAULT_STATE`` (3): the controller's own state is not finite or outside its
   envelope: the PID's integral more than 10 command ranges from the holding spool,
   the Smith model's corrections beyond 10 strokes or 10 speed limits, the

@@ -249,7 +249,7 @@ def law(p, st, t, r_pos, r_vel, zk, y, v, op_y, op_v, corr_pos, corr_vel, v_mode
     The self-check of :mod:`heavecomp.control.health` runs first: a fault hands the
     period to :func:`_fail_safe`, which also re-engages once the inputs are back.
     """
-    good_w = winch_ok(y, v, p.stroke, p.v_limit)
+    good_w = winch_ok(y - op_y, v - op_v, p.stroke, p.v_limit)  # (less the hoisting)
     t_winch_bad = st.t_winch_bad
     if good_w:
         t_winch_bad = math.inf

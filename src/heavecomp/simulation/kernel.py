@@ -43,12 +43,12 @@ from heavecomp.control.compiled import (
 )
 from heavecomp.hydraulics import GRAVITY
 from heavecomp.plant import PlantParams, plant_step
-from heavecomp.simulation.setup import FAULT, RunSetup, Traces
+from heavecomp.simulation.setup import FAULT, OPERATOR_LIMITED, RunSetup, Traces
 
 __all__ = ["PlantArrays", "plant_arrays", "run_chunk", "run_fast", "Engine"]
 
 # loop parameter vector
-(Q_DT, Q_TAU, Q_OP_SPEED, Q_T_ON, Q_U_PLANT, Q_IP) = range(6)
+(Q_DT, Q_TAU, Q_OP_SPEED, Q_T_ON, Q_U_PLANT, Q_IP, Q_OP_LIMITED) = range(7)
 
 
 class PlantArrays(NamedTuple):
@@ -70,7 +70,8 @@ def plant_arrays(setup: RunSetup) -> PlantArrays:
     """The true drive of ``setup`` at its holding equilibrium."""
     sc, plant = setup.scenario, setup.plant
     w = plant.winch
-    q = np.array([sc.dt, plant.dead_time.delay, sc.operator_speed, sc.t_on, w.hold_spool, 0.0])
+    q = np.array([sc.dt, plant.dead_time.delay, sc.operator_speed, sc.t_on, w.hold_spool, 0.0,
+                  0.0])
     return PlantArrays(q, plant.params(), plant.linear_stack, plant.x_hold,
                        np.full(plant.dead_time.whole + 1, w.hold_spool))
 
@@ -103,6 +104,7 @@ def _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out, pk_
     lin = pl.lin
     dt = q[Q_DT]
     op_speed = q[Q_OP_SPEED]
+    op_flag = OPERATOR_LIMITED if q[Q_OP_LIMITED] != 0.0 else 0
     t_on = q[Q_T_ON]
     tau = q[Q_TAU]
     r_eff = pp.effective_radius
@@ -143,7 +145,7 @@ def _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out, pk_
         xf, xs = smith_update(sm, xf, xs, u, u1c, u2c, split)
         u_out[j] = u
         # the controller's speed limit (8), stroke guard (16), fail-safe after a fault (32)
-        ctrl_flags = (int(cst.limited) << 3) | (FAULT if cst.fault != 0.0 else 0)
+        ctrl_flags = (int(cst.limited) << 3) | (FAULT if cst.fault != 0.0 else 0) | op_flag
         if k == n - 1:
             flag_out[j] = ctrl_flags
             pk_out[j] = abs(x[1])
@@ -186,6 +188,11 @@ class Engine:
         self.k = 0
 
     @property
+    def operator_speed(self) -> float:
+        """The operator's hoisting speed as delivered [m/s] (decided at engagement)."""
+        return float(self.plant.q[Q_OP_SPEED])
+
+    @property
     def arrays(self) -> ControllerArrays | None:
         """The controller's arrays (None before engagement)."""
         return self.ctrl.arrays
@@ -212,6 +219,10 @@ class Engine:
             self.ctrl.observe_many(zm[:j_on])
         if j_on < L:
             if not self.ctrl.engaged:
+                # operator priority, decided on the training window alone
+                speed, limited = self.setup.operator_limit(self.ctrl.observed)
+                self.plant.q[Q_OP_SPEED] = speed
+                self.plant.q[Q_OP_LIMITED] = float(limited)
                 self.ctrl.engage(self.setup.scenario.t_on, self.plant.q[Q_U_PLANT])
                 if self.k_off < self.n:
                     self.ctrl.schedule_off(self.k_off)
@@ -231,4 +242,5 @@ def run_fast(setup: RunSetup) -> Traces:
              tr)
     ctrl = eng.ctrl
     tr.ar_order = ctrl._py.ar.order if ctrl._py.ar is not None else 0
+    tr.operator_speed = eng.operator_speed
     return tr

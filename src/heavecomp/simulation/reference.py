@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 from heavecomp.delay import DelayLine
 from heavecomp.hydraulics import GRAVITY
 from heavecomp.plant import plant_step
-from heavecomp.simulation.setup import FAULT, RunSetup, Traces
+from heavecomp.simulation.setup import FAULT, OPERATOR_LIMITED, RunSetup, Traces
 
 if TYPE_CHECKING:
     from heavecomp.control.ahc import AHCController
@@ -54,6 +54,7 @@ def run_reference(setup: RunSetup, ctrl: Controller | None = None) -> Traces:
     line = DelayLine(plant.dead_time, initial=w.hold_spool)
     r_eff = w.effective_radius
     tr = Traces.empty(n, sc.dt)
+    op_speed, op_limited = sc.operator_speed, False
     for k in range(n):
         t = k * sc.dt
         y, v = r_eff * x[2], r_eff * x[3]
@@ -64,23 +65,27 @@ def run_reference(setup: RunSetup, ctrl: Controller | None = None) -> Traces:
             tr.u[k] = w.hold_spool
             continue
         if k == k_on:
+            # operator priority, decided on the training window alone
+            op_speed, op_limited = setup.operator_limit(m.z_meas[:k_on])
             ctrl.engage(t, w.hold_spool)  # bumpless: from the command in the valve
         if k == setup.k_off:
             ctrl.disengage(t)
-        op_y, op_v = setup.operator(t)
+        op_y, op_v = setup.operator(t, op_speed)
         u = ctrl.step(t, m.z_meas[k], y, v, op_y, op_v, (m.preview_z[k], m.preview_vz[k]))
         tr.u[k] = u
-        tr.flags[k] = ctrl.limit_flags | (FAULT if ctrl.fault else 0)
+        tr.flags[k] = (ctrl.limit_flags | (FAULT if ctrl.fault else 0)
+                       | (OPERATOR_LIMITED if op_limited else 0))
         if k == n - 1:
             break
         first, second = line.push(u)
         accel = GRAVITY + 0.5 * (m.az[k] + m.az[k + 1])
         # the operator's travel as delivered (tau late): the end stop is relative to it
-        op0 = setup.operator(t - plant.dead_time.delay)[0]
-        op1 = setup.operator(t + sc.dt - plant.dead_time.delay)[0]
+        op0 = setup.operator(t - plant.dead_time.delay, op_speed)[0]
+        op1 = setup.operator(t + sc.dt - plant.dead_time.delay, op_speed)[0]
         tr.flags[k] |= plant_step(pp, lin, x, first, second, accel, op0, op1)
         tr.p_peak[k] = max(x[5], tr.p_peak[k])
         tr.v_peak[k] = max(r_eff * x[6], tr.v_peak[k])
     ar = getattr(ctrl, "ar", None) or getattr(getattr(ctrl, "_py", None), "ar", None)
     tr.ar_order = ar.order if ar is not None else 0
+    tr.operator_speed = op_speed
     return tr

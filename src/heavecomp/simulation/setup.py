@@ -144,6 +144,9 @@ class Traces:
         plant's sub-steps from each sample to the next.
     ar_order : int
         AR order chosen by AIC (0 if no AR).
+    operator_speed : float
+        The operator's hoisting speed as delivered, after the operator-priority
+        limit (:mod:`heavecomp.control.operator`) [m/s].
     """
 
     dt: float
@@ -155,6 +158,7 @@ class Traces:
     p_peak: np.ndarray
     v_peak: np.ndarray
     ar_order: int = 0
+    operator_speed: float = 0.0
 
     @classmethod
     def empty(cls, n: int, dt: float) -> Traces:
@@ -216,12 +220,27 @@ class RunSetup:
         """Sample index at which compensation is switched on [-]."""
         return int(round(self.scenario.t_on / self.scenario.dt))
 
-    def operator(self, t: float) -> tuple[float, float]:
-        """Operator's commanded hook travel [m] and speed [m/s] at ``t``."""
+    def operator(self, t: float, speed: float | None = None) -> tuple[float, float]:
+        """Operator's commanded hook travel [m] and speed [m/s] at ``t``, at ``speed``
+        [m/s] (default: the scenario's, as requested)."""
         s = self.scenario
-        if t < s.t_on or s.operator_speed == 0.0:
+        speed = s.operator_speed if speed is None else speed
+        if t < s.t_on or speed == 0.0:
             return 0.0, 0.0
-        return s.operator_speed * (t - s.t_on), s.operator_speed
+        return speed * (t - s.t_on), speed
+
+    def operator_limit(self, z_train: np.ndarray) -> tuple[float, bool]:
+        """The operator's speed as delivered [m/s] and whether the operator-priority rule
+        cut it (:mod:`heavecomp.control.operator`), from the MRU's training samples."""
+        from heavecomp.control.ahc import SPEED_MARGIN
+        from heavecomp.control.operator import compensation_speed, operator_speed
+
+        s = self.scenario
+        if s.operator_speed == 0.0:
+            return 0.0, False
+        v_limit = (1.0 - SPEED_MARGIN) * self.plant.winch.spec.max_speed
+        return operator_speed(s.operator_speed, v_limit,
+                              compensation_speed(z_train, s.dt, s.noise_std))
 
     def new_ar(self) -> ARHeavePredictor | None:
         """A fresh AR predictor if the controller uses one."""
@@ -344,5 +363,6 @@ def metrics_of(setup: RunSetup, tr: Traces, information_limit: bool = True) -> R
     from heavecomp.simulation.stream import MetricSums
 
     sums = MetricSums(setup, information_limit)
+    sums.operator_speed = tr.operator_speed
     sums.add(0, tr, setup.motion)
     return sums.metrics()

@@ -68,6 +68,7 @@ class MetricSums:
         self.limits = {bit: 0 for bit in (1, 2, 4, SPEED_LIMIT, STROKE_GUARD, FAULT,
                                           OPERATOR_LIMITED)}
         self.any_limit = 0
+        self.operator_speed = sc.operator_speed  # as delivered (set by the run) [m/s]
         self.faults = 0  # fail-safe stretches begun in the window
         self._in_fault = False
         self.peak = self.stroke = self.speed = self.pressure = 0.0
@@ -92,7 +93,8 @@ class MetricSums:
         j0, j1 = lo - k0, hi - k0
         (abs_err, abs_ref, sq_err, sq_ref, peak, res_sum, res_sq, stroke, speed, pressure,
          residual) = _piece_sums(tr.y, tr.v, motion.z, motion.vz, tr.v_peak, tr.p_peak, j0, j1,
-                                 lo, sc.dt, sc.delay, sc.t_on, sc.operator_speed, sc.speed_mode)
+                                 lo, sc.dt, sc.delay, sc.t_on, self.operator_speed,
+                                 sc.speed_mode)
         self.abs_err += abs_err
         self.abs_ref += abs_ref
         self.sq_err += sq_err
@@ -171,6 +173,7 @@ class MetricSums:
             fault_fraction=self.limits[FAULT] / n,
             faults=self.faults,
             operator_limited_fraction=self.limits[OPERATOR_LIMITED] / n,
+            operator_speed=self.operator_speed,
             information_limit=(1.0 - self.info_err / self.abs_ref) if self.wiener is not None
             else float("nan"),
         )
@@ -313,6 +316,7 @@ def _simulate_long(scenario: Scenario, controller: str, chunk_s: float,
         part = tr if L == chunk else Traces.empty(L, sc.dt)
         az = np.append(m.az, az_next) if np.isfinite(az_next) else m.az
         eng.feed(m.z_meas, az, m.preview_z, m.preview_vz, part)
+        sums.operator_speed = eng.operator_speed
         sums.add(k0, part, m)
         if progress is not None:
             progress((k0 + L) * sc.dt)
