@@ -275,6 +275,16 @@ def robust_gains(
     sigma : float
         Worst-case decay rate over the model set [1/s]; > 0: stable for all of
         them, <= 0: no detuning on the grid is (the least unstable is returned).
+
+    Notes
+    -----
+    Cost: 16 alphas x 7 models = 112 dense eigenvalue problems of size ~2 (m + 1) + 14
+    (m the dead time in samples; both delay lines are states, and the model's differs
+    from the plant's when tau is perturbed). Measured (AMD EPYC, one BLAS thread, dt =
+    0.01 s) per problem: 0.005 / 0.025 / 0.11 / 0.43 / 1.0 s at tau = 0.5 / 1 / 2 / 3 /
+    5 s, i.e. 0.5 / 2.8 / 12 / 48 / 112 s per call: growth ~ tau^2.3, not linear
+    (issue 11). :func:`heavecomp.simulation.setup.robust_tuning` calls this for up to 5
+    spreads, once per dead time, and caches the result on disk.
     """
     from dataclasses import replace
 
