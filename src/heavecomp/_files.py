@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from collections.abc import Callable
@@ -9,7 +10,7 @@ from pathlib import Path
 
 from heavecomp._validation import HeavecompInputError
 
-__all__ = ["write_atomic", "write_text_atomic"]
+__all__ = ["write_atomic", "write_text_atomic", "json_safe"]
 
 
 def _umask() -> int:
@@ -56,3 +57,21 @@ def write_atomic(path: Path | str, write: Callable[[Path], None]) -> None:
 def write_text_atomic(path: Path | str, text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically (:func:`write_atomic`)."""
     write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+def json_safe(obj: object) -> object:
+    """``obj`` with NaN and infinities (also inside dicts, lists and tuples) as None, so
+    that ``json.dumps(..., allow_nan=False)`` writes valid JSON; numpy scalars become
+    Python numbers."""
+    if hasattr(obj, "item") and not isinstance(obj, dict | list | tuple):
+        try:
+            obj = obj.item()
+        except (TypeError, ValueError):
+            pass
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    return obj

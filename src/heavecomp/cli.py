@@ -469,14 +469,10 @@ def _run_fields(args: argparse.Namespace, rig) -> dict:
 
 
 def _json_safe(obj: object) -> object:
-    """NaN and infinities as null: the output stays valid JSON."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_safe(v) for v in obj]
-    return obj
+    """NaN and infinities as null: valid JSON (:func:`heavecomp._files.json_safe`)."""
+    from heavecomp._files import json_safe
+
+    return json_safe(obj)
 
 
 def _print_run(args: argparse.Namespace, out: dict, heading: str, ar_order: int) -> int:

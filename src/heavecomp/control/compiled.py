@@ -657,6 +657,12 @@ class CompiledController:
         return self._py.lost if self.arrays is None else int(self._state("lost"))
 
     @property
+    def fallback(self) -> str | None:
+        """``"<from> -> <to>: <reason>"`` if a predictor could not be trained at
+        :meth:`engage` and a simpler reference runs instead (None otherwise)."""
+        return self._py.fallback
+
+    @property
     def fault(self) -> int:
         """The fault being handled (:mod:`heavecomp.control.health` code, 0: none): while
         it is not 0 the controller runs its fail-safe, not compensation."""
@@ -731,8 +737,7 @@ class CompiledController:
             else:
                 for k in range(k_blk0):
                     py.ar.collect(k, float(z[k]))
-            py.ar.train()
-            py.engage(t_on, u_now)
+            py.engage(t_on, u_now)  # trains the AR (or falls back, AHCController.engage)
         else:
             py.engage(t_on, u_now)
         self.arrays = pack(py, k_on, t_on, u_now, k_blk0)

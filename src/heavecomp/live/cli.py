@@ -338,7 +338,9 @@ def run(args: argparse.Namespace) -> int:
     if res.simulator is not None:
         out["simulator"] = res.simulator
     if args.json:
-        print(json.dumps(out, default=float))
+        from heavecomp._files import json_safe
+
+        print(json.dumps(json_safe(out), default=float, allow_nan=False))
     else:
         _print_summary(out)
     return 0
