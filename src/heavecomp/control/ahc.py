@@ -382,6 +382,9 @@ class AHCController:
             else:
                 self.kalman.step(float(z_meas))
                 ar_input = self.kalman.predict(0.0)[0]
+        if (self.engaged and self._n_bad > 0.0 and not self.prefilter and self.ar is not None
+                and self.ar.model is not None):  # no fresh sample: the AR's own forecast of
+            ar_input = self.ar.predict(self.k * self.model.dt, 0.0)[0]  # it (a gap is no data)
         if self.ar is not None and not (self.prefilter and self.kalman is None):
             self.ar.collect(self.k, ar_input)
         return v_est

@@ -290,6 +290,8 @@ def acquire_(mp, m, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk):
             x = 0.0
             for i in range(kf_x.shape[0]):
                 x += kf_c[i] * kf_x[i]
+        elif m.n_bad > 0.0 and k >= mp.k_on:  # no fresh sample: the AR's own forecast
+            x = ar_reference(fc, k * mp.dt, 0.0, t_last, mp.dt * mp.dec)[0]
         done, value, acc, t = block_mean_step(acc, k, mp.dec, mp.dt, x)
         if done:
             t_last = t
