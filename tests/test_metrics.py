@@ -89,12 +89,16 @@ def test_run_metrics_as_dict_and_report_units() -> None:
                    max_speed=0.5, max_pressure=2e7, relief_fraction=0.01,
                    end_stop_fraction=0.0, spool_saturation_fraction=0.0,
                    speed_limit_fraction=0.02, stroke_guard_fraction=0.0, limit_fraction=0.03,
-                   information_limit=0.95)
+                   information_limit=0.95, fault_fraction=0.004, faults=1,
+                   operator_limited_fraction=1.0, operator_speed=0.2)
     d = m.as_dict()
-    assert d["accuracy"] == 0.9 and d["max_pressure"] == 2e7 and len(d) == 15
+    assert d["accuracy"] == 0.9 and d["max_pressure"] == 2e7 and len(d) == 19
+    assert d["faults"] == 1 and d["operator_speed"] == 0.2
     r = m.report()  # engineering units: %, m/min, bar
     assert r["accuracy_pct"] == pytest.approx(90.0) and r["max_speed_m_per_min"] == 30.0
     assert r["max_pressure_bar"] == 200.0 and r["information_limit_pct"] == pytest.approx(95.0)
+    assert r["operator_speed_m_per_min"] == pytest.approx(12.0) and r["faults"] == 1
+    assert r["fault_fraction"] == 0.004 and r["operator_limited_fraction"] == 1.0
 
 
 def test_running_mean_extreme_by_hand() -> None:
