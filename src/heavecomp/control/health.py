@@ -13,9 +13,10 @@ use. A FAULT is declared when
 * ``FAULT_STATE`` (3): the controller's own state is not finite or outside its
   envelope: the PID's integral more than 10 command ranges from the holding spool,
   the Smith model's corrections beyond 10 strokes or 10 speed limits, the
-  reference as the law uses it (faded in: a predictor's first forecasts after a
-  short training may be wild while their weight is still about zero) beyond the
-  MRU gate's range or 5 times its largest rate, or a command that is not finite.
+  reference as the law uses it (faded in) beyond 100 times the MRU gate's range or
+  largest rate (a corrupt predictor, not merely a poor one: after a short or gappy
+  training an AR's first forecasts can be wild for a while, which the speed limiter
+  and the stroke guard clip), or a command that is not finite.
 
 A fault never gives a silent holding spool while the controller reports that it
 compensates: the law then runs the fail-safe of the live loop
@@ -167,7 +168,7 @@ def state_ok(integral, derivative, ratio, dist, d_slope, pos_lp, r_pos, r_vel, c
               corr_vel, v_model):
         if not math.isfinite(x):
             return False
-    return (abs(integral - u_hold) <= 10.0 * u_span + 1.0 and abs(r_pos) <= z_max
-            and abs(r_vel) <= 5.0 * v_max and abs(corr_pos) <= 10.0 * stroke + 1.0
+    return (abs(integral - u_hold) <= 10.0 * u_span + 1.0 and abs(r_pos) <= 100.0 * z_max
+            and abs(r_vel) <= 100.0 * v_max and abs(corr_pos) <= 10.0 * stroke + 1.0
             and abs(corr_vel) <= 10.0 * v_limit + 1.0 and abs(v_model) <= 10.0 * v_limit + 1.0
             and abs(dist) <= 10.0 * v_limit + 1.0 and abs(pos_lp) <= 10.0 * stroke + z_max)
