@@ -30,7 +30,7 @@ def _gate(z: np.ndarray, frozen_n: float = 100.0) -> tuple[np.ndarray, np.ndarra
         zl, have, nj, zr, ns, nb, ng, off, zj = st
         zu, have, nj, zr, ns, nb, ng, off, zj, code = mru_gate(
             float(x), zl, have, nj, zr, ns, nb, ng, off, zj, MRU_MAX_HEAVE, JUMP, 10.0 * DT,
-            float(MRU_RESYNC), frozen_n, 1.0)
+            float(MRU_RESYNC), frozen_n)
         st = (zu, have, nj, zr, ns, nb, ng, off, zj)
         used.append(zu)
         codes.append(code)

@@ -322,10 +322,7 @@ def _fault(args: argparse.Namespace):
     size = args.fault_size
     if size is None:
         size = 5.0 if args.fault == "spike" else 2.0
-    for option, value in (("--fault-at", args.fault_at), ("--fault-for", args.fault_for)):
-        if not (math.isfinite(value) and value > 0.0):
-            raise HeavecompInputError(f"{option} must be a time > 0 s, got {value:g} s")
-    return SensorFault(args.fault, args.fault_at, args.fault_for, size)
+    return SensorFault(args.fault, args.fault_at, args.fault_for, size)  # (checks them)
 
 
 def _fault_report(sc, controller, res) -> dict:

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from heavecomp._validation import HeavecompInputError, require_positive, require_range
-from heavecomp.control.health import REBASE_TIME, FaultRecovery, mru_gate
+from heavecomp.control.health import FaultRecovery, mru_gate
 from heavecomp.control.kernels import (
     MRU_JUMP_NOISE,
     MRU_MAX_HEAVE,
@@ -156,7 +156,6 @@ class AHCController:
         self._have_z, self._n_jump = 0.0, 0.0
         self._z_raw, self._n_same, self._n_bad, self._run_ok = math.nan, 0.0, 0.0, 0.0
         self._z_off, self._z_jump0 = 0.0, 0.0  # the gate's re-sync offset, run start [m]
-        self.mru_rebase_decay = math.exp(-model.dt / REBASE_TIME)
         self.lost = 0  # MRU samples lost (not finite) so far
         self.implausible = 0  # MRU samples refused by the plausibility gate so far
         self.requested = config
@@ -369,8 +368,7 @@ class AHCController:
             float(z_meas), self._z_last, self._have_z, self._n_jump, self._z_raw,
             self._n_same, self._n_bad, self._run_ok, self._z_off, self._z_jump0,
             self.mru_max_heave,
-            self.mru_max_jump, self.mru_jump_rate, self.mru_resync, self.mru_frozen_n,
-            self.mru_rebase_decay)
+            self.mru_max_jump, self.mru_jump_rate, self.mru_resync, self.mru_frozen_n)
         self.lost += code == 1
         self.implausible += code >= 2
         self._z_last = z_meas

@@ -105,9 +105,9 @@ class MeasureParams(NamedTuple):
         The MRU plausibility gate (:func:`heavecomp.control.health.mru_gate`):
         largest |z| [m], largest jump between samples [m], refused jumps before a
         re-sync [-].
-    jump_rate, frozen_n, rebase_decay : float
-        The jump allowance's growth per sample without a fresh one [m], the bit-identical samples
-        that make a frozen MRU [-] and the re-sync offset's decay per sample [-]
+    jump_rate, frozen_n : float
+        The jump allowance's growth per sample without a fresh one [m] and the
+        bit-identical samples that make a frozen MRU [-]
         (:func:`heavecomp.control.health.mru_gate`).
     """
 
@@ -130,7 +130,6 @@ class MeasureParams(NamedTuple):
     resync: float
     jump_rate: float
     frozen_n: float
-    rebase_decay: float
 
 
 class MeasureState(NamedTuple):
@@ -269,7 +268,7 @@ def differentiate_(mp, m, zk):
     # a lost, out-of-range, jumping or frozen sample: hold the last good one (count it)
     zk, have, n_jump, z_raw, n_same, n_bad, run_ok, z_off, z_jump0, code = mru_gate(
         zk, m.z_last, m.have, m.n_jump, m.z_raw, m.n_same, m.n_bad, m.run_ok, m.z_off,
-        m.z_jump0, mp.z_max, mp.jump_max, mp.jump_rate, mp.resync, mp.frozen_n, mp.rebase_decay)
+        m.z_jump0, mp.z_max, mp.jump_max, mp.jump_rate, mp.resync, mp.frozen_n)
     v_est, x1, x2, y1, y2 = differentiate(mp.b0, mp.b1, mp.b2, mp.a1, mp.a2, m.x1, m.x2,
                                           m.y1, m.y2, zk)
     return v_est, zk, MeasureState(zk, have, n_jump, m.lost + (code == 1),
@@ -469,7 +468,7 @@ def replay(c, z):
 
 
 @numba.njit(cache=True)
-def gate_series(z, z_max, jump_max, jump_rate, resync, frozen_n, decay):
+def gate_series(z, z_max, jump_max, jump_rate, resync, frozen_n):
     """``z`` [m] through :func:`heavecomp.control.health.mru_gate` from a fresh state:
     the samples the controller takes (refused ones replaced by the last good one)."""
     out = np.empty_like(z)
@@ -479,7 +478,7 @@ def gate_series(z, z_max, jump_max, jump_rate, resync, frozen_n, decay):
         z_last, have, n_jump, z_raw, n_same, n_bad, ok, off, z_jump0, _ = mru_gate(
             z[k], z_last, have, n_jump, z_raw, n_same, n_bad, ok, off, z_jump0, z_max,
             jump_max,
-            jump_rate, resync, frozen_n, decay)
+            jump_rate, resync, frozen_n)
         out[k] = z_last
     return out
 
@@ -545,8 +544,7 @@ def pack(
         prefilter=bool(ctrl.prefilter), k_on=int(k_on), k_blk0=int(k_blk0), dec=int(dec),
         lam=float(lam), horizon=float(ctrl.forecast_horizon), ref=cfg.reference.code,
         z_max=ctrl.mru_max_heave, jump_max=ctrl.mru_max_jump, resync=ctrl.mru_resync,
-        jump_rate=ctrl.mru_jump_rate, frozen_n=ctrl.mru_frozen_n,
-        rebase_decay=ctrl.mru_rebase_decay)
+        jump_rate=ctrl.mru_jump_rate, frozen_n=ctrl.mru_frozen_n)
     state = np.zeros(_NS)
     state[_NM:_NM + _NL] = ctrl.state  # the law's state at engagement (bumpless)
     state[_INDEX["acc"]] = acc
@@ -725,7 +723,7 @@ class CompiledController:
         # the samples as the plausibility gate takes them (lost and implausible ones held,
         # 0 before the first good one), as measure() and AHCController do
         z = gate_series(raw, py.mru_max_heave, py.mru_max_jump, py.mru_jump_rate,
-                        py.mru_resync, py.mru_frozen_n, py.mru_rebase_decay)
+                        py.mru_resync, py.mru_frozen_n)
         k_blk0 = k_on
         if py.uses_kalman:
             py.preload(z)

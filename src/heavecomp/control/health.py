@@ -41,14 +41,10 @@ import numba
 
 from heavecomp._validation import require_positive
 
-__all__ = ["REBASE_TIME", "FaultRecovery", "FAULT_NONE", "FAULT_MRU", "FAULT_WINCH", "FAULT_STATE",
+__all__ = ["FaultRecovery", "FAULT_NONE", "FAULT_MRU", "FAULT_WINCH", "FAULT_STATE",
            "FAULT_NAMES", "mru_gate", "failsafe_u", "state_ok", "winch_ok"]
 
 FAULT_NONE, FAULT_MRU, FAULT_WINCH, FAULT_STATE = 0, 1, 2, 3
-#: a re-synced MRU step (a bias) is taken over with this time constant [s]; inf: never
-#: (a heave signal has zero mean, so a step in it is the sensor's; and a finite time
-#: would leave part of a temporary bias behind when it ends)
-REBASE_TIME = math.inf
 #: a fault code's name, as reported in logs and ``--json``
 FAULT_NAMES = {FAULT_NONE: "none", FAULT_MRU: "mru", FAULT_WINCH: "winch",
                FAULT_STATE: "state"}
@@ -88,7 +84,7 @@ class FaultRecovery:
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def mru_gate(z, z_last, have, n_jump, z_raw, n_same, n_bad, run_ok, off, z_jump0, z_max,
-             jump_max, jump_rate, resync, frozen_n, decay):
+             jump_max, jump_rate, resync, frozen_n):
     """An MRU sample through the plausibility gate, with its freshness counters.
 
     The gate works on the sample less a re-base offset ``off`` [m] and holds the last
@@ -107,8 +103,9 @@ def mru_gate(z, z_last, have, n_jump, z_raw, n_same, n_bad, run_ok, off, z_jump0
       A run that began with a step beyond that is a bias (a sensor re-initialised):
       after ``resync`` agreeing samples it is re-based, the step at its first sample
       (``z_jump0`` less the last good one) becoming the offset, so that the
-      controller sees the motion without the step. The offset decays by ``decay``
-      per sample (:data:`REBASE_TIME`).
+      controller sees the motion without the step. The offset stays: a heave signal
+      has zero mean, so a lasting step in it is the sensor's (and one that faded
+      would leave part of a temporary bias behind when the bias ends).
 
     ``n_bad`` counts the samples in a row without a fresh one (a frozen stretch counts
     whole), ``n_same`` the repeats, ``n_jump`` the run's length, ``run_ok`` whether the
@@ -122,7 +119,6 @@ def mru_gate(z, z_last, have, n_jump, z_raw, n_same, n_bad, run_ok, off, z_jump0
     z_raw = z
     if n_same >= frozen_n:
         return z_last, 0.0, 0.0, z_raw, n_same, max(n_bad + 1.0, n_same), 0.0, off, z_jump0, 3
-    off *= decay
     zc = z - off
     if abs(zc) > z_max:
         return z_last, have, 0.0, z_raw, n_same, n_bad + 1.0, 0.0, off, z_jump0, 2
