@@ -115,9 +115,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                      help="MRU datagrams flagged not valid [-]")
     sim.add_argument("--outage", type=float, nargs=2, metavar=("START", "LENGTH"),
                      help="no MRU datagrams from START for LENGTH seconds [s]")
-    sim.add_argument("--winch-fault", nargs=3, metavar=("KIND", "START", "LENGTH"),
-                     help="winch-feedback fault: dropout, spike (y 1000 m), frozen or bias"
-                     " (y + 0.2 m), from START for LENGTH seconds [s]")
+    sim.add_argument("--winch-fault", nargs="+", metavar="KIND START LENGTH [SIZE]",
+                     help="winch-feedback fault: dropout, spike (y = SIZE, default 1000 m),"
+                     " frozen or bias (y + SIZE, default 0.2 m), from START for LENGTH"
+                     " seconds [s]")
+    sim.add_argument("--mru-fault", nargs="+", metavar="KIND START LENGTH [SIZE]",
+                     help="MRU fault: dropout, spike (heave = SIZE, default 1000 m), frozen"
+                     " or bias (heave + SIZE, default 2 m), from START for LENGTH seconds [s]")
     sim.add_argument("--motion", type=Path,
                      help="replay a measured record (CSV, CDIP netCDF, Spotter) as the crane"
                      " tip's motion instead of a synthetic sea; the session ends with it")
@@ -210,6 +214,41 @@ def _check_options(args: argparse.Namespace) -> None:
                                   f" got {quote(args.tss1_ok_status)}")
 
 
+def _timed_fault(option: str, words: list[str] | None, what: str):
+    """(kind, start [s], length [s], size [m]) of ``--mru-fault``/``--winch-fault``, checked."""
+    import math
+
+    from heavecomp._validation import HeavecompInputError, quote, require_choice
+    from heavecomp.live.simulator import FAULT_SIZES, WINCH_FAULTS
+
+    if words is None:
+        return None
+    if not 3 <= len(words) <= 4:
+        raise HeavecompInputError(f"{option} takes KIND START LENGTH [SIZE], got"
+                                  f" {len(words)} value(s)")
+    kind = words[0]
+    require_choice(f"{option} kind", kind, WINCH_FAULTS)
+    nums = []
+    for name, text, unit in zip(("START", "LENGTH", "SIZE"), words[1:], ("s", "s", "m"),
+                                strict=False):
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not math.isfinite(value):
+            raise HeavecompInputError(f"{option}: {name} must be a finite number [{unit}],"
+                                      f" got {quote(text)}")
+        nums.append(value)
+    _in_range(f"{option} START", nums[0], 0.0, 1e7, "s")
+    _in_range(f"{option} LENGTH", nums[1], 0.0, 1e7, "s", lo_open=True)
+    size = nums[2] if len(nums) == 3 else FAULT_SIZES[what].get(kind, 0.0)
+    if len(nums) == 3 and kind in ("dropout", "frozen"):
+        raise HeavecompInputError(f"{option}: a {kind} fault has no SIZE (give KIND START"
+                                  " LENGTH)")
+    _in_range(f"{option} SIZE", size, -1e6, 1e6, "m")
+    return (kind, nums[0], nums[1], size)
+
+
 def _configs(args: argparse.Namespace):
     from heavecomp._validation import HeavecompInputError, require_choice
     from heavecomp.live.runtime import LIVE_CONTROLLERS, LiveConfig, min_training
@@ -232,20 +271,9 @@ def _configs(args: argparse.Namespace):
                 f"{opt} must be >= {min_training(args.controller):g} s for {args.controller}"
                 f" (its predictor needs the data), got {value:g}")
     faulty = any((args.drop, args.duplicate, args.malformed, args.reorder, args.late,
-                  args.bad_status, args.outage, args.winch_fault))
-    winch_fault = None
-    if args.winch_fault is not None:
-        from heavecomp.live.simulator import WINCH_FAULTS
-
-        kind, start, length = args.winch_fault
-        require_choice("--winch-fault kind", kind, WINCH_FAULTS)
-        try:
-            start, length = float(start), float(length)
-        except ValueError:
-            raise HeavecompInputError(f"--winch-fault: START and LENGTH must be numbers [s],"
-                                      f" got {args.winch_fault[1]!r} {args.winch_fault[2]!r}"
-                                      ) from None
-        winch_fault = (kind, start, length, {"spike": 1e3, "bias": 0.2}.get(kind, 0.0))
+                  args.bad_status, args.outage, args.winch_fault, args.mru_fault))
+    winch_fault = _timed_fault("--winch-fault", args.winch_fault, "winch")
+    mru_fault = _timed_fault("--mru-fault", args.mru_fault, "mru")
     sources = {}
     for opt in ("mru_source", "winch_source"):
         text = getattr(args, opt)
@@ -281,6 +309,7 @@ def _configs(args: argparse.Namespace):
             drop=args.drop, malformed=args.malformed, late=args.late, reorder=args.reorder,
             duplicate=args.duplicate, bad_status=args.bad_status,
             outage=None if args.outage is None else tuple(args.outage), winch=winch_fault,
+            mru=mru_fault,
         )
         sim = SimConfig(_scenario(args), fmt=args.fmt, faults=faults, realtime=args.realtime,
                         record=record)

@@ -64,10 +64,15 @@ from heavecomp.live.timing import DeadlineSchedule, RingStats, set_realtime
 from heavecomp.live.tracking import StreamTracker, Verdict
 from heavecomp.scenarios import Scenario
 
-__all__ = ["WINCH_FAULTS", "FaultConfig", "SimConfig", "Simulator", "simulator_process"]
+__all__ = ["WINCH_FAULTS", "MRU_FAULTS", "FAULT_SIZES", "FaultConfig", "SimConfig", "Simulator", "simulator_process"]
 
 CHUNK = 100  # [samples] sea synthesised per chunk (1 s at 100 Hz)
 WINCH_FAULTS = ("dropout", "spike", "frozen", "bias")
+#: the kinds of a timed MRU fault (:attr:`FaultConfig.mru`), the same as the winch's
+MRU_FAULTS = WINCH_FAULTS
+#: the default size of a timed fault of each kind: heave or y [m] of a spike, offset [m]
+#: of a bias (MRU, winch)
+FAULT_SIZES = {"mru": {"spike": 1e3, "bias": 2.0}, "winch": {"spike": 1e3, "bias": 0.2}}
 
 
 @dataclass(frozen=True)
@@ -113,6 +118,11 @@ class FaultConfig:
         (no feedback datagrams), "spike" (y replaced by ``size`` [m]), "frozen" (the
         (y, v) at the start repeated, with new sequence numbers) or "bias"
         (y + ``size`` [m]), from ``start`` for ``length``.
+    mru : tuple of (str, float, float, float), a tuple of them, or None
+        The same for the MRU stream (between the sea and the datagram: every other MRU
+        fault acts on top): "dropout" (no MRU datagrams), "spike" (heave replaced by
+        ``size`` [m]), "frozen" (the heave at the start repeated, with new sequence
+        numbers and time stamps) or "bias" (heave + ``size`` [m]).
     """
 
     drop: float = 0.0
@@ -129,6 +139,7 @@ class FaultConfig:
     seq_jump: tuple[float, int] | None = None
     future_stamp: tuple[float, float] | None = None
     winch: tuple | None = None
+    mru: tuple | None = None
 
     def __post_init__(self) -> None:
         for name in ("drop", "malformed", "late", "reorder", "duplicate", "bad_status"):
@@ -155,15 +166,17 @@ class FaultConfig:
         if self.future_stamp is not None:
             require_nonnegative("future_stamp time [s]", self.future_stamp[0])
             require_range("future_stamp offset [s]", self.future_stamp[1], -1e9, 1e9)
-        if self.winch is not None and isinstance(self.winch[0], str):  # one fault
-            object.__setattr__(self, "winch", (tuple(self.winch),))
-        for kind, start, length, size in self.winch or ():
-            if kind not in WINCH_FAULTS:
-                raise HeavecompInputError(f"unknown winch fault {kind!r}; choose one of"
-                                          f" {', '.join(WINCH_FAULTS)}")
-            require_nonnegative("winch fault start [s]", start)
-            require_range("winch fault length [s]", length, 0.0, 1e7, lo_open=True)
-            require_range("winch fault size", size, -1e300, 1e300)
+        for what in ("winch", "mru"):
+            value = getattr(self, what)
+            if value is not None and isinstance(value[0], str):  # one fault
+                object.__setattr__(self, what, (tuple(value),))
+            for kind, start, length, size in getattr(self, what) or ():
+                if kind not in WINCH_FAULTS:
+                    raise HeavecompInputError(f"unknown {what} fault {kind!r}; choose one of"
+                                              f" {', '.join(WINCH_FAULTS)}")
+                require_nonnegative(f"{what} fault start [s]", start)
+                require_range(f"{what} fault length [s]", length, 0.0, 1e7, lo_open=True)
+                require_range(f"{what} fault size", size, -1e300, 1e300)
 
     def all_spikes(self, dt: float) -> list[tuple[int, float]]:
         """(sample index, heave [m]) of every spike, in time order."""
@@ -424,6 +437,8 @@ class Simulator:
             ("sent", "dropped", "malformed", "late", "reordered", "duplicated", "bad_status",
              "outage", "spike", "seq_restart", "seq_jump", "future_stamp"), 0)
         winch_injected = dict.fromkeys(WINCH_FAULTS, 0)  # periods of each
+        mru_timed = dict.fromkeys(MRU_FAULTS, 0)  # periods of each timed MRU fault
+        mru_frozen: float | None = None
         k_restart = (None if faults.seq_restart is None
                      else int(round(faults.seq_restart / dt)))
         t_restart = 0.0  # the rebooted MRU's clock starts here
@@ -507,12 +522,26 @@ class Simulator:
             y, v = r_eff * x[2], r_eff * x[3]
             cur["y"][j], cur["v"][j], cur["u"][j] = y, v, u_app
             t_k = k * dt
+            mf = next((f for f in faults.mru or () if f[1] <= t_k < f[1] + f[2]), None)
+            z_sent = float(cur["z_meas"][j])
+            if mf is None:
+                mru_frozen = None
+            else:
+                mru_timed[mf[0]] += 1
+                if mf[0] == "spike":
+                    z_sent = float(mf[3])
+                elif mf[0] == "bias":
+                    z_sent += float(mf[3])
+                elif mf[0] == "frozen":  # the heave at the start, repeated
+                    mru_frozen = z_sent if mru_frozen is None else mru_frozen
+                    z_sent = mru_frozen
             if outage is not None and outage[0] <= t_k < outage[0] + outage[1]:
                 injected["outage"] += 1
+            elif mf is not None and mf[0] == "dropout":
+                pass
             else:
                 valid = not (faults.bad_status and rng.random() < faults.bad_status)
                 injected["bad_status"] += not valid
-                z_sent = float(cur["z_meas"][j])
                 if spikes and k >= spikes[0][0]:
                     z_sent = spikes.pop(0)[1]
                     injected["spike"] += 1
@@ -597,6 +626,7 @@ class Simulator:
         self._report = self._summarise(arrays, (engaged_k, engaged_last), sched, jitter,
                                        latency, injected, tracker, cmd_stats, (u_lo, u_hi))
         self._report["winch_injected"] = winch_injected
+        self._report["mru_fault_periods"] = mru_timed
         return self.report()
 
     def _send(self, data: bytes, addr: tuple[str, int]) -> int:
