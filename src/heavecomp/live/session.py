@@ -9,6 +9,10 @@ controller finds the MRU sample and winch feedback the simulator has just sent
 and its command reaches the simulator before the simulator's next period.
 Without a simulator the loop starts at once and serves whatever MRU and winch
 are on the other side.
+
+The simulator process dies with this one, however it ends (SIGKILL included):
+see :func:`heavecomp.live.simulator.simulator_process`. A port in use is one
+line naming the process that holds it (:func:`heavecomp.live.sockets.bind_error`).
 """
 
 from __future__ import annotations
@@ -105,6 +109,8 @@ def run_session(
             stop = ctx.Event()
             from heavecomp.live.simulator import simulator_process
 
+            # on Linux the child dies when the thread that starts it ends (its parent-death
+            # signal), so this thread stays here until the child is joined (finally below)
             p = ctx.Process(
                 target=simulator_process, name="heavecomp-simulator", daemon=True,
                 args=(simulator, sockets.mru_addr, sockets.winch_addr, sockets.mru_addr[0],

@@ -394,14 +394,14 @@ class Simulator:
         self.u_hold = sc.winch.hold_spool
         self.sea = _Sea(sc) if config.record is None else _Record(sc, config.record)
         self.fault_rng = np.random.default_rng(np.random.SeedSequence(sc.seed).spawn(3)[2])
+        from heavecomp.live.sockets import bind_error
+
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self.sock.bind((host, command_port))
         except OSError as exc:
             self.sock.close()
-            raise HeavecompInputError(
-                f"cannot bind the command port {host}:{command_port}:"
-                f" {exc.strerror or exc}") from None
+            raise bind_error(exc, host, command_port, "command", "--command-port") from None
         self.sock.setblocking(False)
         self.command_port = self.sock.getsockname()[1]
         self._report: dict = {}
@@ -695,11 +695,52 @@ def simulator_process(
     ``("start", t0)`` (or ``("quit",)``), runs until ``stop_event`` is set, sends
     ``("report", dict)``. Any failure is sent as ``("error", one line)``. SIGINT is
     ignored: the parent stops the simulator, after its own clean stop.
+
+    Run as a child process, it dies with its parent, the controller, however that
+    ends (SIGKILL included), so that it never keeps the command port: on Linux the
+    kernel kills it (the parent-death signal, set first thing; its command name is
+    then ``heavecomp-sim``), and on every system a daemon thread that sees the
+    parent's end of the spawn pipe close (or the parent pid change; it wakes twice
+    a second, for microseconds) closes the socket and exits at once.
     """
+    import multiprocessing
+    import os
+    import sys
+    import threading
+    from multiprocessing.connection import wait
+
+    parent = multiprocessing.parent_process()  # None: called in-process, not a child
+    held: list[socket.socket] = []  # what the parent watch closes before it exits
+    if parent is not None:
+        if sys.platform.startswith("linux"):
+            import ctypes
+
+            try:  # prctl(2): PR_SET_PDEATHSIG = 1, PR_SET_NAME = 15
+                prctl = ctypes.CDLL(None, use_errno=True).prctl
+                prctl.argtypes = [ctypes.c_int] + [ctypes.c_ulong] * 4
+                prctl(1, signal.SIGKILL, 0, 0, 0)  # when the thread that spawned us ends
+                name = ctypes.create_string_buffer(b"heavecomp-sim")
+                prctl(15, ctypes.addressof(name), 0, 0, 0)
+            except (OSError, AttributeError):  # no prctl: the watch below alone
+                pass
+        if os.getppid() != parent.pid:  # the parent died before the signal was set
+            os._exit(1)
+
+        def watch() -> None:
+            while os.getppid() == parent.pid and not wait([parent.sentinel], 0.5):
+                pass
+            try:
+                for s in held:
+                    s.close()
+            finally:
+                os._exit(1)  # now: no cleanup that could wait on the dead parent
+
+        threading.Thread(target=watch, name="heavecomp-parent-watch", daemon=True).start()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     sim = None
     try:
         sim = Simulator(config, mru_addr, winch_addr, host, command_port)
+        held.append(sim.sock)
         conn.send(("ready", sim.command_port))
         msg = conn.recv()
         if msg[0] == "start":
