@@ -241,6 +241,11 @@ case("predict", "refit-nan", "predict --rolling --input {in}/m.csv --refit nan",
 case("predict", "rolling-horizon-tiny", "predict --rolling --input {in}/m.csv --horizon 1e-9",
      "--horizon", files={"m.csv": _csv(rows=6000)})
 case("predict", "input-missing", "predict --input {in}/nope.csv", "nope.csv")
+case("predict", "input-name-too-long", f"predict --input {{in}}/{'n' * 300}.csv", "--input",
+     "304 bytes", "255")
+case("predict", "input-path-too-long", "predict --input {in}/" + "d/" * 2100 + "m.csv",
+     "--input", "PATH_MAX", "4095")
+case("predict", "out-name-too-long", f"{PRE} --out {{out}}/{'n' * 300}", "--out", "255")
 case("predict", "input-too-short", "predict --input {in}/m.csv --train 100 --horizon 15",
      "m.csv", "--train", files={"m.csv": _csv(rows=100)})
 case("predict", "heave-column", "predict --input {in}/m.csv --heave-column z", "m.csv", "'z'",
@@ -278,6 +283,7 @@ case("init", "exists", "init {in}/rig.toml", "rig.toml", "--force", files={"rig.
 case("init", "folder", "init {in}", "is a folder")
 case("init", "unwritable", "init /proc/no/such/rig.toml", "/proc/no/such")
 case("init", "no-file", "init", "file")
+case("init", "name-too-long", f"init {{in}}/{'n' * 300}.toml", "init", "305 bytes", "255")
 
 # live
 LIVE = "live --simulate --duration 1"
@@ -434,6 +440,16 @@ case("rig", "tip-short", RIG, "r.toml", "vessel.tip_position", files={
     "r.toml": _rig(("vessel.tip_position", "tip_position = [1.0, 2.0]"))})
 case("rig", "section-not-table", RIG, "r.toml", "winch", files={"r.toml": "winch = 3\n"})
 case("rig", "folder", f"{SIM} --hs 2 --rig {{in}}", "is a folder")
+case("rig", "name-too-long", f"{SIM} --hs 2 --rig {{in}}/{'n' * 300}.toml", "--rig",
+     "305 bytes", "255")
+case("rig", "tip-absurd", RIG, "r.toml", "vessel.tip_position", "1e+300", "[-500, 500]", files={
+    "r.toml": _rig(("vessel.tip_position", "tip_position = [1e300, 0, 45]"))})
+case("rig", "n-motors-huge", RIG, "r.toml", "winch.n_motors", "1..64",
+     "100000000000000000000000", files={
+         "r.toml": _rig(("winch.n_motors", "n_motors = 100000000000000000000000"))})
+case("rig", "heave-period-tiny", RIG, "r.toml", "vessel.heave_period", "1e-09", "[2, 60] s",
+     files={"r.toml": _rig(("vessel.raos", 'raos = "parametric"'),
+                           ("vessel.heave_period", "heave_period = 1e-9"))})
 case("rig", "live-period", "live --simulate --duration 1 --rig {in}/r.toml", "loop.period",
      files={"r.toml": _rig(("loop.period", "period = 0.02"), ("mru.rate", "rate = 50.0"))})
 
@@ -471,6 +487,10 @@ case("scatter", "duplicate-bin", SCA, "s.csv", "duplicate", files={
 case("scatter", "png", SCA, "s.csv", "s.csv", files={"s.csv": PNG})
 case("scatter", "hs-absurd", SCA, "s.csv", "s.csv", files={
     "s.csv": SCATTER_OK.replace("3,0,10,8", "1e300,0,10,8")})
+case("scatter", "count-absurd", SCA, "s.csv", "line 3, column 3", "1e308", "[0, 1e+09]",
+     files={"s.csv": SCATTER_OK.replace("2,5,30,10", "2,5,1e308,10")})
+case("scatter", "name-too-long", f"operability --scatter {{in}}/{'n' * 300}.csv", "--scatter",
+     "304 bytes", "255")
 
 # RAO CSV (simulate --rao-csv)
 RAO = f"{SIM} --hs 2 --rao-csv {{in}}/r.csv"

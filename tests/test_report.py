@@ -47,7 +47,8 @@ def _figures(rng: np.random.Generator, hs: float, tp: float, heading: float, k: 
 def _row(method: str, ctrl: str, heading: float, cell: tuple, seed: int,
          fig: dict[str, float]) -> dict:
     i, j, hs, tp, p = cell
-    row = {"run_id": f"{method[0]}-{ctrl}-{heading:g}-{i}-{j}-{seed}", "method": method,
+    row = {"run_id": f"{method[0]}-{ctrl}-{heading:g}-{i}-{j}-{seed}", "study_id": "0badcafe",
+           "method": method,
            "controller": ctrl, "mode": "displacement", "heading_deg": heading, "hs_m": hs,
            "tp_s": tp, "i_hs": i, "j_period": j, "probability": p, "seed": seed,
            "duration_s": 300.0, **fig, "wall_s": 0.01}

@@ -83,25 +83,32 @@ def test_command_line_options_override_the_rig(
 
 
 BAD_RIGS = [
-    ("[winch]\nn_motors = 0\n", "winch.n_motors: must be a positive whole number, got 0"),
-    ("[winch]\nn_motors = 2.5\n", "winch.n_motors: must be a positive whole number"),
+    ("[winch]\nn_motors = 0\n", "winch.n_motors: must be a whole number 1..64, got 0"),
+    ("[winch]\nn_motors = 2.5\n", "winch.n_motors: must be a whole number 1..64"),
+    ("[winch]\nn_motors = 100000000000000000000000\n",
+     "winch.n_motors: must be a whole number 1..64, got 100000000000000000000000"),
+    ("[winch]\nstroke = 1" + "0" * 400 + "\n", "winch.stroke: must be in [0.1, 50] m, got 1000"),
     ("[winch]\nn_motrs = 8\n", "winch.n_motrs: unknown key; did you mean 'n_motors'?"),
     ("[wench]\nn_motors = 8\n", "unknown section [wench]; did you mean 'winch'?"),
-    ("[winch]\nload_mass = -5.0\n", "winch.load_mass: must be > 0 kg, got -5.0"),
+    ("[winch]\nload_mass = -5.0\n", "winch.load_mass: must be in [1, 5e+07] kg, got -5.0"),
     ('[winch]\nsupply_pressure = "350 bar"\n', "winch.supply_pressure: must be a finite number"
      " in Pa"),
     ("[winch]\nrelief_pressure = 3.0e7\n", "winch.relief_pressure: must be in"),
     ("[winch]\nload_mass = 1.9e6\n", "winch: load_mass 1.9e+06 kg needs 2066 bar to hoist"),
     ("[vessel]\ntip_position = [1.0, 2.0]\n", "vessel.tip_position: must be [x, y, z] in m"),
+    ("[vessel]\ntip_position = [1e300, 0, 45]\n", "vessel.tip_position: must be [x, y, z] in m"
+     " with x in [-500, 500], y in [-500, 500], z in [-50, 500], got [1e+300, 0, 45]"),
     ('[vessel]\nraos = "nowhere.csv"\n', "nowhere.csv"),
     ('[vessel]\nraos = "capytain"\n', 'vessel.raos: must be "default", "parametric", "capytaine"'
      " or the path of a RAO CSV, got 'capytain' (no such file); did you mean 'capytaine'?"),
     ('[vessel]\nraos = "parametric"\nheave_period = 0.0\n',
-     "vessel.heave_period: must be > 0 s, got 0.0"),
+     "vessel.heave_period: must be in [2, 60] s, got 0.0"),
+    ('[vessel]\nraos = "parametric"\nheave_period = 1e-9\n',
+     "vessel.heave_period: must be in [2, 60] s, got 1e-09"),
     ('[vessel]\nraos = "parametric"\nroll_damping = "low"\n',
      "vessel.roll_damping: must be a finite number"),
     ('[vessel]\nraos = "parametric"\ndecay_depth = -1.0\n',
-     "vessel.decay_depth: must be >= 0 m, got -1.0"),
+     "vessel.decay_depth: must be in [0, 250] m, got -1.0"),
     ('[vessel]\nraos = "parametric"\nheave_periode = 9.0\n',
      "vessel.heave_periode: unknown key; did you mean 'heave_period'?"),
     ("[vessel]\nheave_period = 9.0\n", 'vessel.heave_period: applies only with raos ='
@@ -114,7 +121,7 @@ BAD_RIGS = [
      "vessel.panel_size: must give at most 8000 hull panels, got 0.5"),
     ('[vessel]\nraos = "capytaine"\nviscous_roll_damping = 2.0\n',
      "vessel.viscous_roll_damping: must be in [0, 1], got 2.0"),
-    ("[mru]\nnoise_std = -0.01\n", "mru.noise_std: must be >= 0 m, got -0.01"),
+    ("[mru]\nnoise_std = -0.01\n", "mru.noise_std: must be in [0, 5] m, got -0.01"),
     ("[mru]\nrate = 50.0\n", "mru.rate: must equal 1 / loop.period = 100 Hz"),
     ("[loop]\ndead_time = 9.0\n", "loop.dead_time: must be in [0, 5] s, got 9.0"),
     ('[loop]\nplant = "exact"\n', 'loop.plant: must be "orifice" or "linear"'),
@@ -158,6 +165,30 @@ def test_every_key_of_the_written_file_carries_its_unit(tmp_path: Path) -> None:
     keys = [ln for ln in text.splitlines() if ln and not ln.startswith(("#", "["))]
     assert len(keys) == 49  # [vessel] 18: raos, tip, 7 parametric and 9 capytaine keys
     assert all("  # [" in ln for ln in keys)
+
+
+def test_every_number_has_a_physical_range_written_by_init(tmp_path: Path) -> None:
+    from dataclasses import fields
+
+    from heavecomp.rig import _SECTION_TYPES, _allowed
+
+    lines = Rig.default().to_toml().splitlines()
+    example = load_rig(Path(__file__).parents[1] / "examples" / "rig-150t.toml")
+    for sec, cls in _SECTION_TYPES.items():
+        for f in fields(cls):
+            md = f.metadata
+            if md["check"] not in ("range", "count", "point"):
+                assert md["check"] in ("text", "plant", "controller", "bool"), f.name
+                continue
+            line = next(ln for ln in lines if ln.startswith(f"{f.name} = "))
+            assert line.endswith(f"; {_allowed(md)}"), line  # the range in the comment
+            for rig in (Rig.default(), example):  # both well inside their ranges
+                value = getattr(getattr(rig, sec), f.name)
+                lo, hi = md["lo"], md["hi"]
+                if md["check"] == "point":
+                    assert all(a <= x <= b for x, a, b in zip(value, lo, hi, strict=True))
+                else:
+                    assert lo <= value <= hi, (sec, f.name, value)
 
 
 def test_rig_changes_the_benchmark_runs() -> None:

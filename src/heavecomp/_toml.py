@@ -32,7 +32,9 @@ def load_toml(path: Path | str, what: str, example: str, missing_hint: str,
     """
     import tomllib
 
-    path = Path(path)
+    from heavecomp._validation import require_path
+
+    path = require_path(f"the {what} file", path)  # a name too long: one line, not OSError
     if path.is_dir():
         raise HeavecompInputError(f"{path} is a folder; give the {what} file"
                                   f" (e.g. {path}/{example})")

@@ -17,7 +17,12 @@ from typing import Any
 
 from heavecomp import __version__
 from heavecomp._entry import Parser, out_folder, run_guarded
-from heavecomp._validation import HeavecompInputError, require_finite
+from heavecomp._validation import (
+    HeavecompInputError,
+    require_finite,
+    require_input_path,
+    require_output_path,
+)
 from heavecomp.controllers import CONTROLLERS as REGISTRY
 from heavecomp.live import cli as live_cli  # standard library only: --help stays fast
 from heavecomp.operability import cli as operability_cli  # the same
@@ -211,17 +216,17 @@ def _rig(args: argparse.Namespace):
     """The rig of ``--rig`` (the built-in one without it)."""
     from heavecomp.rig import Rig, load_rig
 
-    return Rig.default() if getattr(args, "rig", None) is None else load_rig(args.rig)
+    if getattr(args, "rig", None) is None:
+        return Rig.default()
+    return load_rig(require_input_path("--rig", args.rig, example="rig.toml",
+                                       hint=f"write one with `heavecomp init {args.rig}`"))
 
 
 def _init(args: argparse.Namespace) -> int:
     from heavecomp._files import write_text_atomic
     from heavecomp.rig import Rig
 
-    path: Path = args.file
-    if path.is_dir():
-        raise HeavecompInputError(f"{path} is a folder; give the rig file to write, e.g."
-                                  f" {path / 'rig.toml'}")
+    path = require_output_path("init", args.file, folder=False, example="rig.toml")
     if path.exists() and not args.force:
         raise HeavecompInputError(f"{path} exists; give --force to overwrite it")
     try:
@@ -445,8 +450,9 @@ def _run_fields(args: argparse.Namespace, rig) -> dict:
 
         from heavecomp.vessel import CraneVessel, load_rao_csv
 
+        path = require_input_path("--rao-csv", args.rao_csv)
         base = fields["vessel"] or CraneVessel.default()
-        fields["vessel"] = replace(base, name=str(args.rao_csv), raos=load_rao_csv(args.rao_csv))
+        fields["vessel"] = replace(base, name=str(path), raos=load_rao_csv(path))
     if args.delay is not None:
         fields["delay"] = _check_range("--delay", args.delay, 0.0, 5.0, "s", lo_open=False)
     if args.mru_noise is not None:
@@ -557,6 +563,7 @@ def _read_record(option: str, path: Path, time_column: str, heave_column: str):
     """``read_record``, its one-line error prefixed with the option that named the file."""
     from heavecomp.io import read_record
 
+    path = require_input_path(option, path, hint="give the path of a heave record")
     try:
         return read_record(path, time_column, heave_column)
     except HeavecompInputError as exc:
@@ -836,8 +843,7 @@ def _compare_into(out: Path, rig: Any, seeds: tuple[int, ...], quick: bool
 def _readme(args: argparse.Namespace) -> int:
     from heavecomp import readme
 
-    if args.file.is_dir():
-        raise HeavecompInputError(f"--file {args.file} is a folder; give the README file")
+    require_input_path("--file", args.file, example="README.md")
     try:
         text = args.file.read_text(encoding="utf-8")
     except OSError as exc:
@@ -845,6 +851,8 @@ def _readme(args: argparse.Namespace) -> int:
     except UnicodeDecodeError as exc:
         raise HeavecompInputError(f"--file {args.file}: not a UTF-8 text file (byte"
                                   f" {exc.start})") from None
+    require_input_path("--results", args.results, folder=True,
+                       hint="give the folder that `heavecomp reproduce` wrote")
     new = readme.update(text, readme.blocks(args.results))
     if args.check:
         if new != text:
@@ -892,6 +900,7 @@ def _bench(args: argparse.Namespace) -> int:
 
 def _read_bench_json(path: Path) -> dict[str, Any]:
     """A ``bench.json`` (``bench --out``), or one line."""
+    require_input_path("--results", path, example="bench.json")
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:

@@ -128,15 +128,23 @@ def write_run(out: Path, summary: dict[str, Any], traces: Any = None, motion: An
     return written
 
 
-def prepare_folder(out: Path) -> None:
+def prepare_folder(out: Path, option: str = "--out") -> None:
     """``out`` created and writable, or one line (call it before the work, so that no
-    result is lost to a bad folder)."""
+    result is lost to a bad folder); ``option`` names it in the line.
+
+    The path is checked first (:func:`heavecomp._validation.require_output_path`: a name
+    too long, a file where the folder goes)."""
+    from heavecomp._validation import require_output_path, show_path
+
+    require_output_path(option, out)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise HeavecompInputError(f"cannot create output folder {out}: {exc.strerror}") from None
+        raise HeavecompInputError(f"cannot create output folder {show_path(out)}:"
+                                  f" {exc.strerror}; choose another {option}") from None
     if not os.access(out, os.W_OK):
-        raise HeavecompInputError(f"output folder {out} is not writable; choose another --out")
+        raise HeavecompInputError(f"output folder {show_path(out)} is not writable; choose"
+                                  f" another {option}")
 
 
 def write_prediction(out: Path, summary: dict[str, Any], case: Any = None) -> list[Path]:

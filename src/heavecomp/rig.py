@@ -15,8 +15,10 @@ The default rig is the built-in system exactly: a run with the default file give
 the same numbers as a run without one (tested).
 
 Every value is checked when the file is read; a bad one gets one line naming its key
-path, the value, the unit and what is allowed (``winch.n_motors: must be a positive
-whole number, got 0``); an unknown key gets a "did you mean" hint.
+path, the value, the unit and its physical range (``winch.n_motors: must be a whole
+number 1..64, got 0``; the ranges, and why, are beside the fields below and in the
+comments of the file ``heavecomp init`` writes); an unknown key gets a "did you mean"
+hint.
 """
 
 from __future__ import annotations
@@ -41,9 +43,13 @@ __all__ = [
 ]
 
 
-def _spec(unit: str, doc: str, check: str, lo: float | None = None,
-          hi: float | None = None) -> dict[str, Any]:
-    """Field metadata: unit, one-line description and the check applied on reading."""
+def _spec(unit: str, doc: str, check: str, lo: Any = None, hi: Any = None) -> dict[str, Any]:
+    """Field metadata: unit, one-line description and the check applied on reading.
+
+    ``check`` is "range" (a number in [lo, hi]), "count" (a whole number in lo..hi),
+    "point" (three numbers, ``lo`` and ``hi`` per coordinate), "text", "plant",
+    "controller" or "bool"; the range is written in ``heavecomp init``'s comments.
+    """
     return {"unit": unit, "doc": doc, "check": check, "lo": lo, "hi": hi}
 
 
@@ -71,21 +77,37 @@ def _hull_default(name: str) -> float:
     return next(f.default for f in fields(BoxHull) if f.name == name)
 
 
-def _vf(source: str, default: Any, unit: str, doc: str, check: str = "positive",
-        lo: float | None = None, hi: float | None = None) -> Any:
-    """A [vessel] key that applies only with ``raos = source``."""
+def _vf(source: str, default: Any, unit: str, doc: str, lo: float, hi: float) -> Any:
+    """A [vessel] number in [lo, hi] that applies only with ``raos = source``."""
     return field(default_factory=default, metadata={
-        **_spec(unit, f'(raos = "{source}") {doc}', check, lo, hi), "raos": source})
+        **_spec(unit, f'(raos = "{source}") {doc}', "range", lo, hi), "raos": source})
 
 
-def _pf(name: str, unit: str, doc: str, check: str = "positive") -> Any:
-    return _vf("parametric", lambda: _parametric_default(name), unit, doc, check)
+def _pf(name: str, unit: str, doc: str, lo: float, hi: float) -> Any:
+    return _vf("parametric", lambda: _parametric_default(name), unit, doc, lo, hi)
 
 
-def _cf(name: str, unit: str, doc: str, check: str = "positive", lo: float | None = None,
-        hi: float | None = None, default: float | None = None) -> Any:
+def _cf(name: str, unit: str, doc: str, lo: float, hi: float,
+        default: float | None = None) -> Any:
     return _vf("capytaine", (lambda: default) if default is not None
-               else (lambda: _hull_default(name)), unit, doc, check, lo, hi)
+               else (lambda: _hull_default(name)), unit, doc, lo, hi)
+
+
+# The physical ranges of the rig's values, checked when a file is read (one line naming
+# the key, the value and the range) and written in `heavecomp init`'s comments. Each is
+# wider than any real system, by a margin, and narrow enough that a typo (a unit slip
+# of 1e3 or more, 1e300, 1e-9) is caught before it reaches the arithmetic.
+#: Crane tip [m]: the largest hulls are under 460 m long and 125 m wide (Pioneering
+#: Spirit, 382 m x 124 m), so a tip on board lies within 500 m of midships; booms reach
+#: under 200 m above the waterline; down to -50 m allows a sheave below it (moonpool).
+TIP_RANGE = ((-500.0, 500.0), (-500.0, 500.0), (-50.0, 500.0))
+#: Natural periods [s]: hulls range from ~3 s (a workboat's pitch) to 30-40 s (a
+#: semi-submersible's heave and roll, a spar's heave); the parametric table's grid
+#: (0.02-5 rad/s, periods 1.3-314 s) resolves every resonance within 2-60 s.
+PERIOD_RANGE = (2.0, 60.0)
+#: Damping ratios [-]: > 0 keeps a resonant RAO finite (it peaks as 1 / (2 zeta));
+#: hulls have 0.02-0.5 of critical; 2 is well overdamped.
+DAMPING_RANGE = (1e-3, 2.0)
 
 
 @dataclass(frozen=True)
@@ -130,27 +152,38 @@ class VesselConfig:
         "-", "RAO source: \"default\", \"parametric\", \"capytaine\" or the path of a RAO"
         " CSV (relative to this file)", "text"))
     tip_position: tuple[float, float, float] = field(default_factory=_default_tip, metadata=_spec(
-        "m", "crane tip P = [x, y, z], body frame: x forward, y to port, z up", "point"))
-    heave_period: float = _pf("heave_period", "s", "heave natural period")
-    roll_period: float = _pf("roll_period", "s", "roll natural period")
-    pitch_period: float = _pf("pitch_period", "s", "pitch natural period")
-    heave_damping: float = _pf("heave_damping", "-", "heave damping ratio")
-    roll_damping: float = _pf("roll_damping", "-", "roll damping ratio")
-    pitch_damping: float = _pf("pitch_damping", "-", "pitch damping ratio")
+        "m", "crane tip P = [x, y, z], body frame: x forward, y to port, z up", "point",
+        tuple(lo for lo, _ in TIP_RANGE), tuple(hi for _, hi in TIP_RANGE)))
+    heave_period: float = _pf("heave_period", "s", "heave natural period", *PERIOD_RANGE)
+    roll_period: float = _pf("roll_period", "s", "roll natural period", *PERIOD_RANGE)
+    pitch_period: float = _pf("pitch_period", "s", "pitch natural period", *PERIOD_RANGE)
+    heave_damping: float = _pf("heave_damping", "-", "heave damping ratio", *DAMPING_RANGE)
+    roll_damping: float = _pf("roll_damping", "-", "roll damping ratio", *DAMPING_RANGE)
+    pitch_damping: float = _pf("pitch_damping", "-", "pitch damping ratio", *DAMPING_RANGE)
+    # about the draft: ships 2-25 m, semi-submersibles ~30 m, spars ~200 m
     decay_depth: float = _vf("parametric", lambda: _parametric_default("draft"), "m",
-                             "depth of the exp(-k d) excitation decay (0: none)", "nonnegative")
-    length: float = _cf("length", "m", "box hull waterline length")
-    beam: float = _cf("beam", "m", "box hull beam")
-    draft: float = _cf("draft", "m", "box hull draft")
-    kg: float = _cf("kg", "m", "centre of gravity above the keel")
-    roll_gyration: float = _cf("roll_gyration", "m", "roll radius of gyration about G")
-    pitch_gyration: float = _cf("pitch_gyration", "m", "pitch radius of gyration about G")
-    yaw_gyration: float = _cf("yaw_gyration", "m", "yaw radius of gyration about G")
+                             "depth of the exp(-k d) excitation decay (0: none)", 0.0, 250.0)
+    # the box hull: from a 5 m workboat to beyond the longest (458 m) and widest (124 m)
+    # hulls and the deepest box drafts (semi-submersibles, ~30 m)
+    length: float = _cf("length", "m", "box hull waterline length", 5.0, 500.0)
+    beam: float = _cf("beam", "m", "box hull beam", 2.0, 150.0)
+    draft: float = _cf("draft", "m", "box hull draft", 0.3, 50.0)
+    # G within the hull's height and a little above (deck cargo); stability checked too
+    kg: float = _cf("kg", "m", "centre of gravity above the keel", 0.0, 100.0)
+    # a radius of gyration is at most about half the hull's length (L/2 <= 250 m)
+    roll_gyration: float = _cf("roll_gyration", "m", "roll radius of gyration about G",
+                               0.1, 250.0)
+    pitch_gyration: float = _cf("pitch_gyration", "m", "pitch radius of gyration about G",
+                                0.1, 250.0)
+    yaw_gyration: float = _cf("yaw_gyration", "m", "yaw radius of gyration about G",
+                              0.1, 250.0)
     viscous_roll_damping: float = _cf("viscous_roll_damping", "-",
                                       "added viscous roll damping, fraction of critical",
-                                      "range", 0.0, 1.0)
+                                      0.0, 1.0)
+    # finer than 5 cm resolves nothing a hull has (and the panel count is capped); a
+    # panel over 50 m does not fit the smallest hull
     panel_size: float = _cf("panel_size", "m", "hull and lid panel size (BEM mesh)",
-                            default=2.0)
+                            0.05, 50.0, default=2.0)
 
     def __post_init__(self) -> None:
         source = self.raos if self.raos in RAO_SOURCES else "path"
@@ -214,9 +247,10 @@ class VesselConfig:
 
             require_capytaine()
             return box_hull_raos(self.box_hull())
+        from heavecomp._validation import require_path
         from heavecomp.vessel import load_rao_csv
 
-        path = self.rao_path(folder)
+        path = require_path("the RAO CSV", self.rao_path(folder))  # not OSError: one line
         if not path.exists() and not path.suffix:
             close = difflib.get_close_matches(self.raos, RAO_SOURCES, n=1, cutoff=0.6)
             raise HeavecompInputError(
@@ -235,8 +269,7 @@ def _w(name: str) -> Any:
     return getattr(HydraulicWinch(), name)
 
 
-def _wf(name: str, unit: str, doc: str, check: str = "positive", lo: float | None = None,
-        hi: float | None = None) -> Any:
+def _wf(name: str, unit: str, doc: str, lo: float, hi: float, check: str = "range") -> Any:
     return field(default_factory=lambda: _w(name), metadata=_spec(unit, doc, check, lo, hi))
 
 
@@ -249,32 +282,58 @@ class WinchConfig:
     follows from them (the motors' top speed gives ``max_speed`` at the hook).
     """
 
-    stroke: float = _wf("stroke", "m", "compensation travel either way (end stop)")
-    rated_load: float = _wf("rated_load", "kg", "rated working load")
-    max_speed: float = _wf("max_speed", "m/s", "top compensation speed at the hook")
+    # the tip's heave in the worst sea (Hs 30 m: crests to troughs ~55 m) fits in +-50 m;
+    # under 10 cm there is nothing to compensate
+    stroke: float = _wf("stroke", "m", "compensation travel either way (end stop)", 0.1, 50.0)
+    # the largest cranes lift ~20 000 t (Sleipnir: 2 x 10 000 t); 50 000 t is above
+    # every lift system (Pioneering Spirit's topsides lift, 48 000 t)
+    rated_load: float = _wf("rated_load", "kg", "rated working load", 1.0, 5e7)
+    # AHC winches run 1-3 m/s; the worst sea's tip heave speed is ~6 m/s
+    max_speed: float = _wf("max_speed", "m/s", "top compensation speed at the hook", 0.01, 20.0)
+    # 0.06 ml/rev (below any motor) to 630 l/rev (above the largest radial-piston ones)
     motor_displacement: float = _wf("motor_displacement", "m^3/rad",
-                                    "displacement of one motor (355 ml/rev = 5.65e-5)")
-    max_motor_speed: float = _wf("max_motor_speed", "rad/s", "top motor shaft speed")
-    n_motors: int = _wf("n_motors", "-", "identical motors on the drum", "count")
-    drum_radius: float = _wf("drum_radius", "m", "drum radius at the rope centre line")
-    n_falls: int = _wf("n_falls", "-", "rope falls between crane tip and hook", "count")
-    load_mass: float = _wf("load_mass", "kg", "mass of the load on the hook")
-    supply_pressure: float = _wf("supply_pressure", "Pa", "supply pressure p_s (350 bar = 3.5e7)")
+                                    "displacement of one motor (355 ml/rev = 5.65e-5)",
+                                    1e-8, 0.1)
+    # 1 rpm (a low-speed motor at a crawl) to 14 000 rpm (piston motors stop near 5000)
+    max_motor_speed: float = _wf("max_motor_speed", "rad/s", "top motor shaft speed",
+                                 0.1, 1500.0)
+    # a drum carries a few motors to a few dozen; a block a few dozen falls
+    n_motors: int = _wf("n_motors", "-", "identical motors on the drum", 1, 64, "count")
+    # the largest winch drums are 2-3 m in radius
+    drum_radius: float = _wf("drum_radius", "m", "drum radius at the rope centre line",
+                             0.05, 10.0)
+    n_falls: int = _wf("n_falls", "-", "rope falls between crane tip and hook", 1, 64, "count")
+    load_mass: float = _wf("load_mass", "kg", "mass of the load on the hook", 1.0, 5e7)
+    # 1 bar to 1000 bar: industrial hydraulics run at 100-420 bar, the highest at ~700
+    supply_pressure: float = _wf("supply_pressure", "Pa", "supply pressure p_s (350 bar = 3.5e7)",
+                                 1e5, 1e8)
     relief_pressure: float = _wf("relief_pressure", "Pa",
-                                 "cross-port relief valves' cracking pressure")
-    bulk_modulus: float = _wf("bulk_modulus", "Pa", "effective bulk modulus of oil and lines")
+                                 "cross-port relief valves' cracking pressure", 1e5, 1e8)
+    # aerated oil in hoses ~0.1 GPa to oil (1.5-1.8 GPa) or water (2.2 GPa) in steel
+    bulk_modulus: float = _wf("bulk_modulus", "Pa", "effective bulk modulus of oil and lines",
+                              1e7, 3e9)
+    # 1 ml to 1000 l of oil per motor
     chamber_volume: float = _wf("chamber_volume", "m^3",
-                                "volume of both motor chambers and lines, per motor")
-    motor_inertia: float = _wf("motor_inertia", "kg m^2", "inertia of one motor shaft")
-    drum_inertia: float = _wf("drum_inertia", "kg m^2", "drum, rope and gearbox output")
+                                "volume of both motor chambers and lines, per motor", 1e-6, 1.0)
+    # the largest low-speed motors' rotors are ~100 kg m^2; a 500 t drum of 10 m radius
+    # (far above any) is 5e7 kg m^2
+    motor_inertia: float = _wf("motor_inertia", "kg m^2", "inertia of one motor shaft",
+                               1e-6, 1e4)
+    drum_inertia: float = _wf("drum_inertia", "kg m^2", "drum, rope and gearbox output",
+                              0.0, 1e8)
+    # at 1 rad/s, 1e6 N m s/rad brakes with the torque of the largest motors
     viscous_damping: float = _wf("viscous_damping", "N m s/rad",
-                                 "viscous damping per motor, at the shaft", "nonnegative")
+                                 "viscous damping per motor, at the shaft", 0.0, 1e6)
+    # 1e-8 m^3/(s Pa) leaks 350 l/s at 350 bar, more than any drive delivers
     motor_leakage: float = _wf("motor_leakage", "m^3/(s Pa)",
-                               "cross-port leakage of one motor", "nonnegative")
+                               "cross-port leakage of one motor", 0.0, 1e-8)
     valve_leakage: float = _wf("valve_leakage", "m^3/(s Pa)",
-                               "valve lands' leakage at null, per motor", "nonnegative")
-    valve_time_constant: float = _wf("valve_time_constant", "s", "servo valve spool lag")
-    oil_density: float = _wf("oil_density", "kg/m^3", "oil density")
+                               "valve lands' leakage at null, per motor", 0.0, 1e-8)
+    # the fastest servo valves lag ~0.5 ms, proportional valves up to ~0.2 s
+    valve_time_constant: float = _wf("valve_time_constant", "s", "servo valve spool lag",
+                                     1e-4, 2.0)
+    # mineral oils 850-900, water glycols ~1080, phosphate esters ~1150 kg/m^3
+    oil_density: float = _wf("oil_density", "kg/m^3", "oil density", 500.0, 1500.0)
 
     def hydraulic_winch(self) -> Any:
         """The :class:`heavecomp.hydraulics.HydraulicWinch` of these values."""
@@ -310,10 +369,10 @@ class MRUConfig:
 
     noise_std: float = field(default_factory=lambda: _scenario_default("noise_std"),
                              metadata=_spec("m", "white noise std on each sample (0 allowed)",
-                                            "nonnegative"))
+                                            "range", 0.0, 5.0))  # 5 m hides any sea
     rate: float = field(default_factory=lambda: 1.0 / _scenario_default("dt"),
                         metadata=_spec("Hz", "sample rate; must equal 1 / loop.period",
-                                       "positive"))
+                                       "range", 10.0, 1e4))  # 1 / loop.period's range
     latency: float = field(default_factory=lambda: _scenario_default("mru_latency"),
                            metadata=_spec("s", "output lag of the MRU (filters, link)",
                                           "range", 0.0, 2.0))
@@ -366,12 +425,14 @@ class ControllerChoice:
 
     name: str = field(default="pid-smith-ar", metadata=_spec(
         "-", "controller run by default (heavecomp simulate --help lists them)", "controller"))
+    # one controller period at 100 Hz to 10 minutes (a run of AHC-Bench is 700 s)
     ramp: float = field(default_factory=lambda: _controller_default("ramp"), metadata=_spec(
-        "s", "fade-in/out time of the compensation (simulate, live)", "positive"))
+        "s", "fade-in/out time of the compensation (simulate, live)", "range", 0.01, 600.0))
+    # 1 mm to the longest stroke (winch.stroke's range)
     stroke_margin: float = field(
         default_factory=lambda: _controller_default("stroke_margin"), metadata=_spec(
             "m", "the guard slows the hook over this distance before the end stop"
-            " (simulate, live)", "positive"))
+            " (simulate, live)", "range", 1e-3, 50.0))
 
     def spec(self, name: str | None = None) -> Any:
         """The :class:`heavecomp.controllers.ControllerSpec` to run: the preset ``name``
@@ -464,6 +525,7 @@ class Rig:
         lines = [
             "# heavecomp rig: one description of the system (heavecomp init writes this).",
             "# All values in SI units, as commented. Read by `heavecomp ... --rig FILE`.",
+            "# Each comment ends with the key's physical range; a value outside it is refused.",
             "",
         ]
         for sec in _SECTIONS:
@@ -471,8 +533,10 @@ class Rig:
             lines.append(f"[{sec}]")
             for f in fields(obj):
                 md = f.metadata
+                allowed = _allowed(md)
                 lines.append(f"{f.name} = {_toml_value(getattr(obj, f.name))}"
-                             f"  # [{md['unit']}] {md['doc']}")
+                             f"  # [{md['unit']}] {md['doc']}"
+                             + (f"; {allowed}" if allowed else ""))
             if sec == "winch":
                 w = self.winch.hydraulic_winch()
                 lines.append(f"# derived from the values above (not read): gear ratio"
@@ -502,9 +566,22 @@ def _toml_value(v: Any) -> str:
     return json.dumps(str(v))  # a TOML basic string
 
 
-#: Largest magnitude of any number in a rig file (SI units: 1e12 Pa, kg, ...): beyond it a
-#: value is a typo, and the drive's arithmetic would overflow.
-VALUE_LIMIT = 1e12
+def _allowed(md: dict[str, Any]) -> str:
+    """A key's allowed values, for messages and comments ("in [0.1, 50]", "1..64")."""
+    check, lo, hi = md["check"], md["lo"], md["hi"]
+    if check == "range":
+        return f"in [{lo:g}, {hi:g}]"
+    if check == "count":
+        return f"{lo}..{hi}"
+    if check == "point":
+        return ", ".join(f"{c} in [{a:g}, {b:g}]" for c, a, b in zip("xyz", lo, hi, strict=True))
+    return ""
+
+
+def _is_number(x: Any) -> bool:
+    """A TOML number (not a bool), finite (an int of any size is)."""
+    return (isinstance(x, int) and not isinstance(x, bool)) or (
+        isinstance(x, float) and math.isfinite(x))
 
 
 def _hint(key: str, options: list[str]) -> str:
@@ -538,27 +615,23 @@ def _check(path: str, value: Any, md: dict[str, Any]) -> Any:
             raise bad("true or false")
         return value
     if check == "count":
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise bad("a positive whole number")
+        if (isinstance(value, bool) or not isinstance(value, int)
+                or not md["lo"] <= value <= md["hi"]):
+            raise bad(f"a whole number {_allowed(md)}")
         return value
+    # numbers are compared before float() (a TOML integer may have any number of digits)
     if check == "point":
         if (not isinstance(value, list) or len(value) != 3
-                or not all(isinstance(x, int | float) and not isinstance(x, bool)
-                           and math.isfinite(x) for x in value)):
+                or not all(_is_number(x) for x in value)):
             raise bad(f"[x, y, z] in{unit}, three finite numbers")
+        if not all(a <= x <= b for x, a, b in zip(value, md["lo"], md["hi"], strict=True)):
+            raise bad(f"[x, y, z] in{unit} with {_allowed(md)}")
         return tuple(float(x) for x in value)
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+    if not _is_number(value):
         raise bad("a finite number" + (f" in{unit}" if unit else ""))
-    if abs(value) > VALUE_LIMIT:
-        raise bad(f"a plausible value, |value| <= {VALUE_LIMIT:g}{unit}")
-    v = float(value)
-    if check == "positive" and v <= 0.0:
-        raise bad(f"> 0{unit}")
-    if check == "nonnegative" and v < 0.0:
-        raise bad(f">= 0{unit}")
-    if check == "range" and not md["lo"] <= v <= md["hi"]:
-        raise bad(f"in [{md['lo']:g}, {md['hi']:g}]{unit}")
-    return v
+    if not md["lo"] <= value <= md["hi"]:
+        raise bad(f"{_allowed(md)}{unit}")
+    return float(value)
 
 
 def parse_rig(data: dict[str, Any], source: str = "") -> Rig:

@@ -207,7 +207,9 @@ def load_rao_csv(path: str | Path) -> RAOTable:
         :data:`RAO_ANGLE_MAX` rad/m, :data:`RAO_OMEGA_MAX` rad/s), or the rows do not form
         a full (heading x frequency) grid.
     """
-    p = Path(path)
+    from heavecomp._validation import require_path
+
+    p = require_path("the RAO file", path)  # a name too long: one line, not OSError
     where = f"RAO file {str(p)!r}"
     if not p.is_file():
         raise HeavecompInputError(

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from heavecomp._validation import HeavecompInputError
+from heavecomp._validation import HeavecompInputError, require_path
 from heavecomp.io.cdip import read_cdip_nc
 from heavecomp.io.csvfile import _read_generic_csv
 from heavecomp.io.record import HeaveRecord
@@ -47,7 +47,7 @@ def read_record(
         One line: missing file, unknown/unsupported format, missing column,
         non-numeric values or decreasing time in a generic CSV, no usable data.
     """
-    path = Path(path)
+    path = require_path("the heave record", path)  # a name too long: one line, not OSError
     if not path.is_file():
         raise HeavecompInputError(f"file not found: {path}; give the path of a heave record")
     try:

@@ -143,14 +143,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def _scenario(args: argparse.Namespace):
     """The simulated scenario of ``--sea`` / ``--hs --tp``, ``--mode``, ``--seed``, ``--delay``."""
-    from heavecomp._validation import HeavecompInputError
+    from heavecomp._validation import HeavecompInputError, require_input_path
     from heavecomp.rig import Rig, load_rig
     from heavecomp.scenarios import AHC_BENCH, Scenario, bench_scenario, bench_tp
     from heavecomp.sea import SeaState
 
     if args.seed < 0:
         raise HeavecompInputError(f"--seed must be >= 0, got {args.seed}")
-    rig = Rig.default() if args.rig is None else load_rig(args.rig)
+    rig = Rig.default() if args.rig is None else load_rig(
+        require_input_path("--rig", args.rig, example="rig.toml"))
     fields = rig.scenario_fields()
     if args.delay is not None:
         fields["delay"] = _in_range("--delay", args.delay, 0.0, 5.0, "s")
@@ -286,9 +287,11 @@ def _configs(args: argparse.Namespace):
     if args.motion is not None:
         if args.sea is not None or args.hs is not None:
             raise HeavecompInputError("--motion replaces the synthetic sea: leave out --sea/--hs")
+        from heavecomp._validation import require_input_path
         from heavecomp.io import read_record
         from heavecomp.simulation.measured import record_motion
 
+        require_input_path("--motion", args.motion, hint="give the path of a heave record")
         sc = _scenario(args)
         record = (str(args.motion), args.motion_time_column, args.motion_column,
                   args.motion_kind, args.motion_scale)
@@ -318,12 +321,13 @@ def _configs(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     """Run ``heavecomp live``; bad input raises HeavecompInputError (one line, exit 2)."""
-    from heavecomp._validation import HeavecompInputError
+    from heavecomp._validation import HeavecompInputError, require_input_path
     from heavecomp.live.session import run_session
     from heavecomp.rig import Rig, load_rig
 
     args.host = _host(args.host)
-    rig = Rig.default() if args.rig is None else load_rig(args.rig)
+    rig = Rig.default() if args.rig is None else load_rig(
+        require_input_path("--rig", args.rig, example="rig.toml"))
     if args.delay is None:
         args.delay = rig.loop.dead_time
     if rig.loop.period != 0.01:

@@ -41,7 +41,7 @@ from heavecomp.operability import store
 from heavecomp.operability.study import RunTask, run_batch
 
 __all__ = ["CampaignResult", "run_campaign", "read_runs", "choose_batch_size", "estimated_run_s",
-           "plan_batches", "Batch", "ProgressCallback"]
+           "plan_batches", "Batch", "ProgressCallback", "check_resume"]
 
 read_runs = store.read_runs
 
@@ -214,6 +214,26 @@ def _check_args(tasks: Sequence[RunTask], workers: int | None, scheduler: str | 
             "the same controller, sea, heading, seed, duration and rig")
 
 
+def check_resume(out_dir: Path | str, study: Any) -> None:
+    """Raise unless ``out_dir/runs/`` may be resumed by ``study`` (a
+    :class:`~heavecomp.operability.identity.StudyIdentity`): it holds no batch, or the
+    batches of this same study (its manifest's fingerprint).
+
+    Raises
+    ------
+    HeavecompInputError
+        One line: the study it holds, what differs, and what to do.
+    """
+    from heavecomp.operability.identity import resume_refusal
+
+    folder = store.runs_dir(out_dir)
+    if not folder.is_dir() or not any(folder.glob("batch-*.parquet")):
+        return
+    refusal = resume_refusal(folder, store.read_study(folder), study)
+    if refusal:
+        raise HeavecompInputError(refusal)
+
+
 @contextlib.contextmanager
 def _locked(folder: Path) -> Iterator[None]:
     """Hold ``folder/.lock`` (flock) so that two campaigns never write one dataset."""
@@ -317,6 +337,7 @@ def run_campaign(
     resume: bool = False,
     batch_size: int | None = None,
     progress: ProgressCallback | None = None,
+    study: Any = None,
 ) -> CampaignResult:
     """Run ``tasks`` on a Dask cluster into the Parquet dataset ``out_dir/runs/``.
 
@@ -340,6 +361,10 @@ def run_campaign(
         ``progress(done_runs, total_runs, rate_runs_per_s, eta_s)``, called once at
         the start and after each batch is written (``done_runs`` counts reused
         runs; the rate is of runs computed by this call; eta NaN while unknown).
+    study : StudyIdentity, optional
+        The study the tasks belong to (:mod:`heavecomp.operability.identity`),
+        recorded in the manifest; with ``resume``, a dataset of another study is
+        refused (:func:`check_resume`). None: nothing recorded or compared.
 
     Returns
     -------
@@ -348,8 +373,9 @@ def run_campaign(
     Raises
     ------
     HeavecompInputError
-        Bad arguments, ``runs/`` not empty without ``resume``, a dataset being
-        written by another campaign, a scheduler that cannot be reached.
+        Bad arguments, ``runs/`` not empty without ``resume``, ``runs/`` of another
+        study with ``resume``, a dataset being written by another campaign, a
+        scheduler that cannot be reached.
     KeyboardInterrupt
         Ctrl-C: the outstanding batches are cancelled and the cluster closed; the
         batches written so far stay, for ``resume=True``.
@@ -381,11 +407,14 @@ def run_campaign(
 
     with _locked(folder):
         on_disk: dict[str, list[dict[str, Any]]] = {}
+        if resume and study is not None:
+            check_resume(out_dir, study)
+        recorded = study.as_dict() if study is not None else store.read_study(folder)
         if resume:
             store.clean_temporaries(folder)
             on_disk = store.scan(folder)
         manifest = {bid: [r["run_id"] for r in rows] for bid, rows in on_disk.items()}
-        store.write_manifest(folder, manifest)
+        store.write_manifest(folder, manifest, recorded)
         wanted = {t.run_id for t in tasks}
         found = {r["run_id"]: r for rows in on_disk.values() for r in rows
                  if r["run_id"] in wanted}
@@ -398,7 +427,7 @@ def run_campaign(
         stats = {"startup_s": 0.0, "compute_s": 0.0, "workers": 0, "batch_size": 0,
                  "batches": 0}
         if todo:
-            _compute(todo, folder, manifest, computed, stats, workers=workers,
+            _compute(todo, folder, (manifest, recorded), computed, stats, workers=workers,
                      scheduler=scheduler, batch_size=batch_size, progress=progress,
                      done0=reused, total=total)
 
@@ -414,13 +443,16 @@ def run_campaign(
         out_dir=out_dir)
 
 
-def _compute(todo: list[RunTask], folder: Path, manifest: dict[str, list[str]],
+def _compute(todo: list[RunTask], folder: Path,
+             listing: tuple[dict[str, list[str]], dict[str, Any] | None],
              computed: dict[str, dict[str, Any]], stats: dict[str, Any], *,
              workers: int | None, scheduler: str | None, batch_size: int | None,
              progress: ProgressCallback | None, done0: int, total: int) -> None:
-    """Submit ``todo``'s batches and write each as it lands (fills ``computed``, ``stats``)."""
+    """Submit ``todo``'s batches and write each as it lands (fills ``computed``, ``stats``);
+    ``listing`` is the manifest's batches (updated) and its study."""
     from distributed import as_completed
 
+    manifest, recorded = listing
     t0 = time.perf_counter()
     store.warm_up()  # before the cluster: fails early without pyarrow
     with _client(workers, scheduler) as client:
@@ -454,7 +486,7 @@ def _compute(todo: list[RunTask], folder: Path, manifest: dict[str, list[str]],
                 pending.pop(fut.key).release()
                 manifest[b.id] = list(b.run_ids)
                 if time.perf_counter() - listed >= _MANIFEST_EVERY_S:
-                    store.write_manifest(folder, manifest)
+                    store.write_manifest(folder, manifest, recorded)
                     listed = time.perf_counter()
                 computed.update((r["run_id"], r) for r in rows)
                 stats["batches"] += 1
@@ -468,6 +500,6 @@ def _compute(todo: list[RunTask], folder: Path, manifest: dict[str, list[str]],
             if pending:  # interrupted, or a write failed: stop the rest at once
                 with contextlib.suppress(Exception):
                     client.cancel(list(pending.values()), force=True)
-            store.write_manifest(folder, manifest)  # every batch written is listed
+            store.write_manifest(folder, manifest, recorded)  # every batch written is listed
         if errors:
             raise errors[0]

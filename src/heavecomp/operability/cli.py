@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -93,9 +94,15 @@ def run(args: argparse.Namespace) -> int:
     import json
     import time
 
-    from heavecomp._validation import HeavecompInputError, require_choice
+    from heavecomp._validation import (
+        HeavecompInputError,
+        require_choice,
+        require_input_path,
+        require_output_path,
+    )
     from heavecomp.controllers import CONTROLLERS
     from heavecomp.operability.criteria import Criteria, load_criteria
+    from heavecomp.operability.identity import study_identity
     from heavecomp.operability.scatter import read_scatter_csv, shipped_scatter
     from heavecomp.operability.study import (
         Study,
@@ -105,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
         spectral_rows,
     )
     from heavecomp.outputs import prepare_folder
-    from heavecomp.rig import load_rig
+    from heavecomp.rig import Rig, load_rig
 
     t0 = time.perf_counter()
     controllers = tuple(_list(args.controllers, "controllers"))
@@ -124,10 +131,15 @@ def run(args: argparse.Namespace) -> int:
     if not 0 <= args.seeds <= MAX_SEEDS:
         raise HeavecompInputError(f"--seeds must be in 0..{MAX_SEEDS} (time-domain seeds per"
                                   f" combination), got {args.seeds}")
-    rig_toml = ""
-    if args.rig is not None:
-        load_rig(args.rig)  # one clear line now if it is bad
-        rig_toml = Path(args.rig).read_text(encoding="utf-8")
+    out = require_output_path("--out", args.out)
+    examples = {"rig": "rig.toml", "criteria": "criteria.toml", "scatter": "scatter.csv"}
+    for option, example in examples.items():  # every path checked before any is read
+        if getattr(args, option) is not None:
+            require_input_path(f"--{option}", getattr(args, option), example=example)
+    rig, rig_toml = Rig.default(), ""
+    if args.rig is not None:  # one clear line now if it is bad; the runs get its values
+        rig = load_rig(args.rig)  # as TOML (run_ids change with values, not comments)
+        rig_toml = rig.to_toml()
     criteria = Criteria() if args.criteria is None else load_criteria(args.criteria)
     diagram = shipped_scatter() if args.scatter is None else read_scatter_csv(args.scatter)
     in_tp = diagram.to_tp()
@@ -135,6 +147,9 @@ def run(args: argparse.Namespace) -> int:
                   mode=args.mode, seeds=args.seeds, duration=args.duration,
                   criteria=criteria, method=args.method, rig_toml=rig_toml,
                   period_note=in_tp.period_note())
+    identity = study_identity(study, rig, rig_name="" if args.rig is None else str(args.rig),
+                              criteria_name="" if args.criteria is None else str(args.criteria))
+    study = replace(study, study_id=identity.id)  # in every row it writes
     if study.method != "spectral":  # the task list and the result rows, held in memory
         from heavecomp._budget import require_memory
 
@@ -144,12 +159,15 @@ def run(args: argparse.Namespace) -> int:
                        n_runs * (RUN_ROW_BYTES + len(rig_toml)),
                        f"{n_runs:,} time-domain runs", "give fewer --seeds, --headings or"
                        " --controllers, or a smaller --scatter")
-    out = Path(args.out)
     prepare_folder(out)
     runs = out / "runs"
     if study.method != "spectral" and not args.resume and runs.is_dir() and any(runs.iterdir()):
         raise HeavecompInputError(f"{runs} exists; pass --resume to continue it or choose"
                                   " another --out")
+    if study.method != "spectral" and args.resume:  # before any work: the same study?
+        from heavecomp.operability.campaign import check_resume
+
+        check_resume(out, identity)
 
     t1 = time.perf_counter()
     spectral = spectral_rows(study)
@@ -162,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
     time_rows: list[dict[str, Any]] = []
     reused = 0
     if combos:
-        time_rows, reused = _campaign(study.tasks(combos), out, args)
+        time_rows, reused = _campaign(study.tasks(combos), out, args, identity)
     t3 = time.perf_counter()
     result = judge(study, spectral, time_rows)
     result.reused_runs = reused
@@ -183,8 +201,10 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _campaign(tasks: list, out: Path, args: argparse.Namespace) -> tuple[list, int]:
-    """The time-domain runs through the campaign engine, with a progress bar."""
+def _campaign(tasks: list, out: Path, args: argparse.Namespace, identity: Any
+              ) -> tuple[list, int]:
+    """The time-domain runs of study ``identity`` through the campaign engine, with a
+    progress bar."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from heavecomp._console import console
@@ -199,7 +219,7 @@ def _campaign(tasks: list, out: Path, args: argparse.Namespace) -> tuple[list, i
             bar.update(job, completed=done, total=total, rate=rate)
 
         res = run_campaign(tasks, out, workers=args.workers, scheduler=args.scheduler,
-                           resume=args.resume, progress=progress)
+                           resume=args.resume, progress=progress, study=identity)
     return list(res.rows), int(res.reused_runs)
 
 
@@ -211,7 +231,7 @@ def _write(result: Any, out: Path, spectral: list) -> None:
     from heavecomp.reporting import write_csv, write_json
 
     write_csv(out / "spectral.csv", spectral, ROW_FIELDS)
-    cells = [asdict(c) for c in result.cells]
+    cells = [{"study_id": result.study_id, **asdict(c)} for c in result.cells]
     if cells:
         write_csv(out / "cells.csv", cells, list(cells[0]))
     write_json(out / "summary.json", {**result.summary(), "disagreements_list":
@@ -239,4 +259,4 @@ def _print(result: Any, summary: dict, out: Path) -> None:
     print(f"operability: {summary['combinations']} combinations of {summary['cells']} cells,"
           f" {summary['runs']} time-domain runs ({summary['reused_runs']} reused),"
           f" {len(result.disagreements)} disagreements, in {summary['wall_s']:.1f} s;"
-          f" report in {out / 'report.html'}")
+          f" study {result.study_id}; report in {out / 'report.html'}")

@@ -7,8 +7,8 @@ URIs, the CSS is inline and the only script is a short inline self-check.
 
 What it holds:
 
-* a header: heavecomp's version, the method, mode, seeds, run length, wall time, the
-  time-domain runs and how many a resumed campaign found on disk;
+* a header: heavecomp's version, the study id, the method, mode, seeds, run length,
+  wall time, the time-domain runs and how many a resumed campaign found on disk;
 * the operability [%] per controller, per heading and overall (a table; "overall" is
   the mean over controllers, as in ``--json``);
 * the operability map: Hs x Tp per controller and heading, operable or not, the cell's
@@ -562,7 +562,8 @@ def _html(result: StudyResult, figures: Sequence[_Figure]) -> str:
     by = {f.name: _figure_html(f) for f in figures}
     missing = '<p class="note">{}</p>'.format
     sc = result.scatter
-    meta = [("heavecomp version", result.version or "—"), ("method", result.method),
+    meta = [("heavecomp version", result.version or "—"),
+            ("study id", getattr(result, "study_id", "") or "—"), ("method", result.method),
             ("mode", result.mode), ("controllers", ", ".join(result.controllers)),
             ("headings", f"{len(result.headings_deg)}: "
              + ", ".join(f"{h:.4g}°" for h in result.headings_deg)),

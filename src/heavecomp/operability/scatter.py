@@ -192,6 +192,9 @@ class ScatterDiagram:
         c = np.asarray(counts, dtype=float)
         if c.size == 0 or not np.all(np.isfinite(c)) or np.any(c < 0.0):
             raise HeavecompInputError("counts must be finite numbers >= 0")
+        if float(c.max()) > CELL_MAX:  # a sum beyond float64 would lose every cell
+            raise HeavecompInputError(f"counts must be in [0, {CELL_MAX:g}] (one sea state a"
+                                      f" second for 30 years), got {float(c.max()):g}")
         total = float(c.sum())
         if total <= 0.0:
             raise HeavecompInputError("counts are all 0: the diagram has no sea state")
@@ -353,6 +356,9 @@ _MISSING = {"", "nan", "na", "n/a", "null", "none", "-"}
 
 def _lines(path: Path) -> list[tuple[int, list[str]]]:
     """(line number, cells) of the CSV's data lines: blank lines and # comments skipped."""
+    from heavecomp._validation import require_path
+
+    path = require_path("the scatter file", path)  # a name too long: one line, not OSError
     if path.is_dir():
         raise HeavecompInputError(f"{path} is a folder; give the scatter CSV file")
     if not path.is_file():
@@ -501,6 +507,26 @@ def _is_number(text: str) -> bool:
 
 #: Largest bin centre a scatter file may hold: Hs [m], Tp and Tz [s].
 BIN_LIMITS = {"hs": 30.0, "tp": 40.0, "tz": 40.0}
+#: Largest value of a cell [-]: a count of sea states, at most one a second for 30 years
+#: (9.5e8; hindcasts count one per hour or three, tables per 100 000 or per 1000), so
+#: that the counts' sum stays exact in float64 and far from overflow; a probability is
+#: at most 1.
+CELL_MAX = 1e9
+
+
+def _cell_value(where: str, text: str) -> float:
+    """A cell's count or probability: a number in [0, CELL_MAX], or one line (``text``
+    parsed as a float, so it is echoed as it is)."""
+    v = _number(where, text, "value")
+    if v < 0.0:
+        raise HeavecompInputError(f"{where}: negative value {text}; counts and"
+                                  " probabilities are >= 0")
+    if v > CELL_MAX:
+        raise HeavecompInputError(
+            f"{where}: value {text} is beyond any count of sea states; a count is in"
+            f" [0, {CELL_MAX:g}] (one sea state a second for 30 years), a probability in"
+            " [0, 1]")
+    return v
 
 
 def _unique(path: Path, where_of: list[str], values: list[float], what: str,
@@ -556,11 +582,7 @@ def _read_matrix(path: Path, rows: list[tuple[int, list[str]]]
         for c, text in enumerate(cells[1:]):
             where = (f"{path}: line {n}, column {c + 2} (hs={h:g} m,"
                      f" {kind}={period[c]:g} s)")
-            v = _number(where, text, "value")
-            if v < 0.0:
-                raise HeavecompInputError(f"{where}: negative value {text}; counts and"
-                                          " probabilities are >= 0")
-            row.append(v)
+            row.append(_cell_value(where, text))
         grid.append(row)
     hs = _unique(path, hs_where, hs_list, "Hs", "m")
     return hs, period, kind, np.array(grid, dtype=float), vkind
@@ -623,10 +645,7 @@ def _read_long(path: Path, rows: list[tuple[int, list[str]]]
                                           f" {BIN_LIMITS[what.lower()]:g} {unit} (a sea state),"
                                           f" got {v_:g}")
         where = f"{path}: line {n}, column {col['value'][0] + 1} (hs={h:g} m, {kind}={t:g} s)"
-        v = _number(where, col["value"][1], "value")
-        if v < 0.0:
-            raise HeavecompInputError(f"{where}: negative value {col['value'][1]}; counts and"
-                                      " probabilities are >= 0")
+        v = _cell_value(where, col["value"][1])
         if (h, t) in entries:
             raise HeavecompInputError(f"{path}: line {n}: duplicate cell hs={h:g} m,"
                                       f" {kind}={t:g} s (also on line {entries[(h, t)][1]})")

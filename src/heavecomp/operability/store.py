@@ -4,7 +4,8 @@ A campaign (:mod:`heavecomp.operability.campaign`) writes its time-domain rows
 (:data:`~heavecomp.operability.study.ROW_FIELDS`) to ``OUT/runs/``::
 
     OUT/runs/batch-<id>.parquet   one per finished batch, its rows sorted by run_id
-    OUT/runs/_manifest.json       the finished batches and their run_ids
+    OUT/runs/_manifest.json       the study (its id and fingerprint), the finished
+                                  batches and their run_ids
     OUT/runs/.lock                held (flock) while a campaign writes the folder
 
 A batch's id is a hash of its run_ids (:func:`batch_id`), so a batch file vouches
@@ -36,17 +37,19 @@ from heavecomp._validation import HeavecompInputError
 from heavecomp.operability.study import ROW_FIELDS
 
 __all__ = ["MANIFEST", "FORMAT", "batch_id", "batch_path", "write_batch", "read_batch",
-           "scan", "write_manifest", "read_runs", "clean_temporaries", "runs_dir", "warm_up"]
+           "scan", "write_manifest", "read_study", "read_runs", "clean_temporaries",
+           "runs_dir", "warm_up"]
 
 _LOG = logging.getLogger(__name__)
 
 #: the manifest's file name in ``OUT/runs/``
 MANIFEST = "_manifest.json"
-#: the dataset's format tag (in the manifest and in each file's key-value metadata)
-FORMAT = "heavecomp-runs/1"
+#: the dataset's format tag (in the manifest and in each file's key-value metadata);
+#: 2: rows carry their study_id, the manifest its study
+FORMAT = "heavecomp-runs/2"
 
 # Arrow types of the row fields; every other field of ROW_FIELDS is float64
-_STRING_FIELDS = frozenset({"run_id", "method", "controller", "mode"})
+_STRING_FIELDS = frozenset({"run_id", "study_id", "method", "controller", "mode"})
 _INT_FIELDS = frozenset({"i_hs", "j_period", "seed"})
 
 
@@ -111,7 +114,7 @@ def write_batch(folder: Path, bid: str, rows: Sequence[Mapping[str, Any]]) -> Pa
     """Write ``rows`` (:data:`ROW_FIELDS` each) as batch ``bid``'s file, atomically.
 
     The rows are stored sorted by run_id; the file's key-value metadata holds the
-    format, the batch id and heavecomp's version.
+    format, the batch id, the study id of its rows and heavecomp's version.
 
     Returns
     -------
@@ -128,7 +131,9 @@ def write_batch(folder: Path, bid: str, rows: Sequence[Mapping[str, Any]]) -> Pa
         if tuple(row) != ROW_FIELDS:
             raise HeavecompInputError(
                 f"a row of batch {bid} has fields {tuple(row)}, expected {ROW_FIELDS}")
+    studies = sorted({str(r["study_id"]) for r in ordered})
     schema = _schema().with_metadata({"format": FORMAT, "batch_id": bid,
+                                      "study_id": ",".join(studies),
                                       "heavecomp_version": __version__})
     table = pa.Table.from_pylist(ordered, schema=schema)
 
@@ -216,8 +221,10 @@ def _set_aside(path: Path, why: str) -> None:
                  why)
 
 
-def write_manifest(folder: Path, batches: Mapping[str, Sequence[str]]) -> None:
-    """Write ``folder/_manifest.json`` atomically: the finished batches and their run_ids.
+def write_manifest(folder: Path, batches: Mapping[str, Sequence[str]],
+                   study: Mapping[str, Any] | None = None) -> None:
+    """Write ``folder/_manifest.json`` atomically: the study, the finished batches and
+    their run_ids.
 
     Parameters
     ----------
@@ -225,12 +232,17 @@ def write_manifest(folder: Path, batches: Mapping[str, Sequence[str]]) -> None:
         The dataset's folder.
     batches : mapping
         {batch id: run_ids of the batch}.
+    study : mapping, optional
+        The study's identity
+        (:meth:`heavecomp.operability.identity.StudyIdentity.as_dict`); None: none
+        recorded (a campaign run from Python without one).
     """
     from heavecomp import __version__
 
     doc = {
         "format": FORMAT,
         "heavecomp_version": __version__,
+        "study": None if study is None else dict(study),
         "row_fields": list(ROW_FIELDS),
         "runs": sum(len(ids) for ids in batches.values()),
         "batches": [{"id": bid, "file": batch_path(folder, bid).name,
@@ -246,6 +258,17 @@ def write_manifest(folder: Path, batches: Mapping[str, Sequence[str]]) -> None:
 
     write_atomic(folder / MANIFEST, write)
     _fsync_dir(folder)
+
+
+def read_study(folder: Path) -> dict[str, Any] | None:
+    """The study recorded in ``folder/_manifest.json`` (None: no manifest, an unreadable
+    one, or one of a campaign that recorded no study)."""
+    try:
+        doc = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    study = doc.get("study") if isinstance(doc, dict) else None
+    return study if isinstance(study, dict) else None
 
 
 def read_runs(out_dir: Path | str) -> list[dict[str, Any]]:

@@ -39,8 +39,11 @@ DEFAULT_HEADINGS = tuple(float(h) for h in range(0, 360, 30))
 FIGURES = ("residual_hs_m", "peak_residual_m", "end_stop_fraction", "relief_fraction",
            "max_speed_fraction", "max_stroke_m", "accuracy")
 
-#: a row of the dataset: identity, cell, then the figures (SI; accuracy as a fraction)
-ROW_FIELDS = ("run_id", "method", "controller", "mode", "heading_deg", "hs_m", "tp_s",
+#: a row of the dataset: identity (the run's and its study's,
+#: :mod:`heavecomp.operability.identity`), cell, then the figures (SI; accuracy as a
+#: fraction)
+ROW_FIELDS = ("run_id", "study_id", "method", "controller", "mode", "heading_deg", "hs_m",
+              "tp_s",
               "i_hs", "j_period", "probability", "seed", "duration_s", *FIGURES, "wall_s")
 
 
@@ -68,6 +71,9 @@ class RunTask:
         Simulated time [s] (training and fade-in included).
     rig : str
         The rig file's TOML text ("" for the built-in rig): part of the identity.
+    study : str
+        The study id of the study the run belongs to (written in its row; not part of
+        the run's identity: the same run gives the same figures in any study).
     """
 
     controller: str
@@ -81,6 +87,7 @@ class RunTask:
     seed: int
     duration: float
     rig: str = ""
+    study: str = ""
 
     @property
     def run_id(self) -> str:
@@ -126,7 +133,8 @@ def _row(task: RunTask, method: str, seed: int, fig: Mapping[str, float], wall: 
          ) -> dict[str, Any]:
     out: dict[str, Any] = {
         "run_id": task.run_id if method == "time" else f"s-{task.run_id}",
-        "method": method, "controller": task.controller, "mode": task.mode,
+        "study_id": task.study, "method": method, "controller": task.controller,
+        "mode": task.mode,
         "heading_deg": float(task.heading_deg), "hs_m": float(task.hs), "tp_s": float(task.tp),
         "i_hs": int(task.i_hs), "j_period": int(task.j_period),
         "probability": float(task.probability), "seed": int(seed),
@@ -238,6 +246,8 @@ class StudyResult:
         The study's wall time [s].
     version : str
         heavecomp's version.
+    study_id : str
+        The study id (:mod:`heavecomp.operability.identity`; "" if none was made).
     """
 
     controllers: tuple[str, ...]
@@ -261,6 +271,7 @@ class StudyResult:
     reused_runs: int = 0
     wall_s: float = 0.0
     version: str = ""
+    study_id: str = ""
 
     def comparison(self) -> dict[str, Any]:
         """How the two methods compare where both ran: verdicts agreeing, and the ratio
@@ -311,6 +322,7 @@ class StudyResult:
             "comparison": self.comparison(),
             "period_note": self.period_note,
             "heavecomp_version": self.version,
+            "study_id": self.study_id,
         }
 
 
@@ -345,9 +357,12 @@ class Study:
         ``sample_seed`` [-].
     sample_seed : int
     rig_toml : str
-        The rig file's text ("" for the built-in rig).
+        The rig's TOML text ("" for the built-in rig).
     period_note : str
         How the diagram's periods were made Tp.
+    study_id : str
+        The study id written in every row
+        (:func:`heavecomp.operability.identity.study_identity`; not part of it).
     """
 
     scatter: Any
@@ -363,6 +378,7 @@ class Study:
     sample_seed: int = 0
     rig_toml: str = ""
     period_note: str = ""
+    study_id: str = ""
 
     def __post_init__(self) -> None:
         from heavecomp._validation import (
@@ -403,7 +419,7 @@ class Study:
     def tasks(self, combos: Sequence[tuple[str, float, Any]]) -> list[RunTask]:
         """The time-domain runs of ``combos``, one per seed."""
         return [RunTask(c, self.mode, float(h), cell.hs, cell.period, cell.i, cell.j,
-                        cell.probability, seed, self.duration, self.rig_toml)
+                        cell.probability, seed, self.duration, self.rig_toml, self.study_id)
                 for c, h, cell in combos for seed in range(self.seeds)]
 
 
@@ -430,7 +446,8 @@ def spectral_rows(study: Study) -> list[dict[str, Any]]:
         wall = (time.perf_counter() - t0) / max(len(combos), 1)
         for k, (c, h, cell) in enumerate(combos):
             task = RunTask(c, study.mode, float(h), cell.hs, cell.period, cell.i, cell.j,
-                           cell.probability, -1, study.duration, study.rig_toml)
+                           cell.probability, -1, study.duration, study.rig_toml,
+                           study.study_id)
             rows.append(_row(task, "spectral", -1, {f: fig[f][k] for f in FIGURES}, wall))
     return rows
 
@@ -520,7 +537,8 @@ def judge(study: Study, spectral: Sequence[Mapping[str, Any]],
         scatter=study.scatter, criteria=study.criteria, rig=rig.summary(),
         period_note=study.period_note, spectral=list(spectral), time=list(time_rows),
         cells=verdicts, operability_pct=op, per_heading_pct=per,
-        disagreements=disagreements, runs=len(time_rows), version=__version__)
+        disagreements=disagreements, runs=len(time_rows), version=__version__,
+        study_id=study.study_id)
 
 
 def residual_series(study: Study, result: StudyResult, n: int = 3) -> list[dict[str, Any]]:
