@@ -358,6 +358,48 @@ case("csv", "motion-backward", f"{SIM} --motion {{in}}/m.csv", "m.csv", "line 52
      files={"m.csv": _csv_with(51, "0.1,0.3")})
 case("csv", "nul-bytes", CSVIN, "m.csv", files={"m.csv": b"time,heave\n\0\0\0,\0\n" * 3})
 
+
+def _rows(t: np.ndarray, z: np.ndarray, head: str = "time,heave") -> str:
+    return head + "\n" + "".join(f"{a:.3f},{b:.5f}\n" for a, b in zip(t, z, strict=True))
+
+
+def _sea(t: np.ndarray) -> np.ndarray:
+    return 0.5 * np.sin(2 * np.pi * t / 8.0) + 0.3 * np.sin(2 * np.pi * t / 5.3 + 1.0)
+
+
+def _sparse_csv(size: int) -> Callable[[Path], None]:
+    """A CSV of ``size`` bytes: 64 KiB of rows, then a hole (no disk used)."""
+    def write(path: Path) -> None:
+        t = np.arange(5000) * 0.1
+        path.write_text(_rows(t, _sea(t)))
+        with path.open("r+b") as fh:
+            fh.truncate(size)
+    return write
+
+
+_T_JUMP = np.r_[np.arange(0, 150, 0.1), np.arange(650, 800, 0.1)]  # 800 s, a 500 s jump
+_T10 = np.arange(0, 300, 0.1)
+case("csv", "time-jump-motion", f"{SIM} --motion {{in}}/m.csv", "--motion", "m.csv", "150 s",
+     "time jump", files={"m.csv": _rows(_T_JUMP, _sea(_T_JUMP))})
+case("csv", "time-jump-input", f"{CSVIN} --train 200", "--input", "m.csv", "no clean run",
+     "150.0 s", files={"m.csv": _rows(_T_JUMP, _sea(_T_JUMP))})
+case("csv", "flat-motion", f"{SIM} --motion {{in}}/m.csv", "--motion", "m.csv", "flat",
+     "--motion-column", files={"m.csv": _rows(_T10, 0 * _T10)})
+case("csv", "flat-input", CSVIN, "--input", "m.csv", "flat", "--heave-column",
+     files={"m.csv": _rows(_T10, 0 * _T10)})
+case("csv", "mm-motion", f"{SIM} --motion {{in}}/m.csv", "--motion", "m.csv", "implausible",
+     "--motion-scale", files={"m.csv": _rows(_T10, 1000 * _sea(_T10))})
+case("csv", "mm-input", CSVIN, "--input", "m.csv", "implausible", "metres",
+     files={"m.csv": _rows(_T10, 1000 * _sea(_T10))})
+case("csv", "spikes-input", CSVIN, "--input", "m.csv", "implausible", "5 %", files={
+    "m.csv": _rows(_T10, np.where(np.arange(_T10.size) % 10 == 5, 500.0, _sea(_T10)))})
+case("csv", "header-escape", CSVIN, "m.csv", "\\x1b", "--heave-column", files={
+    "m.csv": _rows(_T10, _sea(_T10), head="time,\x1b[2J\x1b]0;x\x07heave")})
+case("csv", "huge-file", CSVIN, "--input", "m.csv", "memory", "split",
+     files={"m.csv": _sparse_csv(16 << 30)})
+case("csv", "huge-file-motion", f"{SIM} --motion {{in}}/m.csv", "--motion", "m.csv",
+     "memory", files={"m.csv": _sparse_csv(17 << 30)})
+
 # CDIP netCDF
 NC = "predict --input {in}/x.nc"
 case("cdip", "bad-month", NC, "x.nc", "XYZ/t", files={
@@ -385,6 +427,12 @@ case("cdip", "length-mismatch", NC, "x.nc", "length", files={
 case("cdip", "z-units", NC, "x.nc", "units", files={"x.nc": _cdip_file(z_units="furlong")})
 case("cdip", "z-absurd", NC, "x.nc", "XYZ/z", files={
     "x.nc": _cdip_file(z=np.full(400, 1e300))})
+case("cdip", "flat", NC, "--input", "x.nc", "flat", files={
+    "x.nc": _cdip_file(z=np.zeros(400, dtype=np.float32))})
+case("cdip", "flat-motion", f"{SIM} --motion {{in}}/x.nc", "--motion", "x.nc", "flat",
+     files={"x.nc": _cdip_file(z=np.full(400, 0.25, dtype=np.float32))})
+case("cdip", "in-cm-as-m", NC, "--input", "x.nc", "implausible", files={
+    "x.nc": _cdip_file(z=np.asarray(150 * np.sin(np.arange(400) * 0.3), dtype=np.float32))})
 case("cdip", "text-as-nc", NC, "x.nc", "netCDF", files={"x.nc": "time,heave\n1,2\n"})
 case("cdip", "empty-nc", NC, "x.nc", "netCDF", files={"x.nc": b""})
 case("cdip", "truncated-hdf5", NC, "x.nc", "x.nc", files={
@@ -403,6 +451,11 @@ case("spotter", "binary", SPO, "s.csv", files={
     "s.csv": SPOTTER_HEAD.encode() + bytes(range(256)) * 8})
 case("spotter", "absurd-heave", SPO, "s.csv", "outz", files={
     "s.csv": _spotter().replace("\n", "\n0,1736538250.0,1.00,2.00,1e300,\n", 2)})
+case("spotter", "flat", SPO, "--input", "s.csv", "flat", files={
+    "s.csv": SPOTTER_HEAD + "".join(f"{k},{1736538258.0 + 0.4 * k:.2f},1.00,2.00,7.00,\n"
+                                    for k in range(400))})
+case("spotter", "header-escape", SPO, "s.csv", "\\x1b", "Spotter", files={
+    "s.csv": "millis,\x1b[31mGPS_Epoch_Time(s),outx(mm),outy(mm),outz(mm)\n1,2,3,4,5\n"})
 
 # rig TOML (simulate --rig / reproduce --rig / live --rig)
 RIG = f"{SIM} --hs 2 --rig {{in}}/r.toml"

@@ -341,3 +341,87 @@ def test_heave_record_gaps_and_segments() -> None:
         HeaveRecord([0, 1, 2], [0, 0, 0], 0.0)
     inf = HeaveRecord([0, 1, 2], [0, np.inf, 0], 1.0)
     assert inf.n_missing == 1
+
+
+# --- issue 17: CSV hygiene, the memory budget, the screen on the real records ----
+def test_a_csv_with_a_byte_order_mark_is_read(tmp_path: Path) -> None:
+    t = np.arange(50) * 0.1
+    plain = _csv(tmp_path / "plain.csv", t, np.round(np.sin(t), 6))
+    bom = tmp_path / "bom.csv"
+    bom.write_bytes(b"\xef\xbb\xbf" + plain.read_bytes())
+    a, b = read_record(plain), read_record(bom)
+    np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_array_equal(a.z, b.z)
+    assert read_heave_csv(bom)[1].size == 50
+
+
+@pytest.mark.parametrize("head", ["time,\x1b[31mheave\x07", "time,\x1b]0;title\x07z,\x9b2J"])
+def test_header_control_bytes_are_never_echoed(tmp_path: Path, head: str) -> None:
+    path = tmp_path / "esc.csv"
+    path.write_text(head + "\n0,1\n1,2\n2,3\n3,4\n", encoding="utf-8")
+    with pytest.raises(HeavecompInputError, match="no column 'heave'") as exc:
+        read_record(path)
+    msg = str(exc.value)
+    assert msg.isprintable() and "\\x1b" in msg and "\x1b" not in msg
+
+
+def test_a_csv_too_big_for_memory_is_refused_before_it_is_read(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import csv
+
+    t = np.arange(20000) * 0.1
+    path = _csv(tmp_path / "big.csv", t, np.round(np.sin(t), 4))  # 20 000 rows, ~0.4 MB
+    monkeypatch.setattr("heavecomp._budget.available_memory", lambda: 2 << 20)  # 2 MiB
+    def never(*args: object, **kw: object) -> None:
+        raise AssertionError("the file was read")
+    monkeypatch.setattr(csv, "reader", never)
+    with pytest.raises(HeavecompInputError, match=r"big.csv: needs about 3.\d+ MiB of memory"
+                       r" \(a .* CSV of about 2\d,\d{3} rows, 200 B each\), 2 MiB available"):
+        read_record(path)
+    monkeypatch.undo()
+    assert len(read_record(path)) == 20000  # with the machine's memory: read
+
+
+def test_a_netcdf_too_big_for_memory_is_refused_before_z_is_read(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    n = 4000
+    path = tmp_path / "x.nc"
+    _write_cdip(path, 0.5 * np.sin(np.arange(n) * 0.3), np.ones(n))
+    monkeypatch.setattr("heavecomp._budget.available_memory", lambda: 100_000)
+    with pytest.raises(HeavecompInputError, match="x.nc: XYZ/z: needs about 781 KiB"):
+        read_record(path)
+
+
+def test_infinite_heave_cells_are_counted_apart_from_nan(tmp_path: Path) -> None:
+    t = np.arange(40) * 0.1
+    z = [f"{v:.4f}" for v in np.sin(t)]
+    z[5], z[20], z[30] = "inf", "-inf", "nan"
+    rec = read_record(_csv(tmp_path / "i.csv", t, z))
+    assert rec.n_infinite == 2 and rec.n_missing == 3
+    notes = " ".join(rec.notes)
+    assert "1 empty/NaN heave cell(s)" in notes and "2 infinite heave cell(s)" in notes
+
+
+@needs_cdip
+def test_the_cdip_record_is_warned_of_its_rate_and_otherwise_unchanged(
+        cdip: HeaveRecord) -> None:
+    from heavecomp.simulation.measured import screen_record
+
+    out = screen_record(cdip)
+    # 1.28 Hz: the only warning, which says how little of the spectrum is near 0.64 Hz
+    (line,) = out.warnings
+    assert "sampled at 1.28 Hz, below 2 Hz" in line and "Nyquist frequency 0.64 Hz" in line
+    share = float(line.split("0.64 Hz is ")[1].split(" %")[0])
+    assert share < 1.0 and "little wave motion is lost" in line
+    np.testing.assert_array_equal(out.record.z, cdip.z)  # the gate refused nothing
+    assert out.record.segments() == cdip.segments()
+    assert "0 implausible sample(s)" in out.record.notes[-1]
+
+
+@needs_spotter
+def test_the_spotter_record_passes_the_screen_without_a_warning(spotter: HeaveRecord) -> None:
+    from heavecomp.simulation.measured import screen_record
+
+    out = screen_record(spotter)
+    assert out.warnings == ()
+    np.testing.assert_array_equal(out.record.z, spotter.z)

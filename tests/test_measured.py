@@ -8,11 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from heavecomp._validation import HeavecompInputError
 from heavecomp.cli import main
 from heavecomp.io import HeaveRecord
 from heavecomp.scenarios import AHC_BENCH, bench_scenario
 from heavecomp.simulation import simulate
-from heavecomp.simulation.measured import record_motion
+from heavecomp.simulation.measured import record_motion, screen_record
 from heavecomp.simulation.signals import tip_motion
 
 T_END = 400.0
@@ -114,3 +115,178 @@ def test_no_controller_diverges_on_a_clean_band_limited_record_over_an_hour(mode
         floor = 0.30 if ctrl in ("pid", "pid-smith") else 0.90
         assert met.accuracy > floor, (ctrl, met.accuracy)
         assert met.peak_residual < (0.8 if floor == 0.30 else 0.15), (ctrl, met.peak_residual)
+
+
+# --- issue 17: time gaps, the plausibility gate, sampling -----------------------
+def _sea(t: np.ndarray) -> np.ndarray:
+    """A small irregular sea [m] (Hs about 1.8 m, periods 5-10 s)."""
+    return (0.5 * np.sin(2 * np.pi * t / 8.0) + 0.3 * np.sin(2 * np.pi * t / 5.3 + 1.0)
+            + 0.2 * np.sin(2 * np.pi * t / 9.7 + 2.0))
+
+
+@pytest.mark.parametrize(("lost", "bridged"), [(slice(600, 700), False), (slice(600, 603), True)])
+def test_a_time_jump_is_a_gap_exactly_like_missing_samples(lost: slice, bridged: bool) -> None:
+    # the same samples left out of the file (a jump in its times) or kept as NaN: the same
+    # motion, sample for sample; 50 s are too long to bridge, 1.5 s are bridged
+    dt = 0.5
+    t = np.arange(2000) * dt
+    z = _sea(t)
+    nan = z.copy()
+    nan[lost] = np.nan
+    keep = np.ones(t.size, dtype=bool)
+    keep[lost] = False
+    by_nan = record_motion(HeaveRecord(t, nan, dt), 0.01, 0.0, 0.5, 0)
+    by_jump = record_motion(HeaveRecord(t[keep], z[keep], dt), 0.01, 0.0, 0.5, 0)
+    np.testing.assert_array_equal(by_jump.motion.z, by_nan.motion.z)
+    assert by_jump.duration == by_nan.duration
+    notes = " ".join(by_jump.notes)
+    if bridged:
+        assert by_jump.duration == pytest.approx((t.size - 1) * dt)
+        assert "bridged" in notes and not by_jump.stretch
+    else:  # the longest stretch: samples 700..1999, 650 s, from 350 s to 1000 s
+        assert by_jump.duration == pytest.approx((2000 - 700 - 1) * dt)
+        assert "a time jump of 50.5 s" in notes and "350.0 s to 1000.0 s" in notes
+        assert "350.0 s to 1000.0 s" in by_jump.stretch
+
+
+def _spiky_record(tmp_path: Path, spike: float | None) -> Path:
+    t = np.arange(0, 400.0, 0.1)
+    z = _sea(t)
+    if spike is not None:
+        z[2000] = spike  # at 200.0 s
+    return _write_csv(tmp_path / ("spike.csv" if spike else "clean.csv"), t, z)
+
+
+def test_a_spike_is_removed_counted_and_located() -> None:
+    t = np.arange(0, 400.0, 0.1)
+    clean = HeaveRecord(t, _sea(t), 0.1, "clean")
+    z = _sea(t)
+    z[2000] = 500.0  # one corrupt sample, 500 m
+    mm = record_motion(HeaveRecord(t, z, 0.1, "spiky"), 0.01, 0.0, 0.5, 0)
+    ref = record_motion(clean, 0.01, 0.0, 0.5, 0)
+    (line,) = mm.warnings
+    assert "1 heave sample(s) implausible" in line and "at 200.0 s" in line
+    assert not ref.warnings
+    # bridged by linear interpolation over 0.2 s: Hs within 0.1 % of the clean record's
+    # (before the gate: Hs 22 m from a 2 m sea, and 26 000 bar in the run)
+    assert mm.sea_estimate()[0] == pytest.approx(ref.sea_estimate()[0], rel=1e-3)
+    assert np.max(np.abs(mm.motion.z)) < 1.2 * np.max(np.abs(ref.motion.z))
+    assert any("1 implausible sample(s) set to NaN" in n for n in mm.notes)
+
+
+def test_simulate_motion_with_a_spike_warns_and_runs_the_clean_sea(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = _spiky_record(tmp_path, 500.0)
+    assert main(["simulate", "--motion", str(path), "--mode", "speed", "--json"]) == 0
+    cap = capsys.readouterr()
+    out = json.loads(cap.out)
+    (warning,) = [ln for ln in cap.err.splitlines() if ln.strip()]
+    assert warning.startswith("heavecomp: warning: --motion: ") and "implausible" in warning
+    assert out["motion_warnings"] and "implausible" in out["motion_warnings"][0]
+    assert out["hs_m"] == pytest.approx(4 * np.std(_sea(np.arange(0, 400.0, 0.1))), rel=0.01)
+    assert out["max_pressure_bar"] < 1000.0  # 26 305 bar before the gate
+
+
+@pytest.mark.parametrize(("every", "refused"), [(16, True), (33, False)])  # 6.2 %, 3.0 %
+def test_more_than_five_percent_implausible_is_refused(every: int, refused: bool) -> None:
+    t = np.arange(0, 300.0, 0.1)
+    z = np.where(np.arange(t.size) % every == 5, 100.0, _sea(t))
+    rec = HeaveRecord(t, z, 0.1, "many.csv")
+    if refused:
+        with pytest.raises(HeavecompInputError, match=r"many.csv: \d+ of 3000 .*implausible"
+                           r".*5 %.*--motion-scale"):
+            screen_record(rec, scale_option="--motion-scale")
+    else:
+        out = screen_record(rec)
+        assert np.count_nonzero(np.isnan(out.record.z)) == np.count_nonzero(z == 100.0)
+        assert "more place(s)" in out.warnings[0]
+
+
+def test_a_flat_record_is_refused_and_a_still_one_warned() -> None:
+    t = np.arange(0, 300.0, 0.1)
+    with pytest.raises(HeavecompInputError, match="zeros.csv: the record is flat.*--heave-column"):
+        screen_record(HeaveRecord(t, 0 * t, 0.1, "zeros.csv"), column_option="--heave-column")
+    # a sea in km read as metres: Hs 0.0018 m
+    (line,) = screen_record(HeaveRecord(t, _sea(t) / 1000, 0.1, "km.csv")).warnings
+    assert "km.csv: its Hs (4 std) is only 0.0018 m" in line and "metres" in line
+
+
+def test_an_offset_is_warned_with_its_duration() -> None:
+    t = np.arange(0, 400.0, 0.1)
+    z = _sea(t)
+    z[2000:] += 3.0  # the record carries a 3 m offset from 200 s
+    out = screen_record(HeaveRecord(t, z, 0.1, "offset.csv"))
+    offset = [w for w in out.warnings if "carry an offset" in w]
+    assert len(offset) == 1 and " s of the record carry an offset" in offset[0]
+    seconds = float(offset[0].split("offset.csv: ")[1].split(" s of")[0])
+    assert 150.0 < seconds <= 200.0  # the gate needs a few seconds to class it
+
+
+def test_infinite_values_are_missing_samples_and_warned() -> None:
+    t = np.arange(0, 300.0, 0.1)
+    z = _sea(t)
+    nan, inf = z.copy(), z.copy()
+    nan[[100, 1000]] = np.nan
+    inf[[100, 1000]] = [np.inf, -np.inf]
+    rec = HeaveRecord(t, inf, 0.1, "inf.csv")
+    assert rec.n_infinite == 2
+    mm_inf = record_motion(rec, 0.01, 0.0, 0.5, 0)
+    mm_nan = record_motion(HeaveRecord(t, nan, 0.1, "nan.csv"), 0.01, 0.0, 0.5, 0)
+    np.testing.assert_array_equal(mm_inf.motion.z, mm_nan.motion.z)
+    assert any("2 heave value(s) are infinite" in w for w in mm_inf.warnings)
+    assert not mm_nan.warnings
+
+
+def test_predict_input_with_inf_says_so(tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    t = np.arange(0, 400.0, 0.1)
+    z = _sea(t)
+    z[[50, 3000]] = np.inf
+    path = _write_csv(tmp_path / "inf.csv", t, z)
+    assert main(["predict", "--input", str(path), "--json"]) == 0
+    cap = capsys.readouterr()
+    out = json.loads(cap.out)
+    assert "2 heave value(s) are infinite" in cap.err
+    assert any("2 infinite heave cell(s)" in n for n in out["notes"])
+    assert out["gaps"] == 2 and out["warnings"]
+    assert out["segment_start_s"] == pytest.approx(5.1)  # after the first one
+
+
+def test_predict_input_reports_the_stretch_after_a_time_jump(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    t = np.r_[np.arange(0, 150.0, 0.1), np.arange(650.0, 800.0, 0.1)]
+    path = _write_csv(tmp_path / "jump.csv", t, _sea(t))
+    assert main(["predict", "--input", str(path)]) == 0
+    line = capsys.readouterr().out
+    assert "0.0 s to 150.0 s of the record's 800 s; 1 gap(s)" in line
+
+
+def test_simulate_motion_after_a_time_jump_uses_the_longest_stretch(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # 800 s with a 100 s jump: 400 s before it, 300 s after; the run takes the first 400 s
+    # (before issue 17 the two were spliced into a 699.5 s run)
+    t = np.r_[np.arange(0, 400.0, 0.5), np.arange(500.0, 800.0, 0.5)]
+    path = _write_csv(tmp_path / "jump.csv", t, _sea(t))
+    assert main(["simulate", "--motion", str(path), "--mode", "speed", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["t_end_s"] == pytest.approx(399.5, abs=0.01)
+    notes = " ".join(out["motion_notes"])
+    assert "a time jump of 100.5 s" in notes and "0.0 s to 400.0 s of the record's 800 s" in notes
+
+
+@pytest.mark.parametrize(("rate", "needle"), [
+    (0.2, "too slowly for its waves"),  # an 8 s sea sampled every 5 s: aliased
+    (1.28, "below 2 Hz"),  # a buoy's rate: resolved, warned of the rate only
+    (10.0, None),
+])
+def test_a_record_sampled_too_slowly_is_warned(rate: float, needle: str | None) -> None:
+    t = np.arange(0, 3000.0, 1.0 / rate)
+    out = screen_record(HeaveRecord(t, _sea(t), 1.0 / rate, "r.csv"))
+    if needle is None:
+        assert out.warnings == ()
+    else:
+        (line,) = [w for w in out.warnings if "sampled at" in w]  # (0.2 Hz: an offset too)
+        assert needle in line and f"{rate / 2:g} Hz" in line
+    if rate == 1.28:
+        assert "little wave motion is lost" in line
+    np.testing.assert_array_equal(out.record.z, _sea(t))  # a warning changes nothing

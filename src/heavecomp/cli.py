@@ -506,21 +506,35 @@ def _print_run(args: argparse.Namespace, out: dict, heading: str, ar_order: int)
 
 def _simulate_record(args: argparse.Namespace, rig, controller: Any) -> int:
     """``simulate --motion FILE``: a measured record through the closed loop."""
+    from heavecomp._budget import require_memory
     from heavecomp.scenarios import AHC_BENCH, Scenario
     from heavecomp.sea import SeaState
     from heavecomp.simulation import simulate
     from heavecomp.simulation.measured import record_motion
 
     fields = _run_fields(args, rig)
+    scale = require_finite("--motion-scale", args.motion_scale)
+    if scale == 0.0:
+        raise HeavecompInputError("--motion-scale must not be 0")
     record = _read_record("--motion", args.motion, args.motion_time_column, args.motion_column)
+    record, warnings = _screen_record("--motion", record, scale=scale,
+                                      column_option="--motion-column",
+                                      scale_option="--motion-scale")
+    n = int(record.duration_s / fields["dt"]) + 1  # at most: the whole record
+    require_memory(f"--motion {args.motion}", n * RUN_BYTES_PER_SAMPLE,
+                   f"a run of up to {record.duration_s:g} s, {n:,} samples of traces",
+                   "give a shorter record (split the file)")
     mm = record_motion(record, fields["dt"], fields["noise_std"], fields["delay"], args.seed,
-                       kind=args.motion_kind, scale=args.motion_scale,
-                       latency=fields["mru_latency"])
+                       kind=args.motion_kind, scale=scale, latency=fields["mru_latency"],
+                       screen=False)
     t_on, t_metric = AHC_BENCH.t_on, AHC_BENCH.t_metric
     if mm.duration < t_metric + 60.0:
+        where = f" ({mm.stretch})" if mm.stretch else ""
         raise HeavecompInputError(
-            f"{args.motion}: {mm.duration:.0f} s of record; a run needs at least"
-            f" {t_metric + 60.0:.0f} s ({t_on:g} s of training, metrics from {t_metric:g} s)")
+            f"--motion: {args.motion}: {mm.duration:.0f} s of record usable{where}; a run"
+            f" needs at least {t_metric + 60.0:.0f} s ({t_on:g} s of training, metrics from"
+            f" {t_metric:g} s): give a longer record")
+    _warn("--motion", warnings)
     hs, tp = mm.sea_estimate()
     sea = SeaState(hs=hs, tp=tp)  # nominal: what the record measures (not used to synthesise)
     sc = Scenario(sea=sea, mode=args.mode, seed=args.seed, t_end=mm.duration,
@@ -530,7 +544,8 @@ def _simulate_record(args: argparse.Namespace, rig, controller: Any) -> int:
     out = _run_summary(sc, res, rig, hs, tp, None, {
         "motion_file": str(args.motion), "motion_rate_hz": mm.rate_hz,
         "motion_kind": args.motion_kind, "motion_scale": args.motion_scale,
-        "motion_method": mm.method, "motion_notes": list(mm.notes)})
+        "motion_method": mm.method, "motion_notes": list(mm.notes),
+        "motion_warnings": list(warnings)})
     heading = (f"{controller.name} {sc.mode} on {args.motion} ({mm.duration:.0f} s, Hs {hs:.2f} m,"
                f" Tp {tp:.1f} s) tau={sc.delay:g} s seed={sc.seed}")
     rc = _print_run(args, out, heading, res.ar_order)
@@ -570,6 +585,23 @@ def _read_record(option: str, path: Path, time_column: str, heave_column: str):
         raise HeavecompInputError(f"{option}: {exc}") from None
 
 
+def _screen_record(option: str, record, **kw: Any):
+    """``screen_record`` (the plausibility gate and the checks every record gets), its
+    one-line refusal prefixed with ``option``: ``(record, warnings)``."""
+    from heavecomp.simulation.measured import screen_record
+
+    try:
+        return screen_record(record, **kw)
+    except HeavecompInputError as exc:
+        raise HeavecompInputError(f"{option}: {exc}") from None
+
+
+def _warn(option: str, warnings) -> None:
+    """Each of a record's warnings as one line on stderr (after every refusal check)."""
+    for w in warnings:
+        print(f"heavecomp: warning: {option}: {w}", file=sys.stderr)
+
+
 def _predict(args: argparse.Namespace) -> int:
     from heavecomp.experiments import predict_series, prediction_case
     from heavecomp.scenarios import AHC_BENCH, bench_tp
@@ -598,19 +630,25 @@ def _predict(args: argparse.Namespace) -> int:
         if args.hs is not None or args.tp is not None:
             raise HeavecompInputError("give either --input FILE or --hs/--tp, not both")
         rec = _read_record("--input", args.input, args.time_column, args.heave_column)
+        rec, warnings = _screen_record("--input", rec, column_option="--heave-column")
         segs = rec.segments(train + horizon)
         if not segs:
             raise HeavecompInputError(
-                f"{args.input}: no clean run of train + horizon = {train + horizon:.1f} s"
-                f" ({rec.gaps} gap(s) of NaN/missing samples or time jumps; longest clean run"
-                f" {rec.longest_segment_s():.1f} s); shorten --train or --horizon"
+                f"--input: {args.input}: no clean run of train + horizon ="
+                f" {train + horizon:.1f} s ({rec.gaps} gap(s) of NaN/missing samples or time"
+                f" jumps; longest clean run {rec.longest_segment_s():.1f} s); shorten --train"
+                " or --horizon"
             )
         _require_samples(train, horizon, rec.dt, "of --input")
+        _warn("--input", warnings)
         a, b = segs[0]
         z = rec.z[a:b]
         case = predict_series(z, z, rec.dt, train, horizon, label=str(args.input))
         source = {"input": str(args.input), "sample_period_s": rec.dt, "gaps": rec.gaps,
-                  "segment_start_s": float(rec.t[a] - rec.t[0]), "notes": list(rec.notes)}
+                  "segment_start_s": float(rec.t[a] - rec.t[0]),
+                  "segment_end_s": float(rec.t[b - 1] - rec.t[0] + rec.dt),
+                  "record_s": float(rec.duration_s + rec.dt), "notes": list(rec.notes),
+                  "warnings": list(warnings)}
     else:
         if args.hs is None:
             raise HeavecompInputError("give --hs (and optionally --tp) or --input FILE")
@@ -644,8 +682,10 @@ def _predict(args: argparse.Namespace) -> int:
         print(json.dumps(_json_safe(out), allow_nan=False))
     else:
         where = ""
-        if args.input is not None and out["segment_start_s"] > 0:
-            where = f" (first clean run, from {out['segment_start_s']:.1f} s)"
+        if args.input is not None and out["gaps"]:
+            where = (f" (first clean run long enough, {out['segment_start_s']:.1f} s to"
+                     f" {out['segment_end_s']:.1f} s of the record's {out['record_s']:.0f} s;"
+                     f" {out['gaps']} gap(s): missing samples or time jumps)")
         print(f"{case.label}{where}: AR({case.order}) trained on {args.train:g} s, "
               f"{horizon:g} s forecast error {out['error_pct']:.2f} %"
               " (sum|forecast-true| / sum|true|)")
@@ -666,11 +706,13 @@ def _predict_rolling(args: argparse.Namespace) -> int:
     train, refit = args.train, args.refit
     make_predictor(name)  # fails early, with one line, if it is not available
     rec = _read_record("--input", args.input, args.time_column, args.heave_column)
+    rec, warnings = _screen_record("--input", rec, column_option="--heave-column")
     if horizon < 0.5 * rec.dt:
         raise HeavecompInputError(f"--horizon must be at least half a sample period of --input"
                                   f" ({0.5 * rec.dt:g} s), got {horizon:g} s")
     names = [name] + [n for n in ("persistence", "ar") if n != name]
     results = {n: rolling_forecast(rec, n, horizon, train, refit) for n in names}
+    _warn("--input", warnings)
     chosen = results[name]
     out: dict[str, object] = {
         "input": str(args.input), **chosen.as_dict(),
@@ -682,6 +724,7 @@ def _predict_rolling(args: argparse.Namespace) -> int:
         out[f"{n}_rms_error_m"] = results[n].rms_error_m
     out["results"] = {n: r.as_dict() for n, r in results.items()}
     out["notes"] = list(rec.notes)
+    out["warnings"] = list(warnings)
     if args.out is not None:
         from heavecomp.outputs import write_prediction
 

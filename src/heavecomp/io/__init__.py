@@ -6,12 +6,17 @@ nominal sample period and the list of what the reader did to the raw file
 (``notes``). Nothing is resampled or interpolated: a missing sample is NaN, a
 jump in the time stamps stays a jump, and both count as gaps
 (:attr:`HeaveRecord.gaps`); :meth:`HeaveRecord.segments` gives the clean runs in
-between.
+between. A file too big for the memory budget (:mod:`heavecomp._budget`, at
+:data:`heavecomp.io.record.READ_BYTES_PER_SAMPLE` per sample) is refused before it is
+read. io reads files and does not judge motion: whether a record is plausible (the
+MRU gate, flat records, its sample rate) is decided above it, by
+:func:`heavecomp.simulation.measured.screen_record`.
 
 Formats
 -------
 * Generic CSV (:func:`read_heave_csv` for the strict two-column form, any
-  sample rate): a header row, a time column [s] and a heave column [m].
+  sample rate): a header row, a time column [s] and a heave column [m]; UTF-8, a
+  byte-order mark skipped.
 * CDIP / Datawell netCDF4 (:func:`read_cdip_nc`, needs ``h5py``:
   ``pip install "heavecomp[data]"``).
 * Sofar Spotter ``FLT`` displacement log (:func:`read_spotter_csv`).

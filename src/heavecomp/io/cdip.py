@@ -13,9 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
+from heavecomp._budget import require_memory
 from heavecomp._validation import HeavecompInputError, quote
 from heavecomp.io.record import (
     HEAVE_LIMIT_M,
+    READ_BYTES_PER_SAMPLE,
     TIME_LIMIT,
     HeaveRecord,
     _gap_note,
@@ -147,6 +149,11 @@ def read_cdip_nc(path: Path | str) -> HeaveRecord:
         if "XYZ" in fh and not isinstance(fh["XYZ"], h5py.Group):
             raise HeavecompInputError(f"{path}: XYZ is a variable, not a group; is this a CDIP"
                                       " displacement (XYZ) file?")
+        if isinstance(fh.get("XYZ/z"), h5py.Dataset):  # its size before it is read
+            n = int(fh["XYZ/z"].size)
+            require_memory(f"{path}: XYZ/z", n * READ_BYTES_PER_SAMPLE,
+                           f"{n:,} samples, {READ_BYTES_PER_SAMPLE} B each",
+                           "split the record into shorter files")
         z = _variable(fh, "XYZ/z", path).astype(np.float64)
         t_raw = _variable(fh, "XYZ/t", path)
         t_var = fh["XYZ/t"]
@@ -199,11 +206,15 @@ def read_cdip_nc(path: Path | str) -> HeaveRecord:
             counts.append(f"{int(f4.sum())} flagged bad (FlagPrimary 4)")
         if np.any(fill & ~(f9 | f4)):
             counts.append(f"{int(np.sum(fill & ~(f9 | f4)))} unflagged fill/non-finite values")
+        n_inf = int(np.count_nonzero(np.isinf(z) & ~(f9 | f4)))
         kept = np.unique(flags[~missing])
         notes.append(f"FlagPrimary values kept as data: {', '.join(str(int(v)) for v in kept)}"
                      " (1 good, 2 not evaluated, 3 questionable)")
     else:
         counts.append(f"{int(fill.sum())} fill/non-finite values (no XYZ/FlagPrimary)")
+        n_inf = int(np.count_nonzero(np.isinf(z)))
+    if n_inf:
+        counts.append(f"{n_inf} of them infinite (inf, -inf)")
     z = z * factor
     z[missing] = np.nan
     absurd = np.abs(np.nan_to_num(z)) > HEAVE_LIMIT_M
@@ -238,4 +249,4 @@ def read_cdip_nc(path: Path | str) -> HeaveRecord:
     start = datetime.fromtimestamp(float(t[0]), tz=UTC).strftime("%Y-%m-%d %H:%M:%S")
     notes.append(f"starts {start} UTC, {float(t[-1] - t[0]) / 3600:.2f} h")
     notes.append(_gap_note(t, z, dt))
-    return HeaveRecord(t, z, dt, str(path), tuple(notes))
+    return HeaveRecord(t, z, dt, str(path), tuple(notes), n_infinite=n_inf)

@@ -1,23 +1,31 @@
 """The one CSV reader: parsing primitives and the generic time/heave CSV.
 
-``_open_csv`` (header and rows) and ``_cell`` (a cell as a number, NaN for a
-missing-value marker) are the CSV primitives every CSV format is read with: the
-generic two-column form here (:func:`read_heave_csv`, and ``_read_generic_csv``
-behind :func:`heavecomp.io.read_record`) and the Sofar Spotter log
-(:mod:`heavecomp.io.spotter`).
+``_csv_file`` (the file's size checked against the memory budget, then its header
+and its rows, streamed) and ``_cell`` (a cell as a number, NaN for a missing-value
+marker) are the CSV primitives every CSV format is read with: the generic
+two-column form here (:func:`read_heave_csv`, and ``_read_generic_csv`` behind
+:func:`heavecomp.io.read_record`) and the Sofar Spotter log
+(:mod:`heavecomp.io.spotter`). A UTF-8 byte-order mark is skipped; a header cell
+is echoed in a message only through :func:`heavecomp._validation.quote` (its
+control bytes escaped).
 """
 
 from __future__ import annotations
 
 import csv
 import math
+from array import array
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
+from heavecomp._budget import format_bytes, require_memory
 from heavecomp._validation import HeavecompInputError, quote
 from heavecomp.io.record import (
     HEAVE_LIMIT,
+    READ_BYTES_PER_SAMPLE,
     TIME_LIMIT,
     HeaveRecord,
     _gap_note,
@@ -28,6 +36,10 @@ from heavecomp.io.record import (
 __all__ = ["read_heave_csv"]
 
 _MISSING_TEXT = frozenset({"", "nan", "na", "n/a", "null", "none", "-"})
+#: Bytes sampled from a CSV's start to estimate its number of rows [bytes].
+_SIZE_SAMPLE = 1 << 16
+#: Header cells named in a "no column" message at most.
+_COLUMNS_SHOWN = 12
 
 
 def _cell(text: str | None) -> float | None:
@@ -41,20 +53,65 @@ def _cell(text: str | None) -> float | None:
         return None
 
 
-def _open_csv(path: Path) -> tuple[list[str], list[list[str]]]:
-    """Header and rows of a CSV file (rows as lists of strings)."""
+def _columns(header: list[str]) -> str:
+    """The header's cells for a message: quoted (control bytes escaped), at most a few."""
+    shown = ", ".join(quote(h) for h in header[:_COLUMNS_SHOWN]) or "none"
+    more = len(header) - _COLUMNS_SHOWN
+    return shown + (f", ... ({len(header)} columns)" if more > 0 else "")
+
+
+def _require_size(path: Path) -> None:
+    """Refuse, before reading it, a CSV whose rows cannot fit in the memory budget.
+
+    The rows are estimated from the file's size and the mean length of the lines in
+    its first :data:`_SIZE_SAMPLE` bytes; each costs
+    :data:`heavecomp.io.record.READ_BYTES_PER_SAMPLE`.
+    """
     try:
-        with path.open(newline="", encoding="utf-8", errors="replace") as fh:
-            rows = list(csv.reader(fh))
+        size = path.stat().st_size
+        with path.open("rb") as fh:
+            head = fh.read(_SIZE_SAMPLE)
+    except OSError as exc:
+        raise HeavecompInputError(f"{path}: cannot read ({exc.strerror})") from None
+    if size <= len(head):
+        return  # read whole already: small
+    rows = size / (len(head) / max(head.count(b"\n"), 1))
+    require_memory(
+        f"{path}", rows * READ_BYTES_PER_SAMPLE,
+        f"a {format_bytes(size)} CSV of about {rows:,.0f} rows, {READ_BYTES_PER_SAMPLE} B each",
+        "split the record into shorter files")
+
+
+def _rows(reader: Iterator[list[str]], path: Path) -> Iterator[tuple[int, list[str]]]:
+    """``(line, row)`` of each remaining row (``line``: the file's line number)."""
+    try:
+        for row in reader:
+            yield reader.line_num, row  # type: ignore[attr-defined]
     except OSError as exc:
         raise HeavecompInputError(f"{path}: cannot read ({exc.strerror})") from None
     except csv.Error as exc:
         raise HeavecompInputError(f"{path}: not a readable CSV file ({exc})") from None
-    while rows and not any(c.strip() for c in rows[0]):
-        rows.pop(0)
-    if not rows:
+
+
+@contextmanager
+def _csv_file(path: Path) -> Iterator[tuple[list[str], Iterator[tuple[int, list[str]]]]]:
+    """``(header, rows)`` of a CSV file, the rows streamed as ``(line, cells)``.
+
+    The size is checked first (:func:`_require_size`); a UTF-8 byte-order mark is
+    skipped; blank lines before the header are skipped.
+    """
+    _require_size(path)
+    try:
+        fh = path.open(newline="", encoding="utf-8-sig", errors="replace")
+    except OSError as exc:
+        raise HeavecompInputError(f"{path}: cannot read ({exc.strerror})") from None
+    with fh:
+        rows = _rows(csv.reader(fh), path)
+        for _, first in rows:
+            if any(c.strip() for c in first):
+                yield [c.strip() for c in first], rows
+                return
         raise HeavecompInputError(f"{path}: empty file; expected a header row and data rows")
-    return [c.strip() for c in rows[0]], rows[1:]
 
 
 def _read_generic_csv(path: Path, time_column: str, heave_column: str,
@@ -64,69 +121,88 @@ def _read_generic_csv(path: Path, time_column: str, heave_column: str,
     ``strict``: a NaN or empty heave, or a row without a time, is an error instead (one
     line naming the file's line).
     """
-    header, rows = _open_csv(path)
-    for c in (time_column, heave_column):
-        if c not in header:
-            raise HeavecompInputError(
-                f"{path}: no column {c!r} (columns: {', '.join(header) or 'none'});"
-                " name the columns with --time-column/--heave-column"
-            )
-    it, iz = header.index(time_column), header.index(heave_column)
-    t_list, z_list, lines = [], [], []
-    no_time = blank = 0
-    for line, row in enumerate(rows, start=2):
-        if not any(c.strip() for c in row):
-            blank += 1
-            continue
-        tv = _cell(row[it] if it < len(row) else "")
-        zv = _cell(row[iz] if iz < len(row) else "")
-        t_text = quote(row[it] if it < len(row) else "")
-        z_text = quote(row[iz] if iz < len(row) else "")
-        if tv is None or zv is None:
-            raise HeavecompInputError(
-                f"{path}, line {line}: {time_column}={t_text}, {heave_column}={z_text} is not"
-                " a number")
-        if strict and not (math.isfinite(tv) and math.isfinite(zv)):
-            raise HeavecompInputError(
-                f"{path}, line {line}: NaN or empty value ({time_column}={t_text},"
-                f" {heave_column}={z_text}); remove or fill it before predicting")
-        if math.isinf(tv) or abs(tv) > TIME_LIMIT:
-            raise HeavecompInputError(
-                f"{path}, line {line}: {time_column}={t_text} is not a time [s] (|t| <="
-                f" {TIME_LIMIT:g} s)")
-        if math.isfinite(zv) and abs(zv) > HEAVE_LIMIT:
-            raise HeavecompInputError(
-                f"{path}, line {line}: {heave_column}={z_text} is not a heave (|heave| <="
-                f" {HEAVE_LIMIT:g} in the file's unit)")
-        if not math.isfinite(tv):
-            no_time += 1
-            continue
-        t_list.append(tv)
-        z_list.append(zv)
-        lines.append(line)
-    t, z = np.array(t_list, dtype=float), np.array(z_list, dtype=float)
+    with _csv_file(path) as (header, rows):
+        for c in (time_column, heave_column):
+            if c not in header:
+                raise HeavecompInputError(
+                    f"{path}: no column {quote(c)} (columns: {_columns(header)}); name the"
+                    " columns with --time-column/--heave-column"
+                )
+        it, iz = header.index(time_column), header.index(heave_column)
+        t_arr, z_arr, lines = array("d"), array("d"), array("q")
+        no_time = blank = 0
+        for line, row in rows:
+            if not any(c.strip() for c in row):
+                blank += 1
+                continue
+            tv = _cell(row[it] if it < len(row) else "")
+            zv = _cell(row[iz] if iz < len(row) else "")
+            _check_row(f"{path}, line {line}", row, (time_column, it, tv),
+                       (heave_column, iz, zv), strict)
+            if not math.isfinite(tv):
+                no_time += 1
+                continue
+            t_arr.append(tv)
+            z_arr.append(zv)
+            lines.append(line)
+    t, z = np.array(t_arr, dtype=float), np.array(z_arr, dtype=float)
     if t.size < 4:
         raise HeavecompInputError(
             f"{path}: only {t.size} data rows with a time; need a longer record"
         )
+    n_inf = int(np.count_nonzero(np.isinf(z)))
     z[~np.isfinite(z)] = np.nan
     n_missing = int(np.count_nonzero(np.isnan(z)))
     if n_missing == z.size:
         raise HeavecompInputError(
-            f"{path}: no usable data: every {heave_column!r} value is missing"
+            f"{path}: no usable data: every {quote(heave_column)} value is missing"
+            + (" or infinite" if n_inf else "")
         )
     _require_increasing(t, f"{path}", lambda i: f"line {lines[i]}", time_column)
     dt = _nominal_dt(t, str(path))
-    notes = [f"generic CSV: columns {time_column!r} [s] and {heave_column!r} [m],"
+    notes = [f"generic CSV: columns {quote(time_column)} [s] and {quote(heave_column)} [m],"
              f" {t.size} rows, sample period {dt:.6g} s ({1 / dt:.6g} Hz)"]
-    if n_missing:
-        notes.append(f"{n_missing} empty/NaN heave cell(s) kept as missing samples (NaN)")
+    if n_missing - n_inf:
+        notes.append(f"{n_missing - n_inf} empty/NaN heave cell(s) kept as missing samples"
+                     " (NaN)")
+    if n_inf:
+        notes.append(f"{n_inf} infinite heave cell(s) (inf, -inf) kept as missing samples"
+                     " (NaN)")
     if no_time:
         notes.append(f"{no_time} row(s) without a time dropped")
     if blank:
         notes.append(f"{blank} blank row(s) skipped")
     notes.append(_gap_note(t, z, dt))
-    return HeaveRecord(t, z, dt, str(path), tuple(notes))
+    return HeaveRecord(t, z, dt, str(path), tuple(notes), n_infinite=n_inf)
+
+
+def _check_row(where: str, row: list[str], time: tuple[str, int, float | None],
+               heave: tuple[str, int, float | None], strict: bool) -> None:
+    """Raise one line, naming ``where`` (the file and line), unless the row is a time and a
+    heave (NaN allowed unless ``strict``).
+
+    ``time`` and ``heave``: (column name, column index, the cell as read by ``_cell``).
+    """
+    (t_name, it, tv), (z_name, iz, zv) = time, heave
+    if tv is not None and zv is not None:
+        finite = math.isfinite(tv) and math.isfinite(zv)
+        if (finite or not strict) and not (math.isinf(tv) or abs(tv) > TIME_LIMIT) and not (
+                math.isfinite(zv) and abs(zv) > HEAVE_LIMIT):
+            return  # a NaN time (dropped) or heave (missing), an inf heave: not strict only
+    t_text = quote(row[it] if it < len(row) else "")
+    z_text = quote(row[iz] if iz < len(row) else "")
+    if tv is None or zv is None:
+        raise HeavecompInputError(f"{where}: {t_name}={t_text}, {z_name}={z_text} is not"
+                                  " a number")
+    if strict and not (math.isfinite(tv) and math.isfinite(zv)):
+        raise HeavecompInputError(
+            f"{where}: NaN or empty value ({t_name}={t_text}, {z_name}={z_text}); remove or"
+            " fill it before predicting")
+    if math.isinf(tv) or abs(tv) > TIME_LIMIT:
+        raise HeavecompInputError(f"{where}: {t_name}={t_text} is not a time [s] (|t| <="
+                                  f" {TIME_LIMIT:g} s)")
+    raise HeavecompInputError(f"{where}: {z_name}={z_text} is not a heave (|heave| <="
+                              f" {HEAVE_LIMIT:g} in the file's unit)")
 
 
 def read_heave_csv(

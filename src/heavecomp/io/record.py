@@ -17,7 +17,7 @@ import numpy as np
 
 from heavecomp._validation import HeavecompInputError, require_positive
 
-__all__ = ["HeaveRecord", "GAP_FACTOR"]
+__all__ = ["HeaveRecord", "GAP_FACTOR", "READ_BYTES_PER_SAMPLE"]
 
 #: A time step longer than ``GAP_FACTOR * dt`` is a gap (a jump in the time stamps).
 GAP_FACTOR = 1.5
@@ -30,6 +30,13 @@ HEAVE_LIMIT_M = 1.0e3
 TIME_LIMIT = 1.0e12
 #: Longest nominal sample period of a heave record [s].
 DT_LIMIT = 60.0
+#: Memory of one sample (a CSV's data row) while a reader turns a file into a record
+#: [bytes]: the parsed values, the record's arrays and the gap bookkeeping. Measured
+#: peak: 72 B per row of a two-column CSV (2 million rows), about 150 B per row of a
+#: Spotter log; the margin is for the netCDF reader's masks and copies. A file whose
+#: samples cannot fit in the memory budget (:mod:`heavecomp._budget`) is refused before
+#: it is read.
+READ_BYTES_PER_SAMPLE = 200
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,6 +58,9 @@ class HeaveRecord:
     notes : tuple of str
         What the reader did (format, units converted, fill values removed, start-up
         rows dropped, gaps found, ...), one sentence each.
+    n_infinite : int
+        Heave values that were +-inf in the file (now NaN, missing) [-]; +-inf given in
+        ``z`` are counted here too.
 
     Notes
     -----
@@ -62,6 +72,7 @@ class HeaveRecord:
     dt: float
     source: str = ""
     notes: tuple[str, ...] = field(default_factory=tuple)
+    n_infinite: int = 0
 
     def __post_init__(self) -> None:
         t = np.array(self.t, dtype=np.float64)
@@ -77,7 +88,8 @@ class HeaveRecord:
         if np.any(np.diff(t) <= 0.0):
             i = int(np.argmax(np.diff(t) <= 0.0))
             raise HeavecompInputError(f"t must be strictly increasing (sample {i + 1})")
-        z[~np.isfinite(z)] = np.nan  # +-inf is missing too
+        n_inf = int(np.count_nonzero(np.isinf(z)))
+        z[~np.isfinite(z)] = np.nan  # +-inf is missing too (and counted)
         t.flags.writeable = False
         z.flags.writeable = False
         object.__setattr__(self, "t", t)
@@ -85,6 +97,7 @@ class HeaveRecord:
         object.__setattr__(self, "dt", require_positive("dt [s]", self.dt))
         object.__setattr__(self, "source", str(self.source))
         object.__setattr__(self, "notes", tuple(str(n) for n in self.notes))
+        object.__setattr__(self, "n_infinite", int(self.n_infinite) + n_inf)
 
     def __len__(self) -> int:
         return int(self.t.size)

@@ -1,6 +1,6 @@
 """Sofar Spotter ``FLT`` displacement logs.
 
-Read with the CSV primitives of :mod:`heavecomp.io.csvfile` (``_open_csv``,
+Read with the CSV primitives of :mod:`heavecomp.io.csvfile` (``_csv_file``,
 ``_cell``); what is Spotter-specific is the column names, the flag column and the
 start-up and initialisation rules of :func:`read_spotter_csv`.
 """
@@ -8,12 +8,13 @@ start-up and initialisation rules of :func:`read_spotter_csv`.
 from __future__ import annotations
 
 import math
+from array import array
 from pathlib import Path
 
 import numpy as np
 
 from heavecomp._validation import HeavecompInputError, quote, require_positive
-from heavecomp.io.csvfile import _cell, _open_csv
+from heavecomp.io.csvfile import _cell, _columns, _csv_file
 from heavecomp.io.record import (
     HEAVE_LIMIT_M,
     TIME_LIMIT,
@@ -89,39 +90,40 @@ def read_spotter_csv(
     if not path.is_file():
         raise HeavecompInputError(f"file not found: {path}; give the path of a Spotter FLT CSV")
     window = require_positive("startup_window_s [s]", startup_window_s)
-    header, rows = _open_csv(path)
-    names = {"millis": "millis", "gps": "GPS_Epoch_Time(s)", "x": "outx(mm)",
-             "y": "outy(mm)", "z": "outz(mm)"}
-    for c in (names["gps"], names["z"]):
-        if c not in header:
-            raise HeavecompInputError(
-                f"{path}: no column {c!r} (columns: {', '.join(header) or 'none'});"
-                " not a Spotter FLT log"
-            )
-    col = {k: header.index(v) for k, v in names.items() if v in header}
-    i_flag = len([h for h in header if h])  # the unnamed column after the named ones
-    n_raw = len(rows)
-    gps, z, init, lines = [], [], [], []
-    odd = 0
-    for line, row in enumerate(rows, start=2):
-        if len(row) <= max(col.values()):
-            odd += 1
-            continue
-        vals = {k: _cell(row[i]) for k, i in col.items()}
-        if any(v is None or not math.isfinite(v) for k, v in vals.items() if k in ("gps", "z")):
-            odd += 1  # also a repeated header line
-            continue
-        if abs(vals["gps"]) > TIME_LIMIT or abs(vals["z"]) > 1000.0 * HEAVE_LIMIT_M:
-            raise HeavecompInputError(
-                f"{path}, line {line}: GPS_Epoch_Time(s)={quote(row[col['gps']])},"
-                f" outz(mm)={quote(row[col['z']])} is not a time and a heave"
-                f" (|t| <= {TIME_LIMIT:g} s, |outz| <= {1000.0 * HEAVE_LIMIT_M:g} mm)")
-        flag = row[i_flag].strip().upper() if i_flag < len(row) else ""
-        zeros = all(vals.get(k) == 0.0 for k in ("x", "y", "z"))
-        lines.append(line)
-        gps.append(vals["gps"])
-        z.append(vals["z"])
-        init.append("I" in flag or zeros)
+    with _csv_file(path) as (header, rows):
+        names = {"millis": "millis", "gps": "GPS_Epoch_Time(s)", "x": "outx(mm)",
+                 "y": "outy(mm)", "z": "outz(mm)"}
+        for c in (names["gps"], names["z"]):
+            if c not in header:
+                raise HeavecompInputError(
+                    f"{path}: no column {quote(c)} (columns: {_columns(header)}); not a"
+                    " Spotter FLT log"
+                )
+        col = {k: header.index(v) for k, v in names.items() if v in header}
+        i_flag = len([h for h in header if h])  # the unnamed column after the named ones
+        gps, z, init, lines = array("d"), array("d"), array("b"), array("q")
+        n_raw = odd = 0
+        for line, row in rows:
+            n_raw += 1
+            if len(row) <= max(col.values()):
+                odd += 1
+                continue
+            vals = {k: _cell(row[i]) for k, i in col.items()}
+            if any(v is None or not math.isfinite(v) for k, v in vals.items()
+                   if k in ("gps", "z")):
+                odd += 1  # also a repeated header line
+                continue
+            if abs(vals["gps"]) > TIME_LIMIT or abs(vals["z"]) > 1000.0 * HEAVE_LIMIT_M:
+                raise HeavecompInputError(
+                    f"{path}, line {line}: GPS_Epoch_Time(s)={quote(row[col['gps']])},"
+                    f" outz(mm)={quote(row[col['z']])} is not a time and a heave"
+                    f" (|t| <= {TIME_LIMIT:g} s, |outz| <= {1000.0 * HEAVE_LIMIT_M:g} mm)")
+            flag = row[i_flag].strip().upper() if i_flag < len(row) else ""
+            zeros = all(vals.get(k) == 0.0 for k in ("x", "y", "z"))
+            lines.append(line)
+            gps.append(vals["gps"])
+            z.append(vals["z"])
+            init.append("I" in flag or zeros)
     t = np.array(gps, dtype=float)
     line_of = np.array(lines, dtype=np.int64)
     zz = np.array(z, dtype=float) / 1000.0  # mm -> m
