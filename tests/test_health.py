@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from heavecomp.cli import main
-from heavecomp.control.health import FAULT_MRU, FAULT_STATE, failsafe_u, mru_gate
-from heavecomp.control.kernels import MRU_MAX_HEAVE, MRU_RESYNC
+from heavecomp.control.gate import MRU_RESYNC, GateParams, gate_series
+from heavecomp.control.health import FAULT_MRU, FAULT_STATE, failsafe_u
 from heavecomp.scenarios import AHC_BENCH, bench_scenario
 from heavecomp.simulation import simulate
 from heavecomp.simulation.faults import SensorFault
@@ -23,18 +23,10 @@ JUMP = 10.0 * DT + 0.5  # the gate's default jump limit at 100 Hz [m]
 
 
 def _gate(z: np.ndarray, frozen_n: float = 100.0) -> tuple[np.ndarray, np.ndarray]:
-    """``z`` through mru_gate from a fresh state: (samples used, codes)."""
-    st = (0.0, 0.0, 0.0, math.nan, 0.0, 0.0, 0.0, 0.0, 0.0)
-    used, codes = [], []
-    for x in z:
-        zl, have, nj, zr, ns, nb, ng, off, zj = st
-        zu, have, nj, zr, ns, nb, ng, off, zj, code = mru_gate(
-            float(x), zl, have, nj, zr, ns, nb, ng, off, zj, MRU_MAX_HEAVE, JUMP, 10.0 * DT,
-            float(MRU_RESYNC), frozen_n)
-        st = (zu, have, nj, zr, ns, nb, ng, off, zj)
-        used.append(zu)
-        codes.append(code)
-    return np.array(used), np.array(codes)
+    """``z`` through the MRU gate from a fresh state: (samples used, codes)."""
+    gp = GateParams.for_period(DT)._replace(frozen_n=frozen_n)
+    used, codes, _ = gate_series(np.asarray(z, dtype=float), gp)
+    return used, codes
 
 
 def _motion(n: int) -> np.ndarray:
@@ -94,19 +86,21 @@ def test_a_burst_of_outliers_is_never_taken() -> None:
 
 
 def test_a_bias_is_re_based_not_followed() -> None:
-    # a 2 m step for 2 s: refused, then (after MRU_RESYNC agreeing samples) taken with the
-    # step removed; when the bias ends, the step back is removed too: the signal the
-    # controller sees follows the motion, with no 2 m step in it
+    # a 2 m step for 2 s: refused, then (after MRU_RESYNC agreeing samples) re-based, the
+    # step removed, each sample coded biased (4: the MRU is faulty, not used to
+    # compensate); the first sample back at the motion ends the offset at once: the
+    # signal the controller sees follows the motion, with no 2 m step in it
     true = _motion(800)
     z = true.copy()
     z[200:400] += 2.0
     used, codes = _gate(z)
     k_in = 200 + MRU_RESYNC - 1  # the run's MRU_RESYNC-th sample is re-based
-    assert np.all(codes[200:k_in] == 2) and codes[k_in] == 0
+    assert np.all(codes[200:k_in] == 2) and np.all(codes[k_in:400] == 4)
+    assert np.all(codes[400:] == 0)
     err = used - true
     # after the re-sync the error is the motion over the first refused sample (one period)
-    assert np.max(np.abs(err[k_in + 1:400])) < 0.05
-    assert np.max(np.abs(err[400 + MRU_RESYNC:])) < 0.05
+    assert np.max(np.abs(err[k_in:400])) < 0.05
+    np.testing.assert_array_equal(used[400:], true[400:])
     assert np.max(np.abs(err)) < 1.0  # never the 2 m step
 
 

@@ -278,15 +278,26 @@ def test_encoder_loss_holds_ramps_and_stands() -> None:
     assert total == Counter(hold=1, ramp=1, safe=1)
 
 
-def test_encoder_loss_with_retraining_engages_only_with_feedback() -> None:
+def test_encoder_loss_with_retraining_waits_for_the_feedback() -> None:
+    # issue 17: with the MRU fresh but the winch feedback still missing, the supervisor
+    # neither says "inputs back" nor leaves the RAMP: it holds, ramps and stands as for
+    # any loss, and renews the controller only once both streams are back
     s, feed = engaged(replace(S, can_retrain=True))
     s, rows = _lose(s, feed, 130, mru=True, winch=False)
-    st43, _, ev43, calls43 = rows[43 - 3][1:]
-    assert calls43 == (Renew(),) and st43.mode == Mode.RETRAIN  # the ramp starts, MRU fresh
-    assert counts(ev43) == Counter(ramp=1, retrains=1)
-    assert all(r[1].mode == Mode.RETRAIN for r in rows if r[0] >= 43)  # no engage: no winch
+    by_k = {k: (st_, ev, calls) for k, st_, _, ev, calls in rows}
+    assert by_k[43][0].mode == Mode.RAMP and counts(by_k[43][1]) == Counter(ramp=1)
+    assert all(by_k[k][0].mode == Mode.RAMP for k in range(43, 106))
+    assert all(by_k[k][0].mode == Mode.SAFE for k in range(106, 131))
+    assert all(r[4] == () for r in rows if r[0] >= 15)  # no Renew, no step without it
+    assert not any("inputs back" in m for r in rows for m in messages(r[3]))
     assert rows[-1][2].u == U_HOLD
-    s, cmd, ev, _ = period(s, 131, feed.at(131))  # feedback back, at u_hold, trained
+    s, cmd, ev, calls = period(s, 131, feed.at(131))  # feedback back: a fresh controller
+    assert calls == (Renew(),) and s.mode == Mode.RETRAIN
+    assert "inputs back: training a fresh controller for 0.0234375 s" in messages(ev)
+    for k in range(132, 140):  # retrain samples, then the engage, from u_hold
+        s, cmd, ev, _ = period(s, k, feed.at(k))
+        if s.mode == Mode.ENGAGING:
+            break
     assert s.mode == Mode.ENGAGING and StartEngage(s.t_r, U_HOLD) in ev
     assert s.y0 == Y_WINCH
 

@@ -32,12 +32,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from heavecomp._validation import HeavecompInputError, require_positive, require_range
-from heavecomp.control.health import FaultRecovery, mru_gate
-from heavecomp.control.kernels import (
-    MRU_JUMP_NOISE,
+from heavecomp.control.gate import (
     MRU_MAX_HEAVE,
     MRU_MAX_RATE,
-    MRU_RESYNC,
+    GateParams,
+    GateState,
+    gate,
+    stale_time,
+)
+from heavecomp.control.health import FaultRecovery
+from heavecomp.control.kernels import (
     fade_weight,
     lowpass_coefficient,
     smoothstep,
@@ -146,18 +150,18 @@ class AHCController:
         require_positive("position_time [s]", position_time)
         require_range("mru_latency [s]", mru_latency, 0.0, 2.0)
         self.mru_latency = float(mru_latency)
-        self.mru_max_heave = require_positive("mru_max_heave [m]", mru_max_heave)
-        self.mru_max_jump = require_positive("mru_max_jump [m]", (
-            MRU_MAX_RATE * model.dt + MRU_JUMP_NOISE) if mru_max_jump is None else mru_max_jump)
-        self.mru_resync = float(MRU_RESYNC)
         self.recovery = FaultRecovery() if recovery is None else recovery
-        self.mru_jump_rate = MRU_MAX_RATE * model.dt  # jump allowance per missed sample
-        self.mru_frozen_n = float(math.ceil(self.recovery.frozen_time / model.dt))
-        self._have_z, self._n_jump = 0.0, 0.0
-        self._z_raw, self._n_same, self._n_bad, self._run_ok = math.nan, 0.0, 0.0, 0.0
-        self._z_off, self._z_jump0 = 0.0, 0.0  # the gate's re-sync offset, run start [m]
+        if mru_max_jump is not None:
+            require_positive("mru_max_jump [m]", mru_max_jump)
+        self.gate_params = GateParams.for_period(
+            model.dt, z_max=require_positive("mru_max_heave [m]", mru_max_heave),
+            jump_max=mru_max_jump, frozen_time=self.recovery.frozen_time)
+        self.mru_max_heave = self.gate_params.z_max
+        self.mru_max_jump = self.gate_params.jump_max
+        self.gate_state = GateState.fresh()  # the MRU gate's (heavecomp.control.gate)
         self.lost = 0  # MRU samples lost (not finite) so far
         self.implausible = 0  # MRU samples refused by the plausibility gate so far
+        self.biased = 0  # MRU samples taken while the MRU carried an offset (not used)
         self.requested = config
         self.config = config  # the spec in use: after a fallback at engage, its reference's
         self.fallback: str | None = None
@@ -194,7 +198,6 @@ class AHCController:
         self.k = 0
         self.engaged = False
         self.last_u = self.u_hold
-        self._z_last = 0.0  # last good MRU sample [m]
         self.params = self.law_params()
         self.state = initial_state(self.u_hold)
 
@@ -363,15 +366,11 @@ class AHCController:
 
     def _measure(self, z_meas: float) -> float:
         # a lost, out-of-range, jumping or frozen sample: hold the last good one (count it)
-        (z_meas, self._have_z, self._n_jump, self._z_raw, self._n_same, self._n_bad,
-         self._run_ok, self._z_off, self._z_jump0, code) = mru_gate(
-            float(z_meas), self._z_last, self._have_z, self._n_jump, self._z_raw,
-            self._n_same, self._n_bad, self._run_ok, self._z_off, self._z_jump0,
-            self.mru_max_heave,
-            self.mru_max_jump, self.mru_jump_rate, self.mru_resync, self.mru_frozen_n)
+        self.gate_state, code = gate(self.gate_params, self.gate_state, float(z_meas))
         self.lost += code == 1
-        self.implausible += code >= 2
-        self._z_last = z_meas
+        self.implausible += code in (2, 3)
+        self.biased += code == 4
+        z_meas = self.gate_state.z_last
         v_est = self.differentiator.step(z_meas)
         ar_input = z_meas
         if self.uses_kalman:
@@ -380,9 +379,10 @@ class AHCController:
             else:
                 self.kalman.step(float(z_meas))
                 ar_input = self.kalman.predict(0.0)[0]
-        if (self.engaged and self._n_bad > 0.0 and not self.prefilter and self.ar is not None
-                and self.ar.model is not None):  # no fresh sample: the AR's own forecast of
-            ar_input = self.ar.predict(self.k * self.model.dt, 0.0)[0]  # it (a gap is no data)
+        # no fresh sample: the AR is fed its own forecast of it (a gap is no data)
+        if (self.engaged and self.gate_state.n_bad > 0.0 and not self.prefilter
+                and self.ar is not None and self.ar.model is not None):
+            ar_input = self.ar.predict(self.k * self.model.dt, 0.0)[0]
         if self.ar is not None and not (self.prefilter and self.kalman is None):
             self.ar.collect(self.k, ar_input)
         return v_est
@@ -420,7 +420,7 @@ class AHCController:
             Spool command within the drive's command limits [-].
         """
         v_est = self._measure(z_meas)
-        z = self._z_last
+        z = self.gate_state.z_last
         fc_ref = self._forecast(t)
         pz, pv = (0.0, 0.0) if preview is None else preview
         source = self.config.reference
@@ -430,7 +430,8 @@ class AHCController:
         r_pos, r_vel = select_reference(source.code, z, v_est, fc_ref, float(pz), float(pv))
         u, self.state = law(self.params, self.state, float(t), r_pos, r_vel, z, float(y),
                             float(v), float(operator_y), float(operator_v),
-                            *self.smith.outputs(), self._n_bad * self.model.dt)
+                            *self.smith.outputs(),
+                            stale_time(self.gate_state, self.model.dt))
         if self.state.reset != 0.0:  # re-engaging after a fault
             self._reengage(u, z)
         self.smith.update(u)

@@ -52,7 +52,7 @@ import numpy as np
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from heavecomp.control.ahc import AHCController, ControllerConfig
-from heavecomp.control.health import mru_gate
+from heavecomp.control.gate import GateParams, GateState, gate, gate_series, stale_time
 from heavecomp.control.kernels import fade_weight
 from heavecomp.control.law import (
     LawParams,
@@ -101,14 +101,9 @@ class MeasureParams(NamedTuple):
         dead time plus the MRU's latency [s].
     ref : int
         Reference source's code (``code`` of a :mod:`heavecomp.controllers` source).
-    z_max, jump_max, resync : float
-        The MRU plausibility gate (:func:`heavecomp.control.health.mru_gate`):
-        largest |z| [m], largest jump between samples [m], refused jumps before a
-        re-sync [-].
-    jump_rate, frozen_n : float
-        The jump allowance's growth per sample without a fresh one [m] and the
-        bit-identical samples that make a frozen MRU [-]
-        (:func:`heavecomp.control.health.mru_gate`).
+    z_max, jump_max, jump_rate, resync, frozen_n, lvl_alpha, lvl_n, lvl_min, lvl_sign
+        The MRU plausibility gate's :class:`heavecomp.control.gate.GateParams`, in its
+        field order.
     """
 
     dt: float
@@ -127,36 +122,48 @@ class MeasureParams(NamedTuple):
     ref: int
     z_max: float
     jump_max: float
-    resync: float
     jump_rate: float
+    resync: float
     frozen_n: float
+    lvl_alpha: float
+    lvl_n: float
+    lvl_min: float
+    lvl_sign: float
 
 
 class MeasureState(NamedTuple):
-    """What :func:`measure` remembers: the last good sample, the differentiator's
-    inputs and outputs, the AR block in progress and the last AR sample's time, and
-    the plausibility gate's state and counters (samples lost, samples refused), the
-    previous raw sample, how often in a row it repeated, the samples in a row without
-    a fresh one, whether the run of refused samples is the motion, the re-base offset
-    and the run's first sample (:func:`heavecomp.control.health.mru_gate`)."""
+    """What :func:`measure` remembers: the MRU gate's state
+    (:class:`heavecomp.control.gate.GateState`, its fields first and in its order: the
+    last good sample ``z_last`` ...), the gate's counts (samples lost, refused as
+    implausible or frozen, taken while the MRU carries an offset), the differentiator's
+    inputs and outputs, the AR block in progress and the last AR sample's time."""
 
     z_last: float
     have: float
     n_jump: float
+    z_raw: float
+    n_same: float
+    n_bad: float
+    run_ok: float
+    off: float
+    z_jump0: float
+    lvl: float
+    lvl2: float
+    lvl_s: float
+    n_lvl: float
+    seg_s: float
+    seg_n: float
+    sus: float
+    biased: float
     lost: float
     implausible: float
+    biased_n: float
     x1: float
     x2: float
     y1: float
     y2: float
     acc: float
     t_last: float
-    z_raw: float
-    n_same: float
-    n_bad: float
-    run_ok: float
-    z_off: float
-    z_jump0: float
 
 
 #: the parameter arrays' layouts: the fields of LawParams and MeasureParams (stored as
@@ -266,14 +273,30 @@ def differentiate_(mp, m, zk):
     last good one if ``zk`` is not finite) and the new :class:`MeasureState`.
     """
     # a lost, out-of-range, jumping or frozen sample: hold the last good one (count it)
-    zk, have, n_jump, z_raw, n_same, n_bad, run_ok, z_off, z_jump0, code = mru_gate(
-        zk, m.z_last, m.have, m.n_jump, m.z_raw, m.n_same, m.n_bad, m.run_ok, m.z_off,
-        m.z_jump0, mp.z_max, mp.jump_max, mp.jump_rate, mp.resync, mp.frozen_n)
+    g, code = gate(_gate_params(mp), _gate_state(m), zk)
+    zk = g.z_last
     v_est, x1, x2, y1, y2 = differentiate(mp.b0, mp.b1, mp.b2, mp.a1, mp.a2, m.x1, m.x2,
                                           m.y1, m.y2, zk)
-    return v_est, zk, MeasureState(zk, have, n_jump, m.lost + (code == 1),
-                                   m.implausible + (code >= 2), x1, x2, y1, y2, m.acc,
-                                   m.t_last, z_raw, n_same, n_bad, run_ok, z_off, z_jump0)
+    return v_est, zk, MeasureState(
+        g.z_last, g.have, g.n_jump, g.z_raw, g.n_same, g.n_bad, g.run_ok, g.off, g.z_jump0,
+        g.lvl, g.lvl2, g.lvl_s, g.n_lvl, g.seg_s, g.seg_n, g.sus, g.biased, m.lost + (code == 1),
+        m.implausible + (code == 2 or code == 3), m.biased_n + (code == 4), x1, x2, y1, y2,
+        m.acc, m.t_last)
+
+
+@numba.njit(cache=True, inline="always")
+def _gate_params(mp):
+    """The MRU gate's :class:`~heavecomp.control.gate.GateParams` of ``mp``."""
+    return GateParams(mp.z_max, mp.jump_max, mp.jump_rate, mp.resync, mp.frozen_n,
+                      mp.lvl_alpha, mp.lvl_n, mp.lvl_min, mp.lvl_sign)
+
+
+@numba.njit(cache=True, inline="always")
+def _gate_state(m):
+    """The MRU gate's :class:`~heavecomp.control.gate.GateState` of ``m``."""
+    return GateState(m.z_last, m.have, m.n_jump, m.z_raw, m.n_same, m.n_bad, m.run_ok,
+                     m.off, m.z_jump0, m.lvl, m.lvl2, m.lvl_s, m.n_lvl, m.seg_s, m.seg_n,
+                     m.sus, m.biased)
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -297,9 +320,10 @@ def acquire_(mp, m, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk):
             rls_update(a, P, hist, value, mp.lam)  # eq. (24)-(25)
             fc[0] = value
             ar_forecast(a, hist, fc.shape[0] - 1, fc[1:])  # eq. (28)
-    return MeasureState(m.z_last, m.have, m.n_jump, m.lost, m.implausible, m.x1, m.x2,
-                        m.y1, m.y2, acc, t_last, m.z_raw, m.n_same, m.n_bad, m.run_ok,
-                        m.z_off, m.z_jump0)
+    return MeasureState(m.z_last, m.have, m.n_jump, m.z_raw, m.n_same, m.n_bad, m.run_ok,
+                        m.off, m.z_jump0, m.lvl, m.lvl2, m.lvl_s, m.n_lvl, m.seg_s, m.seg_n,
+                        m.sus, m.biased, m.lost,
+                        m.implausible, m.biased_n, m.x1, m.x2, m.y1, m.y2, acc, t_last)
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -342,12 +366,12 @@ def forecast_(mp, m, fc, kf_x, kf_rowp, kf_rowv, k):
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def law_(lp, mp, m, cs, sm, xf, xs, k, zk, v_est, y, v, op_y, op_v, fc_ref, pz, pv):
     """:func:`heavecomp.control.law.law` at sample ``k`` with the reference of source
-    ``mp.ref``, the Smith model's outputs and the MRU's freshness (``m.n_bad``):
-    ``(u, cs)``, no arrays."""
+    ``mp.ref``, the Smith model's outputs and the MRU's freshness
+    (:func:`heavecomp.control.gate.stale_time`): ``(u, cs)``, no arrays."""
     r_pos, r_vel = select_reference(mp.ref, zk, v_est, fc_ref, pz, pv)
     corr_pos, corr_vel, v_model = smith_outputs(sm, xf, xs)
     return law(lp, cs, k * lp.dt, r_pos, r_vel, zk, y, v, op_y, op_v, corr_pos, corr_vel,
-               v_model, m.n_bad * mp.dt)
+               v_model, stale_time(_gate_state(m), mp.dt))
 
 
 @numba.njit(cache=True)
@@ -468,22 +492,6 @@ def replay(c, z):
 
 
 @numba.njit(cache=True)
-def gate_series(z, z_max, jump_max, jump_rate, resync, frozen_n):
-    """``z`` [m] through :func:`heavecomp.control.health.mru_gate` from a fresh state:
-    the samples the controller takes (refused ones replaced by the last good one)."""
-    out = np.empty_like(z)
-    z_last, have, n_jump, z_raw, n_same, n_bad, ok = 0.0, 0.0, 0.0, math.nan, 0.0, 0.0, 0.0
-    off, z_jump0 = 0.0, 0.0
-    for k in range(z.shape[0]):
-        z_last, have, n_jump, z_raw, n_same, n_bad, ok, off, z_jump0, _ = mru_gate(
-            z[k], z_last, have, n_jump, z_raw, n_same, n_bad, ok, off, z_jump0, z_max,
-            jump_max,
-            jump_rate, resync, frozen_n)
-        out[k] = z_last
-    return out
-
-
-@numba.njit(cache=True)
 def block_means(z, d):
     """Means of consecutive blocks of ``d`` samples, summed in order from 0 as
     :meth:`heavecomp.control.reference.ARHeavePredictor.collect` does (same bits)."""
@@ -543,13 +551,13 @@ def pack(
         dt=float(dt), b0=b0, b1=b1, b2=b2, a1=a1, a2=a2, use_kf=bool(ctrl.uses_kalman),
         prefilter=bool(ctrl.prefilter), k_on=int(k_on), k_blk0=int(k_blk0), dec=int(dec),
         lam=float(lam), horizon=float(ctrl.forecast_horizon), ref=cfg.reference.code,
-        z_max=ctrl.mru_max_heave, jump_max=ctrl.mru_max_jump, resync=ctrl.mru_resync,
-        jump_rate=ctrl.mru_jump_rate, frozen_n=ctrl.mru_frozen_n)
+        **ctrl.gate_params._asdict())
     state = np.zeros(_NS)
     state[_NM:_NM + _NL] = ctrl.state  # the law's state at engagement (bumpless)
     state[_INDEX["acc"]] = acc
     state[_INDEX["t_last"]] = t_last
-    state[_INDEX["z_raw"]] = math.nan
+    for name, value in GateState.fresh()._asdict().items():  # the MRU gate before a sample
+        state[_INDEX[name]] = value
     return ControllerArrays(
         np.array([float(v) for v in ctrl.params]), np.array([float(v) for v in meas]), state,
         smith_tuple(model),
@@ -722,8 +730,7 @@ class CompiledController:
         raw = np.array(self._samples, dtype=float)
         # the samples as the plausibility gate takes them (lost and implausible ones held,
         # 0 before the first good one), as measure() and AHCController do
-        z = gate_series(raw, py.mru_max_heave, py.mru_max_jump, py.mru_jump_rate,
-                        py.mru_resync, py.mru_frozen_n)
+        z = gate_series(raw, py.gate_params)[0]
         k_blk0 = k_on
         if py.uses_kalman:
             py.preload(z)

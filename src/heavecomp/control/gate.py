@@ -14,7 +14,11 @@ sample; the state is a :class:`GateState`, the limits a :class:`GateParams`):
   agrees with itself, so it is never taken). A run whose first sample was within
   what the motion could have travelled since the last good one (``jump_max +
   jump_rate`` per sample without a fresh one: after an outage the motion is
-  elsewhere) is the motion: taken from its second sample. A run that began with a
+  elsewhere) is the motion: taken from its second sample (but if that first sample
+  was beyond the recent envelope, 2.5 RMS of the taken samples plus 0.1 m,
+  the level is *suspect*: an MRU that came back with an offset; it stays suspect,
+  and biased, until the level monitor, restarted there, has seen a window of it
+  that is not one-sided). A run that began with a
   step beyond that is an offset (a sensor re-initialised, a bias): after ``resync``
   agreeing samples it is *re-based*, the step becoming the offset ``off`` that is
   taken off every later sample, so that the gate follows the motion through it;
@@ -28,7 +32,11 @@ sample; the state is a :class:`GateState`, the limits a :class:`GateParams`):
   is beyond ``lvl_min`` and whose mean sign is beyond ``lvl_sign`` is an offset
   the gate saw no step of (a bias that began in a gap, or was there from the
   start). A run that moves the level back towards zero (the offset ending) is then
-  the motion, taken at once, and the monitor's memory is shifted by the step.
+  the motion, taken at once, and the monitor's memory is shifted by the step. A
+  one-sided level is re-based onto zero mean (its mean since the last discontinuity,
+  or the monitor's, added to the offset; what is left below ``lvl_min`` is the sea's
+  own and dropped), so that a wrong re-base (the
+  end of an unseen offset taken for the start of one) heals within a window.
 
 A sample taken while an offset is re-based or the level is one-sided is code 4
 (*biased*): the gate hands on its best estimate of the motion, but the MRU is
@@ -70,9 +78,13 @@ MRU_MAX_HEAVE = 30.0  # [m]
 MRU_MAX_RATE = 10.0  # [m/s]
 MRU_JUMP_NOISE = 0.5  # [m]
 MRU_RESYNC = 50  # [samples]
-LEVEL_TIME = 10.0  # [s] the level monitor's window
+LEVEL_TIME = 20.0  # [s] the level monitor's window (it judges once it has seen one)
 LEVEL_MIN = 0.25  # [m] a mean below this is never an offset
-LEVEL_SIGN = 0.7  # [-] the mean sign of a one-sided level
+LEVEL_SIGN = 0.8  # [-] the mean sign of a one-sided level
+#: after a gap, a first sample beyond this many RMS of the taken samples plus ENVELOPE_MIN
+#: makes the level suspect (a zero-mean Gaussian sea is there 1.2 % of the time)
+ENVELOPE_RMS = 2.5  # [-]
+ENVELOPE_MIN = 0.1  # [m] (five standard deviations of the MRU's 0.02 m noise)
 
 
 class GateParams(NamedTuple):
@@ -122,7 +134,7 @@ class GateParams(NamedTuple):
         jm = MRU_MAX_RATE * dt + MRU_JUMP_NOISE if jump_max is None else float(jump_max)
         n_win = max(level_time / dt, 1.0)
         return cls(float(z_max), jm, MRU_MAX_RATE * dt, float(MRU_RESYNC),
-                   float(math.ceil(frozen_time / dt)), 1.0 / n_win, 2.0 * n_win,
+                   float(math.ceil(frozen_time / dt)), 1.0 / n_win, n_win,
                    LEVEL_MIN, LEVEL_SIGN)
 
 
@@ -149,12 +161,20 @@ class GateState(NamedTuple):
         The re-based offset taken off every sample [m].
     z_jump0 : float
         The run's first sample [m].
-    lvl, lvl_s : float
-        The level monitor's mean [m] and mean sign [-] of the taken samples.
+    lvl, lvl2, lvl_s : float
+        The level monitor's mean [m], mean square [m^2] and mean sign [-] of the taken
+        samples.
     n_lvl : float
-        Samples the monitor has seen (capped) [-].
+        Samples the monitor has seen since it (re)started (capped at ``lvl_n``) [-].
+    seg_s, seg_n : float
+        Sum [m] and count [-] of the taken samples since the last discontinuity (a gap,
+        a re-base, the end of an offset): the mean a level re-base takes.
+    sus : float
+        1 while the level is suspect: the motion was taken back after a gap with a
+        first sample beyond the recent envelope, and the monitor has not yet seen a
+        window of it.
     biased : float
-        1 while an offset is re-based or the level is one-sided.
+        1 while an offset is re-based, the level is one-sided, or it is suspect.
     """
 
     z_last: float
@@ -167,38 +187,19 @@ class GateState(NamedTuple):
     off: float
     z_jump0: float
     lvl: float
+    lvl2: float
     lvl_s: float
     n_lvl: float
+    seg_s: float
+    seg_n: float
+    sus: float
     biased: float
 
     @classmethod
     def fresh(cls) -> GateState:
         """The state before the first sample."""
-        return cls(0.0, 0.0, 0.0, math.nan, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _level(gp, g, zc, shift):
-    """``g`` after taking ``zc`` [m] (the level monitor updated, the memory first shifted
-    by ``shift`` [m]), with its ``biased`` flag."""
-    n = min(g.n_lvl + 1.0, gp.lvl_n)
-    a = max(1.0 / n, gp.lvl_alpha)
-    lvl = g.lvl + shift
-    lvl_s = 0.0 if shift != 0.0 else g.lvl_s
-    lvl += a * (zc - lvl)
-    sgn = 1.0 if zc > 0.0 else (-1.0 if zc < 0.0 else 0.0)
-    lvl_s += a * (sgn - lvl_s)
-    one_sided = (n >= gp.lvl_n and abs(lvl) > gp.lvl_min and abs(lvl_s) > gp.lvl_sign)
-    biased = 1.0 if (g.off != 0.0 or one_sided) else 0.0
-    return GateState(zc, 1.0, 0.0, g.z_raw, g.n_same, 0.0, 0.0, g.off, g.z_jump0, lvl, lvl_s,
-                     n, biased)
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _refuse(g, z_raw, n_same, n_jump, run_ok, z_jump0, code):
-    """``g`` after refusing a sample."""
-    return (GateState(g.z_last, g.have, n_jump, z_raw, n_same, g.n_bad + 1.0, run_ok, g.off,
-                      z_jump0, g.lvl, g.lvl_s, g.n_lvl, g.biased), code)
+        return cls(0.0, 0.0, 0.0, math.nan, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                   0.0, 0.0, 0.0)
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -206,46 +207,93 @@ def gate(gp, g, z):
     """Sample ``z`` [m] through the gate: ``(state, code)``; the sample to use is the new
     state's ``z_last`` (the last good one for a refused sample). See the module docstring.
     """
+    z_last, have, n_jump, z_raw, n_same = g.z_last, g.have, g.n_jump, g.z_raw, g.n_same
+    n_bad, run_ok, off, z_jump0 = g.n_bad, g.run_ok, g.off, g.z_jump0
+    lvl, lvl2, lvl_s, n_lvl, sus, biased = g.lvl, g.lvl2, g.lvl_s, g.n_lvl, g.sus, g.biased
+    seg_s, seg_n = g.seg_s, g.seg_n
+    code = IMPLAUSIBLE
+    take = False
+    cut = False  # a discontinuity: the segment starts afresh
+    shift = 0.0  # the level monitor's memory moves by this (an offset that ended) [m]
+    restart = False  # the level monitor starts afresh (a suspect level)
     if not math.isfinite(z):
-        return _refuse(g, g.z_raw, g.n_same, g.n_jump, g.run_ok, g.z_jump0, 1)
-    n_same = g.n_same + 1.0 if z == g.z_raw else 0.0
-    agrees = abs(z - g.z_raw) <= gp.jump_max  # (False while z_raw is NaN)
-    if n_same >= gp.frozen_n:
-        g2 = GateState(g.z_last, 0.0, 0.0, z, n_same, max(g.n_bad + 1.0, n_same), 0.0, g.off,
-                       g.z_jump0, g.lvl, g.lvl_s, g.n_lvl, g.biased)
-        return g2, 3
-    g = GateState(g.z_last, g.have, g.n_jump, z, n_same, g.n_bad, g.run_ok, g.off, g.z_jump0,
-                  g.lvl, g.lvl_s, g.n_lvl, g.biased)
-    zc = z - g.off
-    if g.off != 0.0 and g.have != 0.0 and abs(z - g.z_last) <= gp.jump_max and (
-            abs(z - g.z_last) < abs(zc - g.z_last)):  # the offset has ended
-        g = GateState(g.z_last, g.have, g.n_jump, z, n_same, g.n_bad, g.run_ok, 0.0,
-                      g.z_jump0, g.lvl, g.lvl_s, g.n_lvl, g.biased)
-        g = _level(gp, g, z, 0.0)
-        return g, 4 if g.biased != 0.0 else 0
-    if abs(zc) > gp.z_max:
-        return _refuse(g, z, n_same, 0.0, 0.0, g.z_jump0, 2)
-    if g.have == 0.0 or abs(zc - g.z_last) <= gp.jump_max:
-        g = _level(gp, g, zc, 0.0)
-        return g, 4 if g.biased != 0.0 else 0
-    if g.n_jump > 0.0 and agrees:  # the run goes on
-        n_jump = g.n_jump + 1.0
-        step = g.z_jump0 - g.z_last
-        if g.run_ok != 0.0:  # the motion, after a gap
-            g = _level(gp, g, zc, 0.0)
-            return g, 4 if g.biased != 0.0 else 0
-        if g.biased != 0.0 and g.off == 0.0 and abs(g.lvl + step) < abs(g.lvl):
-            # a step back towards zero mean from a one-sided level: the offset ended
-            g = _level(gp, g, zc, step)
-            return g, 4 if g.biased != 0.0 else 0
-        if n_jump >= gp.resync:  # an offset: re-based
-            g = GateState(g.z_last, g.have, 0.0, z, n_same, g.n_bad, 0.0, g.off + step,
-                          g.z_jump0, g.lvl, g.lvl_s, g.n_lvl, g.biased)
-            g = _level(gp, g, zc - step, 0.0)
-            return g, 4 if g.biased != 0.0 else 0
-        return _refuse(g, z, n_same, n_jump, 0.0, g.z_jump0, 2)
-    ok = g.n_bad > 0.0 and abs(zc - g.z_last) <= gp.jump_max + gp.jump_rate * g.n_bad
-    return _refuse(g, z, n_same, 1.0, 1.0 if ok else 0.0, zc, 2)
+        n_bad += 1.0
+        code = LOST
+    else:
+        n_same = n_same + 1.0 if z == z_raw else 0.0
+        agrees = abs(z - z_raw) <= gp.jump_max  # (False while z_raw is NaN)
+        z_raw = z
+        zc = z - off
+        if n_same >= gp.frozen_n:
+            have, n_jump, run_ok = 0.0, 0.0, 0.0
+            n_bad = max(n_bad + 1.0, n_same)
+            code = FROZEN
+        elif off != 0.0 and have != 0.0 and abs(z - z_last) <= gp.jump_max and (
+                abs(z - z_last) < abs(zc - z_last)):  # the re-based offset has ended
+            off, zc, take, cut = 0.0, z, True, True
+        elif abs(zc) > gp.z_max:
+            n_jump, run_ok = 0.0, 0.0
+            n_bad += 1.0
+        elif have == 0.0 or abs(zc - z_last) <= gp.jump_max:
+            take = True
+        elif n_jump > 0.0 and agrees:  # the run goes on
+            n_jump += 1.0
+            step = z_jump0 - z_last
+            if run_ok != 0.0:  # the motion, after a gap (2: beyond the recent envelope)
+                take, cut = True, True
+                restart = run_ok == 2.0
+            elif biased != 0.0 and off == 0.0 and abs(lvl + step) < abs(lvl):
+                take, cut = True, True  # a step back towards zero mean: the unseen
+                shift = step  # offset has ended
+            elif n_jump >= gp.resync:  # an offset: re-based
+                off += step
+                zc -= step
+                take, cut = True, True
+            else:
+                n_bad += 1.0
+        else:  # a new run: is its first sample where the motion could be by now?
+            reach = abs(zc - z_last) <= gp.jump_max + gp.jump_rate * n_bad
+            run_ok = 0.0
+            if n_bad > 0.0 and reach:
+                envelope = ENVELOPE_RMS * math.sqrt(lvl2) + ENVELOPE_MIN
+                run_ok = 1.0 if (n_lvl < gp.lvl_n or abs(zc) <= envelope) else 2.0
+            n_jump, z_jump0 = 1.0, zc
+            n_bad += 1.0
+        if take:
+            if restart:
+                lvl, lvl2, lvl_s, n_lvl, sus = 0.0, 0.0, 0.0, 0.0, 1.0
+            if cut:
+                seg_s, seg_n = 0.0, 0.0
+            seg_s += zc
+            seg_n += 1.0
+            if shift != 0.0:
+                lvl2 += 2.0 * shift * lvl + shift * shift
+                lvl += shift
+                lvl_s = 0.0
+                sus = 0.0
+            n_lvl = min(n_lvl + 1.0, gp.lvl_n)
+            a = max(1.0 / n_lvl, gp.lvl_alpha)
+            lvl += a * (zc - lvl)
+            lvl2 += a * (zc * zc - lvl2)
+            lvl_s += a * ((1.0 if zc > 0.0 else (-1.0 if zc < 0.0 else 0.0)) - lvl_s)
+            judged = n_lvl >= gp.lvl_n
+            one_sided = judged and abs(lvl) > gp.lvl_min and abs(lvl_s) > gp.lvl_sign
+            if judged and not one_sided:
+                sus = 0.0
+            biased = 1.0 if (off != 0.0 or one_sided or sus != 0.0) else 0.0
+            if one_sided:  # zero mean is the truth: the level is the offset, re-based
+                # (onto the mean since the last discontinuity if it spans a quarter window)
+                mean = seg_s / seg_n if seg_n >= 0.25 * gp.lvl_n else lvl
+                off += mean
+                zc -= mean
+                lvl2 = max(lvl2 - 2.0 * mean * lvl + mean * mean, 0.0)
+                lvl, lvl_s, seg_s, seg_n = 0.0, 0.0, 0.0, 0.0
+                if abs(off) < gp.lvl_min:  # what is left is the sea's own mean
+                    off = 0.0
+            z_last, have, n_jump, n_bad, run_ok = zc, 1.0, 0.0, 0.0, 0.0
+            code = BIASED if biased != 0.0 else TAKEN
+    return GateState(z_last, have, n_jump, z_raw, n_same, n_bad, run_ok, off, z_jump0, lvl,
+                     lvl2, lvl_s, n_lvl, seg_s, seg_n, sus, biased), code
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -303,6 +351,16 @@ class MRUGate:
         self.state, code = gate(self.params, self.state, float(z))
         self.counts[CODE_NAMES[int(code)]] += 1
         return int(code)
+
+    def skip(self, n: int) -> None:
+        """``n`` periods without a sample (as ``n`` NaN offers, at once)."""
+        self.state = self.state._replace(n_bad=self.state.n_bad + float(n))
+        self.counts["lost"] += int(n)
+
+    @property
+    def level(self) -> float:
+        """The level monitor's mean of the taken samples [m]."""
+        return float(self.state.lvl)
 
     @property
     def z(self) -> float:

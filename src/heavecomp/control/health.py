@@ -5,7 +5,10 @@ use. A FAULT is declared when
 
 * ``FAULT_MRU`` (1): no fresh, plausible MRU sample for more than ``stale_time``
   (samples lost, refused by the plausibility gate, or frozen: bit-identical for
-  ``frozen_time``, :func:`mru_gate`);
+  ``frozen_time``), or an MRU that carries an offset (re-based by the gate, or a
+  one-sided level: an MRU's heave has zero mean, so a lasting offset is a sensor
+  fault, never motion): no sample is fresh until it has ended
+  (:mod:`heavecomp.control.gate`);
 * ``FAULT_WINCH`` (2): the winch encoders give no finite, plausible (y, v) for more
   than ``stale_time`` (the compensation's part, less the operator's hoisting: |y|
   beyond twice the stroke plus 1 m, |v| beyond five times the speed limit plus
@@ -42,7 +45,7 @@ import numba
 from heavecomp._validation import require_positive
 
 __all__ = ["FaultRecovery", "FAULT_NONE", "FAULT_MRU", "FAULT_WINCH", "FAULT_STATE",
-           "FAULT_NAMES", "mru_gate", "failsafe_u", "state_ok", "winch_ok"]
+           "FAULT_NAMES", "failsafe_u", "state_ok", "winch_ok"]
 
 FAULT_NONE, FAULT_MRU, FAULT_WINCH, FAULT_STATE = 0, 1, 2, 3
 #: a fault code's name, as reported in logs and ``--json``
@@ -80,60 +83,6 @@ class FaultRecovery:
     def __post_init__(self) -> None:
         for name in ("stale_time", "frozen_time", "hold_time", "ramp_time", "recover_time"):
             require_positive(f"{name} [s]", getattr(self, name))
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def mru_gate(z, z_last, have, n_jump, z_raw, n_same, n_bad, run_ok, off, z_jump0, z_max,
-             jump_max, jump_rate, resync, frozen_n):
-    """An MRU sample through the plausibility gate, with its freshness counters.
-
-    The gate works on the sample less a re-base offset ``off`` [m] and holds the last
-    good sample ``z_last`` in place of a refused one:
-
-    * not finite: lost (code 1); beyond +-``z_max``: implausible (code 2);
-    * bit-identical to the previous raw sample ``frozen_n`` times in a row: frozen
-      (code 3; the next changing sample is then taken as it is, ``have`` = 0);
-    * within ``jump_max`` of the last good sample (or the first sample): taken;
-    * further: refused (code 2), and a *run* starts: the samples that follow and agree
-      with their predecessor within ``jump_max`` continue it (a burst of outliers
-      never agrees with itself, so it is never taken). A run whose first sample was
-      within what the motion could have travelled since the last good one
-      (``jump_max + jump_rate`` per sample without a fresh one: after an outage or a
-      burst the motion is elsewhere) is the motion: taken from its second sample.
-      A run that began with a step beyond that is a bias (a sensor re-initialised):
-      after ``resync`` agreeing samples it is re-based, the step at its first sample
-      (``z_jump0`` less the last good one) becoming the offset, so that the
-      controller sees the motion without the step. The offset stays: a heave signal
-      has zero mean, so a lasting step in it is the sensor's (and one that faded
-      would leave part of a temporary bias behind when the bias ends).
-
-    ``n_bad`` counts the samples in a row without a fresh one (a frozen stretch counts
-    whole), ``n_same`` the repeats, ``n_jump`` the run's length, ``run_ok`` whether the
-    run is the motion. Returns ``(z_used, have, n_jump, z_raw, n_same, n_bad, run_ok,
-    off, z_jump0, code)``: code 0 taken, 1 lost, 2 implausible, 3 frozen.
-    """
-    if not math.isfinite(z):
-        return z_last, have, n_jump, z_raw, n_same, n_bad + 1.0, run_ok, off, z_jump0, 1
-    n_same = n_same + 1.0 if z == z_raw else 0.0
-    agrees = abs(z - z_raw) <= jump_max  # (False while z_raw is NaN)
-    z_raw = z
-    if n_same >= frozen_n:
-        return z_last, 0.0, 0.0, z_raw, n_same, max(n_bad + 1.0, n_same), 0.0, off, z_jump0, 3
-    zc = z - off
-    if abs(zc) > z_max:
-        return z_last, have, 0.0, z_raw, n_same, n_bad + 1.0, 0.0, off, z_jump0, 2
-    if have == 0.0 or abs(zc - z_last) <= jump_max:
-        return zc, 1.0, 0.0, z_raw, n_same, 0.0, 0.0, off, z_jump0, 0
-    if n_jump > 0.0 and agrees:  # the run goes on
-        n_jump += 1.0
-        if run_ok != 0.0:  # the motion, after a gap
-            return zc, 1.0, 0.0, z_raw, n_same, 0.0, 0.0, off, z_jump0, 0
-        if n_jump >= resync:  # a bias: re-based
-            step = z_jump0 - z_last
-            return zc - step, 1.0, 0.0, z_raw, n_same, 0.0, 0.0, off + step, z_jump0, 0
-        return z_last, have, n_jump, z_raw, n_same, n_bad + 1.0, 0.0, off, z_jump0, 2
-    ok = n_bad > 0.0 and abs(zc - z_last) <= jump_max + jump_rate * n_bad
-    return z_last, have, 1.0, z_raw, n_same, n_bad + 1.0, 1.0 if ok else 0.0, off, zc, 2
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")

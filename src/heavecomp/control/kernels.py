@@ -32,18 +32,8 @@ from __future__ import annotations
 import numba
 
 __all__ = ["speed_limits", "disturbance_update", "position_hold", "stroke_guard",
-           "lowpass_coefficient", "smoothstep", "fade_weight", "gain_update",
-           "MRU_MAX_HEAVE", "MRU_MAX_RATE", "MRU_JUMP_NOISE", "MRU_RESYNC"]
+           "lowpass_coefficient", "smoothstep", "fade_weight", "gain_update"]
 
-#: the MRU plausibility gate's defaults: a crane tip moves less than 30 m from its mean
-#: (Hs 16 m, the IACS table's largest, has a tip amplitude under 15 m), and a sample
-#: may not jump more than 10 m/s x dt (twice a 4 m/s wave-frequency tip speed) plus
-#: 0.5 m (25 standard deviations of AHC-Bench's 0.02 m MRU noise) from the last good
-#: one; after 50 refused jumps in a row (0.5 s at 100 Hz) the gate re-syncs
-MRU_MAX_HEAVE = 30.0  # [m]
-MRU_MAX_RATE = 10.0  # [m/s]
-MRU_JUMP_NOISE = 0.5  # [m]
-MRU_RESYNC = 50  # [samples]
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")

@@ -424,6 +424,8 @@ def _print_summary(out: dict) -> None:
          + (f" ({sf['fault_reason']})" if sf["fault_reason"] else "")
          + f", MRU sample reused {sf['mru_reused']}"
          + f", implausible MRU samples refused {sf.get('implausible_mru', 0)}"
+         + f", MRU offsets {sf.get('mru_offsets', 0)} ({sf.get('mru_biased', 0)} samples"
+         " not used)"
          + f", implausible winch samples refused {sf.get('implausible_winch', 0)}"
          + f", training restarts {sf.get('training_restarts', 0)}"
          + f", fault recoveries {sf.get('fault_recoveries', 0)}"),

@@ -48,6 +48,15 @@ from heavecomp._validation import (
     require_positive,
     require_range,
 )
+from heavecomp.control.gate import (
+    BIASED,
+    CODE_NAMES,
+    FROZEN,
+    IMPLAUSIBLE,
+    LOST,
+    TAKEN,
+    MRUGate,
+)
 from heavecomp.live.protocol import (
     MAX_DATAGRAM,
     MRU_FORMATS,
@@ -404,7 +413,9 @@ class _Record:
         self.k = 0
         self.jitter, self.steps, self.work, self.ages = (RingStats(capacity) for _ in range(4))
         self.counts = dict.fromkeys(SAFETY_COUNTERS + COMMAND_COUNTERS, 0)
-        self.implausible = 0  # MRU samples the controllers' plausibility gate refused
+        self.implausible = 0  # MRU samples the stream's plausibility gate refused
+        self.biased = 0  # MRU samples the gate coded biased (the MRU carried an offset)
+        self.offsets = 0  # times the MRU began to carry an offset
         self.implausible_winch = 0  # winch samples the runtime's gate refused
         self.mode_periods = dict.fromkeys((m.name for m in Mode), 0)
         self.seq = self.sent = self.send_errors = 0
@@ -487,6 +498,11 @@ class LiveRuntime:
             )
         self.fade = float(getattr(controller, "ramp", config.resume_fade))
         self.ratelog = RateLimitedLog(log, config.log_interval)
+        # the MRU gate of the stream: the same kernel as the controller's, but it lives
+        # as long as the loop, so that a fresh controller never starts on (or trains on)
+        # a level the gate has classed as an offset; a refused or biased sample is not
+        # handed on (the supervisor sees no fresh MRU sample)
+        self.mru_gate = MRUGate(config.period)
         p = config.period
         self.mru_tracker = StreamTracker(p, config.late_after)
         self.winch_tracker = StreamTracker(p, config.late_after)
@@ -618,10 +634,14 @@ class LiveRuntime:
         mru, winch, job = _Latest(), _Latest(), _EngageJob()
         ctrl = self.ctrl
         state = initial_state(self._supervisor_settings())
+        k_prev = -1
         while True:
-            _, target, now = sched.next()
+            k, target, now = sched.next()
             rec.jitter.add(abs(now - target))
+            prev = (mru.value, mru.seq, mru.stamp, mru.arrival)
             self._drain(self.sockets.mru, True, mru, now)
+            self._gate_mru(mru, prev, k - k_prev - 1, rec)
+            k_prev = k
             self._drain(self.sockets.winch, False, winch, now)
             if stop is not None and self._stop is None and stop():
                 self.request_stop("stop requested")
@@ -645,8 +665,43 @@ class LiveRuntime:
             sched.finish()
             rec.work.add(time.perf_counter() - now)
             if command.final:
-                rec.implausible += int(getattr(ctrl, "implausible", 0))
                 return self._result(state, rec, sched, t0)
+
+    def _gate_mru(self, mru: _Latest, prev: tuple, skipped: int, rec: _Record) -> None:
+        """This period's MRU sample (if one arrived) through the stream's gate.
+
+        ``prev`` is the newest sample before this period's drain, ``skipped`` the periods
+        the schedule skipped since the last (no sample reached the gate in them). A
+        sample the gate refuses, or takes while the MRU carries an offset, is not
+        handed on: the period keeps ``prev``, not fresh. A taken one is handed on as
+        the gate has it (less a re-based offset, which only a biased sample has).
+        """
+        gate = self.mru_gate
+        was_biased = gate.biased
+        if skipped > 0:
+            gate.skip(skipped)
+        code = gate.offer(mru.value[0] if mru.fresh else math.nan)
+        if code in (IMPLAUSIBLE, FROZEN):
+            rec.implausible += 1
+        elif code == BIASED:
+            rec.biased += 1
+        if gate.biased and not was_biased:
+            rec.offsets += 1
+            self.ratelog.warn("MRU offset", "the MRU carries an offset (re-based"
+                              f" {gate.offset:+.3g} m, level {gate.level:+.3g} m): its"
+                              " samples are not used until it ends", logging.ERROR)
+        elif was_biased and not gate.biased:
+            log.warning("the MRU's offset has ended: its samples are used again")
+        if not mru.fresh:
+            return
+        if code == TAKEN:
+            mru.value = (gate.z,)
+            return
+        if code != LOST:
+            self.ratelog.warn(f"MRU {CODE_NAMES[code]}", f"seq {mru.seq}: heave"
+                              f" {mru.value[0]:.4g} m not used")
+        mru.value, mru.seq, mru.stamp, mru.arrival = prev
+        mru.fresh = False
 
     def _supervisor_settings(self) -> SupervisorSettings:
         cfg = self.cfg
@@ -668,7 +723,6 @@ class LiveRuntime:
                 if isinstance(call, Observe):
                     ctrl.observe(call.z)
                 elif isinstance(call, Renew):
-                    rec.implausible += int(getattr(ctrl, "implausible", 0))
                     ctrl = self.factory()
                 else:
                     ret = ctrl.step(call.t, call.z, call.y, call.v)
@@ -741,6 +795,7 @@ class LiveRuntime:
                       "u_min_sent": rec.u_lo, "u_max_sent": rec.u_hi,
                       "u_min": self.u_min, "u_max": self.u_max, "u_hold": self.u_hold},
             safety={**{k: c[k] for k in SAFETY_COUNTERS}, "implausible_mru": rec.implausible,
+                    "mru_biased": rec.biased, "mru_offsets": rec.offsets,
                     "implausible_winch": self.winch_gate.refused,
                     "fault_reason": state.fault_reason,
                     "mode_periods": rec.mode_periods},

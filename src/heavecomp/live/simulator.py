@@ -64,7 +64,8 @@ from heavecomp.live.timing import DeadlineSchedule, RingStats, set_realtime
 from heavecomp.live.tracking import StreamTracker, Verdict
 from heavecomp.scenarios import Scenario
 
-__all__ = ["WINCH_FAULTS", "MRU_FAULTS", "FAULT_SIZES", "FaultConfig", "SimConfig", "Simulator", "simulator_process"]
+__all__ = ["WINCH_FAULTS", "MRU_FAULTS", "FAULT_SIZES", "FaultConfig", "SimConfig", "Simulator",
+           "simulator_process"]
 
 CHUNK = 100  # [samples] sea synthesised per chunk (1 s at 100 Hz)
 WINCH_FAULTS = ("dropout", "spike", "frozen", "bias")

@@ -748,7 +748,7 @@ def _failsafe(s: SupervisorState, p: _Period) -> SupervisorState:
         p.log(logging.WARNING, f"inputs missing for {1e3 * age:.0f} ms",
               kind=f"failsafe {new.name}")
     s = s._replace(u=u, mode=new)
-    if s.mode != Mode.HOLD and p.fresh_m and cfg.can_retrain:
+    if s.mode != Mode.HOLD and p.fresh_m and p.fresh_w and cfg.can_retrain:
         s = _renew(s, p, "inputs back")  # the old controller's state is stale
     return s
 

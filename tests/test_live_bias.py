@@ -1,0 +1,58 @@
+"""Issue 17.1: an MRU offset during a live run never drives the hook.
+
+A +2 m bias on the MRU datagrams for 3 s (``live --simulate --mru-fault bias 6 3 2``)
+made the controller fault and retrain; the fresh controller took the biased level as the
+truth, treated the real return as a bias, and drove the hook 2.35 m of the 3 m stroke
+while ENGAGED (accuracy -753 % on the code before the fix, measured with this test's
+settings). The MRU gate of the stream (:mod:`heavecomp.control.gate`, run by the live
+loop across controller renewals) now classes the offset, hands on none of its samples
+and ends it when the MRU is back at the motion, so that the retrain starts on clean data.
+
+The two sessions (clean and biased, ~35 s each in real time) use the paper's
+``pid-smith-ar`` with a 2 s fade, 3 s of training and 3 s of retraining, so that the
+re-engaged controller is fully back before the accuracy window (20-32 s) opens.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from heavecomp.controllers import controller_config
+from heavecomp.live.runtime import LiveConfig
+from heavecomp.live.session import run_session
+from heavecomp.live.simulator import FaultConfig, SimConfig
+from heavecomp.scenarios import AHC_BENCH, bench_scenario
+
+S4 = bench_scenario(AHC_BENCH.cases[3], "displacement", 0)
+SPEC = controller_config("pid-smith-ar").with_(ramp=2.0)
+CFG = LiveConfig(train=3.0, retrain=3.0, duration=32.0, stop_ramp=0.3)
+
+
+def _session(faults: FaultConfig):
+    sim = SimConfig(S4, faults=faults, metric_after=17.0)  # engaged at 3 s: from 20 s
+    return run_session(SPEC, CFG, sim, mru_port=0, winch_port=0, command_port=0)
+
+
+@pytest.fixture(scope="module")
+def clean_and_biased():
+    return _session(FaultConfig()), _session(FaultConfig(mru=("bias", 6.0, 3.0, 2.0)))
+
+
+def test_a_biased_mru_is_refused_and_the_retrain_starts_on_clean_data(clean_and_biased):
+    clean, biased = clean_and_biased
+    c, b = clean.simulator, biased.simulator
+    assert b["mru_fault_periods"]["bias"] == 300  # 3 s at 100 Hz reached the controller
+    s = biased.live.summary.safety
+    # the offset was classed once; its samples (all but the ~0.5 s the gate needs to
+    # tell a step from a burst, refused as implausible) were not used
+    assert s["mru_offsets"] == 1 and 200 <= s["mru_biased"] <= 300
+    assert s["implausible_mru"] >= 40
+    assert s["retrains"] == 1 and s["resumes"] == 1  # inputs back: a fresh controller
+    # the issue's criteria: the hook within 1.5x the clean run's peak stroke, the
+    # accuracy within 10 points of the clean run's
+    assert b["max_stroke_m"] <= 1.5 * c["max_stroke_m"], (b["max_stroke_m"],
+                                                          c["max_stroke_m"])
+    assert b["accuracy_pct"] >= c["accuracy_pct"] - 10.0, (b["accuracy_pct"],
+                                                           c["accuracy_pct"])
+    assert c["accuracy_pct"] > 90.0
+    assert clean.live.summary.safety["mru_offsets"] == 0
