@@ -68,10 +68,9 @@ def _build_parser() -> argparse.ArgumentParser:
                    " options below override it")
     s.add_argument("--delay", type=float,
                    help="loop dead time [s], 0-5 (default: the rig's, 0.5); the robust"
-                   " controllers' first run at a new dead time tunes them, which grows"
-                   " about as its cube (measured ~tau^2.3: 0.5 s of eigenvalues per error"
-                   " set at 0.5 s, 12 s at 2 s, ~2 min at 5 s; up to 5 sets), then"
-                   " it is cached on disk")
+                   " controllers' first run at a new dead time tunes them (measured on a"
+                   " 2-core AMD EPYC: ~0.7 s at 0.5 s, ~1.6 s at 5 s, growing about"
+                   " linearly), then it is cached on disk")
     s.add_argument("--controller", help="default: the rig's, pid-smith-ar; one of "
                    + ", ".join(CONTROLLERS))
     s.add_argument("--mru-noise", type=float,

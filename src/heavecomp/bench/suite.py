@@ -11,7 +11,10 @@ heavecomp and for the references alike):
 3. AIC order selection and fit against statsmodels
    (:func:`heavecomp.bench.vs_statsmodels.compare_statsmodels`);
 4. the real-time controller's ``step()`` latency (:func:`heavecomp.bench.engine.bench_step`);
-5. a 24 h run's peak memory (:func:`heavecomp.bench.engine.bench_long`).
+5. a 24 h run's peak memory (:func:`heavecomp.bench.engine.bench_long`);
+6. the spectral operability study (:func:`heavecomp.bench.spectral.bench_spectral`);
+7. the robust controller design at tau = 5 s from a cold cache
+   (:func:`heavecomp.bench.robust.bench_robust_design`);
 
 and compares each figure with its target (:data:`TARGETS`).
 """
@@ -37,6 +40,8 @@ TARGETS = (
      "spectral operability study, shipped diagram x 12 headings x 2 controllers"),
     ("campaign_overhead_pct", "<", 5.0, "%",
      "campaign task overhead, 2 local Dask workers, {campaign_runs} runs"),
+    ("robust_design_s", "<", 10.0, "s",
+     "robust controller design, tau = 5 s, displacement mode, cold cache"),
 )
 
 
@@ -94,6 +99,10 @@ def run_suite(
         from heavecomp.bench.spectral import bench_spectral
 
         sp = bench_spectral(repeats=1 if quick else 3)
+        say("robust design at tau = 5 s")
+        from heavecomp.bench.robust import bench_robust_design
+
+        rd = bench_robust_design()
     say("campaign on Dask")  # outside the BLAS limit: its worker processes set their own
     from heavecomp.bench.campaign import bench_campaign
 
@@ -118,6 +127,7 @@ def run_suite(
         "peak_memory_mb_24h": lg["peak_memory_mb"],
         "spectral_study_s": sp["spectral_study_s"],
         "spectral_cells_per_s": sp["spectral_cells_per_s"],
+        "robust_design_s": rd["robust_design_s"],
         "campaign_runs_per_s_1": cp.get("runs_per_s_1"),
         "campaign_runs_per_s_2": cp.get("runs_per_s_2"),
         "campaign_scaling_efficiency": cp["scaling_efficiency"],
@@ -140,7 +150,8 @@ def run_suite(
         "cpu": cpu_model(),
         "suite_wall_s": time.perf_counter() - t0,
         "details": {"ahc_bench": ahc, "python_control": pc, "statsmodels": sm, "step": st,
-                    "long_run": lg, "spectral": sp, "campaign": cp, "both": both},
+                    "long_run": lg, "spectral": sp, "campaign": cp, "both": both,
+                    "robust_design": rd},
     }
     out["targets"] = evaluate_targets(out)
     return out
