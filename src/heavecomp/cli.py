@@ -69,7 +69,7 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--delay", type=float,
                    help="loop dead time [s], 0-5 (default: the rig's, 0.5); the robust"
                    " controllers' first run at a new dead time tunes them (measured on a"
-                   " 2-core AMD EPYC: ~0.7 s at 0.5 s, ~1.6 s at 5 s, growing about"
+                   " 2-core AMD EPYC: ~1 s at 0.5 s, ~2 s at 5 s, growing about"
                    " linearly), then it is cached on disk")
     s.add_argument("--controller", help="default: the rig's, pid-smith-ar; one of "
                    + ", ".join(CONTROLLERS))

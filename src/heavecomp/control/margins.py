@@ -730,10 +730,10 @@ def robust_gains(
     per other model, O(m) each: measured on the same 2-core AMD EPYC, 0.15-0.2 / 0.2 /
     0.3 / 0.4 / 0.55 s per call at the same dead times, and
     :func:`heavecomp.control.build.robust_tuning`, which calls this for up to 5 spreads
-    once per dead time and caches the result on disk, 0.7 / 0.6 / 0.9 / 1.1 / 1.6 s
-    from a cold cache in displacement mode (0.1-0.5 s in speed mode, where the first
-    spread usually suffices) (issue 18; numba's compiled kernels already on disk, a
-    first compile adds ~2 s once).
+    once per dead time and caches the result on disk, 0.7-1.1 / 0.6-0.8 / 0.9-1.3 /
+    1.1-1.9 / 1.6-2.3 s from a cold cache in displacement mode (two runs on the shared
+    machine; 0.1-0.6 s in speed mode, where the first spread usually suffices) (issue
+    18; numba's compiled kernels already on disk: a first compile adds ~2-3 s once).
 
     Agreement with the dense design, checked on tau = 0.1, 0.2, 0.3, 0.5, 0.7, 1, 1.5,
     2, 3 s (and 5 s, displacement mode, spreads 0.1-0.4), both modes, every spread of
