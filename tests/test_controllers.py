@@ -62,3 +62,71 @@ def test_a_nested_specification_of_your_own() -> None:
         GainAdaptation(bounds=(1.5, 2.0))
     with pytest.raises(HeavecompInputError, match="ramp"):
         ControllerSpec(ramp=0.0)
+
+
+def test_the_tagged_lists_are_the_lists_they_replaced() -> None:
+    """Each list the code used to write by hand, now ``names(tag)``, in registry order."""
+    import pytest
+
+    from heavecomp._validation import HeavecompInputError
+    from heavecomp.bench.engine import BENCH_CONTROLLERS
+    from heavecomp.controllers import DERIVED_TAGS, TAGS, ControllerSpec, names
+    from heavecomp.readme import REPRODUCE_CONTROLLERS
+    from heavecomp.scenarios import CONTROLLER_NAMES
+
+    paper = ("pid", "pid-smith", "pid-smith-ar", "oracle")
+    assert names("paper") == paper == CONTROLLER_NAMES == AHC_BENCH.controllers
+    bench = ("pid", "pid-smith", "pid-smith-ar", "recommended", "oracle")
+    assert names("bench") == bench == REPRODUCE_CONTROLLERS == BENCH_CONTROLLERS == cli.REPRODUCE
+    assert names("study") == ("pid-smith-ar", "recommended")
+    assert names("simulation-only") == ("wiener", "oracle")
+    assert names("live") == LIVE_CONTROLLERS
+    assert set(names("live")) | set(names("simulation-only")) == set(names())
+    assert names() == tuple(CONTROLLERS)
+    assert set(TAGS).isdisjoint(DERIVED_TAGS)
+    with pytest.raises(HeavecompInputError, match="unknown controller tag 'papr'"):
+        names("papr")
+    # tags are data: a spec of your own has none, and only the declared kinds are taken
+    assert ControllerSpec().tags == frozenset() and ControllerSpec(tags=["paper"]).has("paper")
+    with pytest.raises(HeavecompInputError, match="follows from the reference"):
+        ControllerSpec(tags={"live"})
+    with pytest.raises(HeavecompInputError, match="tags must be a set"):
+        ControllerSpec(tags="paper")
+    with pytest.raises(HeavecompInputError, match="'best' is not one of"):
+        ControllerSpec(tags={"best"})
+
+
+def test_one_default_controller_for_simulate_live_and_the_rig() -> None:
+    import inspect
+
+    from heavecomp.controllers import DEFAULT_CONTROLLER
+    from heavecomp.live.runtime import make_controller
+    from heavecomp.rig import Rig
+
+    assert DEFAULT_CONTROLLER in LIVE_CONTROLLERS  # it can run a winch
+    assert Rig.default().controller.name == DEFAULT_CONTROLLER  # simulate's, via the rig
+    assert inspect.signature(make_controller).parameters["name"].default == DEFAULT_CONTROLLER
+    live = cli._build_parser().parse_args(["live"])
+    assert live.controller == DEFAULT_CONTROLLER
+
+
+def _option(parser, command: str, option: str):
+    """The argparse action of ``option`` of sub-command ``command``."""
+    import argparse
+
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return next(a for a in sub.choices[command]._actions if option in a.option_strings)
+
+
+def test_help_texts_list_the_registry() -> None:
+    from heavecomp.controllers import DEFAULT_CONTROLLER, names
+
+    p = cli._build_parser()
+    simulate = _option(p, "simulate", "--controller").help
+    assert simulate.endswith("one of " + ", ".join(names()))
+    assert f"the rig's, {DEFAULT_CONTROLLER}" in simulate
+    live = _option(p, "live", "--controller").help
+    assert "one of " + ", ".join(LIVE_CONTROLLERS) in live
+    assert all(n in live for n in names("simulation-only"))
+    op = _option(p, "operability", "--controllers")
+    assert op.default == ",".join(names("study")) and ", ".join(names()) in op.help

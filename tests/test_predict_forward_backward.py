@@ -12,8 +12,8 @@ from heavecomp._validation import HeavecompInputError
 from heavecomp.predict import RecursiveAR, fit_ar
 from heavecomp.predict.forward_backward import ForwardBackwardAR, fb_design
 from heavecomp.predict.rolling import (
+    DEFAULT_PREDICTOR,
     PREDICTORS,
-    RECOMMENDED,
     ARPredictor,
     ForwardBackwardARPredictor,
     Predictor,
@@ -167,9 +167,10 @@ def test_input_errors() -> None:
 
 
 # --- the rolling predictor -----------------------------------------------------
-def test_predictor_is_registered_as_recommended() -> None:
-    assert RECOMMENDED == "ar-fb-rls"
-    assert PREDICTORS["recommended"] is PREDICTORS["ar-fb-rls"] is ForwardBackwardARPredictor
+def test_predictor_is_registered_as_the_default() -> None:
+    assert DEFAULT_PREDICTOR == "ar-fb-rls"
+    assert PREDICTORS["ar-fb-rls"] is ForwardBackwardARPredictor
+    assert "recommended" not in PREDICTORS  # a controller's name, no longer a predictor's
     pred = ForwardBackwardARPredictor()
     assert isinstance(pred, Predictor) and pred.order == 0
     assert pred.forgetting(0.4) == pytest.approx(math.exp(-0.4 / 300.0), rel=1e-15)

@@ -14,8 +14,10 @@ import pytest
 from heavecomp._validation import HeavecompInputError
 from heavecomp.io import HeaveRecord, read_record
 from heavecomp.predict.rolling import (
+    DEFAULT_PREDICTOR,
     PREDICTORS,
     RECOMMENDED,
+    RENAMED_PREDICTORS,
     ARPredictor,
     ForwardBackwardARPredictor,
     PersistencePredictor,
@@ -57,9 +59,13 @@ def _sine_record(duration: float, dt: float, period: float, amp: float = 1.0,
 
 # --- registry and horizon rounding ----------------------------------------
 def test_registry_and_protocol() -> None:
-    assert set(PREDICTORS) == {"persistence", "ar", "kalman", "ar-fb-rls", "recommended"}
-    assert RECOMMENDED == "ar-fb-rls"
-    assert PREDICTORS["recommended"] is PREDICTORS["ar-fb-rls"] is ForwardBackwardARPredictor
+    assert set(PREDICTORS) == {"persistence", "ar", "kalman", "ar-fb-rls"}
+    assert DEFAULT_PREDICTOR == RECOMMENDED == "ar-fb-rls"  # RECOMMENDED: its earlier name
+    assert PREDICTORS["ar-fb-rls"] is ForwardBackwardARPredictor
+    # "recommended" names a controller: the predictor's alias is gone, refused with its name
+    assert RENAMED_PREDICTORS == {"recommended": "ar-fb-rls"}
+    with pytest.raises(HeavecompInputError, match="'recommended' is now called 'ar-fb-rls'"):
+        make_predictor("recommended")
     assert isinstance(PersistencePredictor(), Predictor)
     assert isinstance(ARPredictor(), Predictor)
     assert isinstance(ForwardBackwardARPredictor(), Predictor)
@@ -235,7 +241,7 @@ def real_results() -> dict[tuple[str, str], tuple]:
     if missing:
         pytest.skip(f"shared real data files not present in {REAL}: {', '.join(missing)}")
     pytest.importorskip("h5py", reason='h5py is needed: pip install "heavecomp[data]"')
-    names = ["persistence", "ar", "recommended"]
+    names = ["persistence", "ar", DEFAULT_PREDICTOR]
     out = {}
     for f in REAL_FILES:
         rec = read_record(REAL / f)
@@ -256,11 +262,11 @@ def test_real_records_rolling(real_results, capsys: pytest.CaptureFixture[str]) 
             assert r.samples > 1000
     beats = {}
     for f in REAL_FILES:
-        rec_, per, ar = (real_results[(f, n)] for n in ("recommended", "persistence", "ar"))
+        rec_, per, ar = (real_results[(f, n)] for n in (DEFAULT_PREDICTOR, "persistence", "ar"))
         beats[f] = [(r.rms_error_m < min(p.rms_error_m, a.rms_error_m),
                      r.error_pct < min(p.error_pct, a.error_pct))
                     for r, p, a in zip(rec_, per, ar, strict=True)]
-    lines.append(f"recommended ({RECOMMENDED}) beats persistence and ar (rms, error_pct), per"
+    lines.append(f"{DEFAULT_PREDICTOR} beats persistence and ar (rms, error_pct), per"
                  f" horizon {HORIZONS}: {beats}")
     with capsys.disabled():
         print("\n" + "\n".join(lines))
@@ -274,9 +280,9 @@ def test_recommended_beats_persistence_and_ar_on_real_records(real_results) -> N
     the margin over ``ar`` is small (0.3 % of the RMS error at the Spotter's 0.4 s).
     """
     for f in REAL_FILES:
-        rec_, per, ar = (real_results[(f, n)] for n in ("recommended", "persistence", "ar"))
+        rec_, per, ar = (real_results[(f, n)] for n in (DEFAULT_PREDICTOR, "persistence", "ar"))
         for r, p, a in zip(rec_, per, ar, strict=True):
-            assert r.predictor == "recommended" and r.samples == a.samples == p.samples
+            assert r.predictor == DEFAULT_PREDICTOR and r.samples == a.samples == p.samples
             assert r.rms_error_m < p.rms_error_m and r.rms_error_m < a.rms_error_m, (f, r, a)
             assert r.error_pct < p.error_pct and r.error_pct < a.error_pct, (f, r, a)
 
@@ -311,15 +317,19 @@ def test_cli_rolling_json_and_errors(tmp_path: Path) -> None:
     r = _cli("predict", "--input", str(path), "--rolling", "--predictor", "persistence")
     assert r.returncode == 0, r.stderr
     assert "persistence" in r.stdout and "\n  ar " in r.stdout and "reader notes" in r.stdout
-    # default predictor: recommended, reported with the name it stands for
+    # default predictor: the recommended one, ar-fb-rls
     r = _cli("predict", "--input", str(path), "--rolling", "--json")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
-    assert out["predictor"] == "recommended" and out["recommended"] == RECOMMENDED
-    assert set(out["results"]) == {"recommended", "persistence", "ar"}
-    r = _cli("predict", "--input", str(path), "--rolling")
+    assert out["predictor"] == DEFAULT_PREDICTOR and out["recommended"] == DEFAULT_PREDICTOR
+    assert set(out["results"]) == {DEFAULT_PREDICTOR, "persistence", "ar"}
+    assert "note:" not in r.stderr  # no note without the earlier name
+    # the earlier name is still taken, with one line of deprecation on stderr
+    r = _cli("predict", "--input", str(path), "--rolling", "--predictor", "recommended")
     assert r.returncode == 0, r.stderr
-    assert f"recommended (= {RECOMMENDED})" in r.stdout
+    assert f"\n  {DEFAULT_PREDICTOR} " in r.stdout and "recommended" not in r.stdout
+    note = [ln for ln in r.stderr.splitlines() if "note:" in ln]
+    assert len(note) == 1 and "--predictor recommended is now called ar-fb-rls" in note[0]
     # Fig. 4 mode on a record with a gap early on: the first clean run long enough
     r = _cli("predict", "--input", str(path), "--horizon", "15", "--json")
     assert r.returncode == 0, r.stderr

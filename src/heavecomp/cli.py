@@ -23,14 +23,13 @@ from heavecomp._validation import (
     require_input_path,
     require_output_path,
 )
-from heavecomp.controllers import CONTROLLERS as REGISTRY
+from heavecomp.controllers import DEFAULT_CONTROLLER, names
 from heavecomp.live import cli as live_cli  # standard library only: --help stays fast
 from heavecomp.operability import cli as operability_cli  # the same
-from heavecomp.readme import REPRODUCE_CONTROLLERS
 
 __all__ = ["main"]
 
-CONTROLLERS = tuple(REGISTRY)  # the registry's names (heavecomp.controllers)
+CONTROLLERS = names()  # the registry's names (heavecomp.controllers)
 
 
 #: How a run's files replace the previous run's in --out (heavecomp._staging), for --help.
@@ -39,8 +38,9 @@ _REPLACE_RULE = (" The run writes into a staging folder there and, only once it 
                  " .heavecomp-run-{cmd}.json) as a whole; an interrupted run changes nothing;"
                  " other files in the folder are kept")
 
-#: What `reproduce` runs: AHC-Bench's four controllers and the recommended one.
-REPRODUCE = REPRODUCE_CONTROLLERS
+#: What `reproduce` runs: AHC-Bench's four controllers and the recommended one (the
+#: registry's "bench" tag; heavecomp.readme.REPRODUCE_CONTROLLERS, the tables' columns).
+REPRODUCE = names("bench")
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -71,7 +71,7 @@ def _build_parser() -> argparse.ArgumentParser:
                    " controllers' first run at a new dead time tunes them (measured on a"
                    " 2-core AMD EPYC: ~1 s at 0.5 s, ~2 s at 5 s, growing about"
                    " linearly), then it is cached on disk")
-    s.add_argument("--controller", help="default: the rig's, pid-smith-ar; one of "
+    s.add_argument("--controller", help=f"default: the rig's, {DEFAULT_CONTROLLER}; one of "
                    + ", ".join(CONTROLLERS))
     s.add_argument("--mru-noise", type=float,
                    help="MRU noise std [m] (default: the rig's, 0.02; 0 allowed)")
@@ -177,9 +177,10 @@ def _build_parser() -> argparse.ArgumentParser:
     q.add_argument("--rolling", action="store_true",
                    help="walk-forward forecast of the whole --input record at --horizon,"
                    " scored against persistence and the paper's AR")
-    q.add_argument("--predictor", default="recommended",
-                   help="with --rolling: persistence, ar, kalman, ar-fb-rls or recommended"
-                   " (default: recommended = ar-fb-rls)")
+    q.add_argument("--predictor", default="ar-fb-rls",
+                   help="with --rolling: persistence, ar, kalman or ar-fb-rls (default:"
+                   " ar-fb-rls, the recommended predictor; its earlier name 'recommended' is"
+                   " still taken, with a note)")
     q.add_argument("--refit", type=float, default=600.0,
                    help="with --rolling: re-train every REFIT seconds [s] (default 600)")
     q.add_argument("--rig", type=Path, help="your rig (TOML): on a synthetic sea, its vessel,"
@@ -694,13 +695,20 @@ def _predict(args: argparse.Namespace) -> int:
 def _predict_rolling(args: argparse.Namespace) -> int:
     """``predict --rolling``: the chosen predictor, persistence and AR on one record."""
     from heavecomp._validation import require_choice
-    from heavecomp.predict.rolling import PREDICTORS, RECOMMENDED, make_predictor, rolling_forecast
+    from heavecomp.predict.rolling import (
+        DEFAULT_PREDICTOR,
+        PREDICTORS,
+        RENAMED_PREDICTORS,
+        make_predictor,
+        rolling_forecast,
+    )
 
     if args.input is None:
         raise HeavecompInputError("--rolling needs --input FILE (a measured heave record)")
     if args.hs is not None or args.tp is not None:
         raise HeavecompInputError("give either --input FILE or --hs/--tp, not both")
-    name = require_choice("--predictor", args.predictor, PREDICTORS)
+    name = RENAMED_PREDICTORS.get(args.predictor, args.predictor)  # an earlier name, for now
+    name = require_choice("--predictor", name, PREDICTORS)
     horizon = 1.0 if args.horizon is None else args.horizon  # checked by _predict
     train, refit = args.train, args.refit
     make_predictor(name)  # fails early, with one line, if it is not available
@@ -711,11 +719,14 @@ def _predict_rolling(args: argparse.Namespace) -> int:
                                   f" ({0.5 * rec.dt:g} s), got {horizon:g} s")
     names = [name] + [n for n in ("persistence", "ar") if n != name]
     results = {n: rolling_forecast(rec, n, horizon, train, refit) for n in names}
+    if name != args.predictor:  # after every refusal check, as the warnings
+        print(f"heavecomp: note: --predictor {args.predictor} is now called {name}; the old"
+              " name will go", file=sys.stderr)
     _warn("--input", warnings)
     chosen = results[name]
     out: dict[str, object] = {
         "input": str(args.input), **chosen.as_dict(),
-        "predictor": name, "recommended": RECOMMENDED,
+        "predictor": name, "recommended": DEFAULT_PREDICTOR,
         "sample_rate_hz": rec.sample_rate_hz, "record_samples": len(rec),
     }
     for n in ("persistence", "ar"):
@@ -739,8 +750,7 @@ def _predict_rolling(args: argparse.Namespace) -> int:
           f" train {train:g} s, refit every {refit:g} s, {len(chosen.segments)} segment(s)")
     print(f"  {'predictor':<24} {'samples':>8} {'error_pct':>10} {'rms_error_m':>12}")
     for n, r in results.items():
-        label = f"{n} (= {RECOMMENDED})" if n == "recommended" else n
-        print(f"  {label:<24} {r.samples:>8d} {r.error_pct:>10.2f} {r.rms_error_m:>12.4f}")
+        print(f"  {n:<24} {r.samples:>8d} {r.error_pct:>10.2f} {r.rms_error_m:>12.4f}")
     print("  error_pct = 100 sum|forecast - measured| / sum|measured| (Fig. 4 measure)")
     print("reader notes:")
     for note in rec.notes:

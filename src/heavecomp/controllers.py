@@ -16,11 +16,15 @@ A :class:`ControllerSpec` says what a controller is made of, as objects:
 - the fade time and the stroke guard's margin.
 
 :data:`CONTROLLERS` holds the nine named presets, weakest to strongest. Everything
-that lists controllers derives from it: the CLI's choices, the live-capable set
-(:data:`LIVE_CONTROLLERS`: those that need no true future), ``compare``'s columns,
-the rig file's check and the README's table. A spec of your own goes wherever a
-name does (``heavecomp.simulate(..., controller=spec)``). This module imports no
-numerics, so that the command line's ``--help`` stays fast.
+that lists controllers derives from it, through :func:`names` and the presets' tags
+(:data:`TAGS`): the CLI's choices and help texts, AHC-Bench's set (``names("paper")``),
+what ``reproduce`` and ``bench`` report (``names("bench")``), what the studies compare
+by default (``names("study")``), the live-capable set (:data:`LIVE_CONTROLLERS`:
+``names("live")``, those that need no true future), ``compare``'s columns (all of
+them), the rig file's check and the README's table. :data:`DEFAULT_CONTROLLER` is the
+one a user gets without naming one (``simulate``'s rig default, ``live``). A spec of
+your own goes wherever a name does (``heavecomp.simulate(..., controller=spec)``).
+This module imports no numerics, so that the command line's ``--help`` stays fast.
 """
 
 from __future__ import annotations
@@ -36,9 +40,28 @@ from heavecomp._validation import (
 )
 
 __all__ = ["ControllerSpec", "ControllerConfig", "CONTROLLERS", "LIVE_CONTROLLERS",
+           "DEFAULT_CONTROLLER", "TAGS", "DERIVED_TAGS", "names",
            "REFERENCES", "controller_config", "MeasuredReference", "ARReference",
            "KalmanReference", "OracleReference", "WienerReference", "GainAdaptation",
            "ReferenceSource", "FALLBACK_RULE"]
+
+#: The tags a preset declares (:attr:`ControllerSpec.tags`): tag -> which list it is.
+TAGS: dict[str, str] = {
+    "paper": "the paper's four controllers, AHC-Bench's set (pid, pid-smith, pid-smith-ar and"
+             " the oracle as the bound; heavecomp.scenarios.AHC_BENCH.controllers)",
+    "bench": "what `heavecomp reproduce` (Tables 1-2) and `heavecomp bench` report: the"
+             " paper's four and the recommended one",
+    "study": "what the studies compare by default (`heavecomp operability`, the robustness"
+             " table of `heavecomp compare`, the campaign and spectral benchmarks): the"
+             " paper's scheme and the recommended one",
+}
+#: The tags no preset declares: each follows from the reference source
+#: (:meth:`ControllerSpec.has`).
+DERIVED_TAGS: dict[str, str] = {
+    "live": "can run a winch: needs no true future (heavecomp live)",
+    "simulation-only": "needs the true future or the true spectrum (a bound or a comparison"
+                       " that only a simulation can run)",
+}
 
 # codes of the reference sources in the compiled law (heavecomp.control.law)
 REF_MEASURED, REF_AR, REF_PREVIEW, REF_KALMAN = 0, 1, 2, 3
@@ -260,6 +283,11 @@ class ControllerSpec:
         Name used on the command line and in reports.
     description : str
         One line for reports.
+    tags : frozenset of str
+        Which of the lists of :data:`TAGS` a preset is in (a set, tuple or list is
+        taken as a frozenset); a spec of your own needs none. "live" and
+        "simulation-only" are not declared: they follow from the reference
+        (:meth:`has`).
     reference : ReferenceSource
         Where the reference comes from.
     smith : bool
@@ -280,6 +308,7 @@ class ControllerSpec:
 
     name: str = "custom"
     description: str = "a controller of your own"
+    tags: frozenset[str] = frozenset()
     reference: ReferenceSource = field(default_factory=MeasuredReference)
     smith: bool = True
     feedforward: bool = False
@@ -297,6 +326,24 @@ class ControllerSpec:
             raise HeavecompInputError(f"gain must be a GainAdaptation or None, got {self.gain!r}")
         require_positive("ramp [s]", self.ramp)
         require_positive("stroke_margin [m]", self.stroke_margin)
+        if isinstance(self.tags, str) or not isinstance(self.tags, set | frozenset | tuple
+                                                        | list):
+            raise HeavecompInputError(
+                f"tags must be a set of the names {', '.join(TAGS)}, got {self.tags!r}")
+        for tag in self.tags:
+            if tag not in TAGS:
+                derived = " (it follows from the reference)" if tag in DERIVED_TAGS else ""
+                raise HeavecompInputError(
+                    f"tags: {tag!r} is not one of {', '.join(TAGS)}{derived}")
+        object.__setattr__(self, "tags", frozenset(self.tags))  # frozen: set once, here
+
+    def has(self, tag: str) -> bool:
+        """Whether it carries ``tag``: one of its :attr:`tags`, or of :data:`DERIVED_TAGS`
+        as its reference implies ("live": it needs no true future; "simulation-only": it
+        does)."""
+        if tag in DERIVED_TAGS:
+            return (tag == "simulation-only") == self.needs_future
+        return tag in self.tags
 
     @property
     def adapt_gain(self) -> bool:
@@ -336,17 +383,20 @@ class ControllerSpec:
 ControllerConfig = ControllerSpec
 
 
+#: the tags of the paper's four: AHC-Bench's set, reported by ``reproduce`` and ``bench``
+_PAPER = frozenset({"paper", "bench"})
+
 CONTROLLERS: dict[str, ControllerSpec] = {
     c.name: c
     for c in (
         ControllerSpec(
-            name="pid", smith=False, reference=MeasuredReference(),
+            name="pid", smith=False, reference=MeasuredReference(), tags=_PAPER,
             description="PID of eq. (9)-(10), no delay handling"),
         ControllerSpec(
-            name="pid-smith", reference=MeasuredReference(),
+            name="pid-smith", reference=MeasuredReference(), tags=_PAPER,
             description="PID + Smith predictor (4.3)"),
         ControllerSpec(
-            name="pid-smith-ar", reference=ARReference(),
+            name="pid-smith-ar", reference=ARReference(), tags=_PAPER | {"study"},
             description="PID + Smith + AR prediction (4.4): the paper's"),
         ControllerSpec(
             name="pid-smith-ar-ff", reference=ARReference(), feedforward=True,
@@ -362,7 +412,7 @@ CONTROLLERS: dict[str, ControllerSpec] = {
             description="Kalman prediction from all MRU samples (spectrum estimated from the"
             " training data) + feedforward + robust Smith-PID"),
         ControllerSpec(
-            name="recommended",
+            name="recommended", tags=frozenset({"bench", "study"}),
             reference=ARReference(max_order=100, decimation=25, prefilter="speed"),
             feedforward=True, robust=True, gain=GainAdaptation(),
             description="AR prediction (4 Hz block means, orders up to 100; in speed mode of the"
@@ -376,16 +426,31 @@ CONTROLLERS: dict[str, ControllerSpec] = {
             " unknown at sea), and not a bound (see information_limit); nominal Smith-PID"
             " gains, which beat the robust ones on held-out seeds 5-7"),
         ControllerSpec(
-            name="oracle", reference=OracleReference(), feedforward=True,
+            name="oracle", reference=OracleReference(), feedforward=True, tags=_PAPER,
             description="true future crane-tip motion + feedforward, same plant and limits: the"
             " bound"),
     )
 }
 
 
+def names(tag: str | None = None) -> tuple[str, ...]:
+    """The registered names, weakest to strongest (the order of :data:`CONTROLLERS`);
+    with ``tag`` (one of :data:`TAGS` or :data:`DERIVED_TAGS`), only those that carry it."""
+    if tag is None:
+        return tuple(CONTROLLERS)
+    require_choice("controller tag", tag, (*TAGS, *DERIVED_TAGS))
+    return tuple(name for name, c in CONTROLLERS.items() if c.has(tag))
+
+
 #: Controllers that can run a real winch: every one but those that need the true future.
-LIVE_CONTROLLERS: tuple[str, ...] = tuple(
-    name for name, c in CONTROLLERS.items() if not c.needs_future)
+LIVE_CONTROLLERS: tuple[str, ...] = names("live")
+
+#: The controller a user gets without naming one: ``heavecomp simulate``'s (the rig's
+#: ``[controller] name``), ``heavecomp live``'s and
+#: :func:`heavecomp.live.runtime.make_controller`'s. The recommended one: it can run a
+#: winch, and it stays stable under every +-30 % model error of ``compare``'s robustness
+#: table, where the paper's ``pid-smith-ar`` does not.
+DEFAULT_CONTROLLER = "recommended"
 
 
 def controller_config(name: str | ControllerSpec) -> ControllerSpec:

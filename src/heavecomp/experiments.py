@@ -10,7 +10,7 @@ import numpy as np
 
 from heavecomp._validation import HeavecompInputError, require_finite_array, require_positive
 from heavecomp.control.ahc import controller_config
-from heavecomp.controllers import CONTROLLERS
+from heavecomp.controllers import CONTROLLERS, names
 from heavecomp.predict import fit_selected
 from heavecomp.scenarios import AHC_BENCH, MODES, BenchCase, bench_scenario
 from heavecomp.sea import SeaState
@@ -383,7 +383,7 @@ def delay_sweep(
 
 
 def robustness(
-    controllers: Iterable[str] = ("pid-smith-ar", "recommended"),
+    controllers: Iterable[str] = names("study"),
     spread: float = 0.3,
     cases: Iterable[BenchCase] = AHC_BENCH.cases,
     mode: str = "displacement",

@@ -14,11 +14,13 @@ import re
 from pathlib import Path
 
 from heavecomp._validation import HeavecompInputError
+from heavecomp.controllers import names
 
 __all__ = ["blocks", "update", "REPRODUCE_CONTROLLERS"]
 
-#: The controllers of Tables 1-2 (what ``heavecomp reproduce`` runs), in column order.
-REPRODUCE_CONTROLLERS = ("pid", "pid-smith", "pid-smith-ar", "recommended", "oracle")
+#: The controllers of Tables 1-2 (what ``heavecomp reproduce`` runs), in column order: the
+#: registry's "bench" tag (:func:`heavecomp.controllers.names`).
+REPRODUCE_CONTROLLERS = names("bench")
 
 _BLOCK = re.compile(r"<!-- BEGIN generated:(?P<name>[\w-]+) -->\n(?P<body>.*?)\n?"
                     r"<!-- END generated:(?P=name) -->", re.S)

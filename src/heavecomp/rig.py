@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from heavecomp._validation import HeavecompInputError
+from heavecomp.controllers import DEFAULT_CONTROLLER
 
 __all__ = [
     "Rig",
@@ -416,14 +417,15 @@ class ControllerChoice:
     Attributes
     ----------
     name : str
-        A name of :data:`heavecomp.controllers.CONTROLLERS`.
+        A name of :data:`heavecomp.controllers.CONTROLLERS` (default
+        :data:`heavecomp.controllers.DEFAULT_CONTROLLER`, as ``heavecomp live``'s).
     ramp : float
         Fade-in/out time of the compensation [s], for whichever controller runs.
     stroke_margin : float
         Distance before the stroke limit over which the guard slows the hook [m].
     """
 
-    name: str = field(default="pid-smith-ar", metadata=_spec(
+    name: str = field(default=DEFAULT_CONTROLLER, metadata=_spec(
         "-", "controller run by default (heavecomp simulate --help lists them)", "controller"))
     # one controller period at 100 Hz to 10 minutes (a run of AHC-Bench is 700 s)
     ramp: float = field(default_factory=lambda: _controller_default("ramp"), metadata=_spec(

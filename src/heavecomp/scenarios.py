@@ -18,6 +18,7 @@ from heavecomp._validation import (
     require_positive,
     require_range,
 )
+from heavecomp.controllers import names as controller_names
 from heavecomp.hydraulics import HydraulicWinch
 from heavecomp.sea import SeaState
 from heavecomp.vessel import CraneVessel
@@ -36,7 +37,8 @@ __all__ = [
 ]
 
 MODES = ("speed", "displacement")
-CONTROLLER_NAMES = ("pid", "pid-smith", "pid-smith-ar", "oracle")
+#: AHC-Bench's controllers, the paper's four (the registry's "paper" tag)
+CONTROLLER_NAMES = controller_names("paper")
 
 
 @dataclass(frozen=True)

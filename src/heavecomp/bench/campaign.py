@@ -17,10 +17,11 @@ from pathlib import Path
 from typing import Any
 
 from heavecomp._validation import HeavecompInputError, require_positive
+from heavecomp.controllers import names
 
 __all__ = ["bench_campaign", "bench_tasks"]
 
-_CONTROLLERS = ("pid-smith-ar", "recommended")
+_CONTROLLERS = names("study")  # the pair an operability study compares by default
 _SEAS = tuple(itertools.product((1.0, 2.0, 3.0), (7.0, 9.0, 11.0)))  # (Hs [m], Tp [s])
 
 

@@ -1,8 +1,8 @@
 """heavecomp's own figures for ``heavecomp bench``: AHC-Bench wall time, step latency, 24 h memory.
 
-* :func:`bench_ahc` -- the whole AHC-Bench (6 sea states x 2 modes x 5 seeds x
-  ``pid``, ``pid-smith``, ``pid-smith-ar``, ``recommended``, ``oracle``: 300 runs)
-  on all cores: wall time and simulated seconds per wall second per core;
+* :func:`bench_ahc` -- the whole AHC-Bench (6 sea states x 2 modes x 5 seeds x the five
+  controllers of :data:`BENCH_CONTROLLERS`, those ``reproduce`` runs: 300 runs) on all
+  cores: wall time and simulated seconds per wall second per core;
 * :func:`bench_step` -- the latency of one ``step()`` of the real-time
   :class:`heavecomp.control.compiled.CompiledController` (``recommended``: Kalman
   filter, AR acquisition with its RLS update and forecast, Smith-PID, guard);
@@ -21,11 +21,14 @@ import time
 import numpy as np
 
 from heavecomp._validation import HeavecompInputError, require_positive
+from heavecomp.controllers import names
 from heavecomp.scenarios import AHC_BENCH, bench_scenario
 
 __all__ = ["BENCH_CONTROLLERS", "bench_ahc", "bench_step", "bench_long"]
 
-BENCH_CONTROLLERS = ("pid", "pid-smith", "pid-smith-ar", "recommended", "oracle")
+#: What AHC-Bench is timed on: the registry's "bench" tag (the paper's four and the
+#: recommended one, as ``heavecomp reproduce`` runs them).
+BENCH_CONTROLLERS = names("bench")
 
 
 def bench_ahc(workers: int | None = None, seeds: tuple[int, ...] = AHC_BENCH.seeds) -> dict:

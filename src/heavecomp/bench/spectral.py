@@ -1,8 +1,8 @@
 """Benchmark of the spectral screening: a whole scatter-diagram study, timed.
 
 :func:`bench_spectral` runs the study of ``heavecomp operability --method spectral``
-on the shipped diagram (every cell with probability > 0, 12 headings, pid-smith-ar and
-recommended, displacement mode): the spectral rows and the verdicts, the controller
+on the shipped diagram (every cell with probability > 0, 12 headings, the default
+controllers, displacement mode): the spectral rows and the verdicts, the controller
 design (tuning) done before the clock starts (it is kept on disk after a first run,
 and it is not the screening), and reports the wall time and cells/s.
 """
@@ -17,13 +17,15 @@ __all__ = ["bench_spectral", "bench_both"]
 
 def _shipped_study(method: str) -> Any:
     """The study of ``heavecomp operability --method METHOD`` with its defaults: the
-    shipped diagram, 12 headings, pid-smith-ar and recommended, displacement mode."""
+    shipped diagram, 12 headings, its default controllers (the registry's "study" tag),
+    displacement mode."""
+    from heavecomp.controllers import names
     from heavecomp.operability.criteria import Criteria
     from heavecomp.operability.scatter import shipped_scatter
     from heavecomp.operability.study import DEFAULT_HEADINGS, Study
 
     return Study(scatter=shipped_scatter().to_tp(),
-                 controllers=("pid-smith-ar", "recommended"), headings_deg=DEFAULT_HEADINGS,
+                 controllers=names("study"), headings_deg=DEFAULT_HEADINGS,
                  mode="displacement", seeds=1, duration=700.0, criteria=Criteria(),
                  method=method)
 

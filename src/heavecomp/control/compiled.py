@@ -625,7 +625,8 @@ class CompiledController:
         """A compiled twin of a fresh (not yet engaged) :class:`AHCController`.
 
         ``simulation=True`` admits the references that need the true future
-        (oracle, wiener), which the simulation engine hands in as a preview.
+        (``needs_future``: the oracle's and the Wiener forecast's), which the simulation
+        engine hands in as a preview.
         """
         return cls(ctrl.config, ctrl.model, ctrl.gains, ctrl.speed, simulation=simulation,
                    ramp=ctrl.ramp, stroke_margin=ctrl.stroke_margin, ar=ctrl.ar,

@@ -2,8 +2,9 @@
 
 ``add_parser(subparsers)`` registers it on the ``heavecomp`` parser and
 ``run(args)`` runs it; :func:`main` is the same as a stand-alone program
-(``python -m heavecomp.live``). Only the standard library is imported here, so
-that building the parser stays fast.
+(``python -m heavecomp.live``). Only the standard library is imported here, and
+building the parser adds only the controller registry (:mod:`heavecomp.controllers`,
+no numerics), so that it stays fast.
 """
 
 from __future__ import annotations
@@ -54,6 +55,8 @@ def _source(option: str, text: str) -> tuple[str, int | None]:
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register ``live`` on ``subparsers`` (the ``heavecomp`` parser's) and return it."""
+    from heavecomp.controllers import DEFAULT_CONTROLLER, LIVE_CONTROLLERS, names
+
     p = subparsers.add_parser(
         "live", help="run the controller in real time over UDP (--simulate: with a simulated"
         " vessel and winch on the same machine)",
@@ -64,8 +67,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="run a simulated vessel + winch on the other side (another process)")
     p.add_argument("--duration", type=float,
                    help="stop after S seconds [s] (default: run until Ctrl-C)")
-    p.add_argument("--controller", default="recommended",
-                   help="controller (default recommended; oracle and wiener cannot run live)")
+    p.add_argument("--controller", default=DEFAULT_CONTROLLER,
+                   help=f"controller: one of {', '.join(LIVE_CONTROLLERS)} (default"
+                   f" {DEFAULT_CONTROLLER}; {' and '.join(names('simulation-only'))} need the"
+                   " true future or spectrum and cannot run live)")
     p.add_argument("--mode", choices=("displacement", "speed"), default="displacement")
     p.add_argument("--delay", type=float,
                    help="loop dead time the controller is designed for (and simulated) [s]"

@@ -118,8 +118,11 @@ __all__ = [
 log = logging.getLogger("heavecomp.live")
 
 #: Controllers that can run live: every one whose reference comes from the MRU alone
-#: (``oracle`` and ``wiener`` need the true future or the true spectrum).
-from heavecomp.controllers import LIVE_CONTROLLERS  # noqa: E402  (the registry's live set)
+#: (the others need the true future or the true spectrum); the default one.
+from heavecomp.controllers import (  # noqa: E402  (the registry's live set and default)
+    DEFAULT_CONTROLLER,
+    LIVE_CONTROLLERS,
+)
 
 
 @runtime_checkable
@@ -165,16 +168,17 @@ def min_training(name: str) -> float:
 
 
 def make_controller(
-    name: Any = "recommended", mode: str = "displacement", delay: float = 0.5, dt: float = 0.01,
-    winch: object | None = None, mru_latency: float = 0.0,
+    name: Any = DEFAULT_CONTROLLER, mode: str = "displacement", delay: float = 0.5,
+    dt: float = 0.01, winch: object | None = None, mru_latency: float = 0.0,
 ) -> Controller:
     """A fresh controller for the live loop: the one swap point for another implementation.
 
     Parameters
     ----------
     name : str or ControllerSpec
-        One of :data:`LIVE_CONTROLLERS`, or a spec that needs no true future (e.g. a
-        rig's, :meth:`heavecomp.rig.ControllerChoice.spec`).
+        One of :data:`LIVE_CONTROLLERS` (default
+        :data:`heavecomp.controllers.DEFAULT_CONTROLLER`), or a spec that needs no true
+        future (e.g. a rig's, :meth:`heavecomp.rig.ControllerChoice.spec`).
     mode : str
         "displacement" or "speed" compensation.
     delay : float

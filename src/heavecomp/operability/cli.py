@@ -26,7 +26,9 @@ RUN_ROW_BYTES = 4096
 def add_parser(sub: Any) -> None:
     """Add the ``operability`` sub-command to ``sub`` (an argparse sub-parsers object)."""
     from heavecomp._entry import out_folder
+    from heavecomp.controllers import names
 
+    study = ",".join(names("study"))
     o = sub.add_parser(
         "operability",
         help="which sea states of a scatter diagram the rig and controllers can work in,"
@@ -37,8 +39,9 @@ def add_parser(sub: Any) -> None:
                    " the shipped North Atlantic table of IACS Rec. 34)")
     o.add_argument("--headings", default=None,
                    help="wave headings [deg], comma separated (default: 0,30,...,330)")
-    o.add_argument("--controllers", default="pid-smith-ar,recommended",
-                   help="controllers, comma separated (default: pid-smith-ar,recommended)")
+    o.add_argument("--controllers", default=study,
+                   help=f"controllers, comma separated, of {', '.join(names())}"
+                   f" (default: {study})")
     o.add_argument("--mode", choices=("displacement", "speed"), default="displacement")
     o.add_argument("--seeds", type=int, default=1,
                    help="time-domain seeds per combination (default 1)")

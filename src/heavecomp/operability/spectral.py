@@ -73,7 +73,7 @@ class SpectralLoop:
     name, mode : str
         Controller and compensation mode.
     source : str
-        Reference source kind ("measured", "ar", "kalman", "oracle", "wiener").
+        Reference source kind (one of :data:`heavecomp.controllers.REFERENCES`).
     dt, tau, horizon : float
         Controller period, loop dead time, the predictor's forecast horizon [s].
     step : float

@@ -21,7 +21,11 @@ Predictors (:data:`PREDICTORS`):
   by weighted least squares, then recursive least squares with exponential
   forgetting (memory 300 s) and the multi-step forecast of eq. (28)
   (:class:`ForwardBackwardARPredictor`, :mod:`heavecomp.predict.forward_backward`);
-* ``recommended`` -- the project's recommended predictor; currently ``ar-fb-rls``.
+
+``ar-fb-rls`` is the project's recommended predictor and the default
+(:data:`DEFAULT_PREDICTOR`). It was also registered as ``recommended``, which is the
+name of a controller (:mod:`heavecomp.controllers`); that alias is gone
+(:data:`RENAMED_PREDICTORS`: the command line still takes it, with a note on stderr).
 
 On both measured records in ``shared/data/real`` (CDIP buoy at 1.28 Hz, Spotter buoy at
 2.5 Hz; train 100 s, re-train every 600 s) ``ar-fb-rls`` has a lower RMS error and a
@@ -61,7 +65,9 @@ __all__ = [
     "KalmanPredictor",
     "ForwardBackwardARPredictor",
     "PREDICTORS",
+    "DEFAULT_PREDICTOR",
     "RECOMMENDED",
+    "RENAMED_PREDICTORS",
     "make_predictor",
     "horizon_steps",
     "RollingResult",
@@ -69,8 +75,13 @@ __all__ = [
     "rolling_forecasts",
 ]
 
-#: The name of the project's recommended predictor (``PREDICTORS["recommended"]``).
-RECOMMENDED = "ar-fb-rls"
+#: The name of the project's recommended predictor, ``predict --rolling``'s default.
+DEFAULT_PREDICTOR = "ar-fb-rls"
+#: the earlier name of :data:`DEFAULT_PREDICTOR`
+RECOMMENDED = DEFAULT_PREDICTOR
+#: Earlier names of predictors -> their names now (``heavecomp predict --predictor`` takes
+#: them for now, with a one-line note on stderr; :func:`make_predictor` does not).
+RENAMED_PREDICTORS = {"recommended": DEFAULT_PREDICTOR}
 
 
 @runtime_checkable
@@ -336,14 +347,13 @@ class ForwardBackwardARPredictor:
         return float(self._model.forecast(steps)[-1])
 
 
-#: Registry: name -> factory of a fresh, untrained predictor. ``recommended`` is the
-#: project's recommended predictor (``ar-fb-rls``, see :data:`RECOMMENDED`).
+#: Registry: name -> factory of a fresh, untrained predictor (the project's recommended
+#: one: :data:`DEFAULT_PREDICTOR`).
 PREDICTORS: dict[str, Callable[[], Predictor]] = {
     "persistence": PersistencePredictor,
     "ar": ARPredictor,
     "kalman": KalmanPredictor,
     "ar-fb-rls": ForwardBackwardARPredictor,
-    "recommended": ForwardBackwardARPredictor,
 }
 
 
@@ -353,8 +363,12 @@ def make_predictor(name: str) -> Predictor:
     Raises
     ------
     HeavecompInputError
-        Unknown name, or a predictor whose implementation is not available.
+        Unknown name (an earlier name is refused with its name now), or a predictor
+        whose implementation is not available.
     """
+    if name in RENAMED_PREDICTORS:
+        raise HeavecompInputError(
+            f"predictor {name!r} is now called {RENAMED_PREDICTORS[name]!r}")
     require_choice("predictor", name, PREDICTORS)
     return PREDICTORS[name]()
 
@@ -386,7 +400,7 @@ class RollingResult:
     Attributes
     ----------
     predictor : str
-        Predictor name (as asked for, e.g. ``recommended``).
+        Predictor name (as asked for, e.g. ``ar-fb-rls``).
     horizon_s : float
         Requested horizon [s].
     horizon_used_s : float

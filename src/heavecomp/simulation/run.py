@@ -73,9 +73,8 @@ def simulate(
     scenario : Scenario
         The run (sea, mode, seed, drive, delay, timeline).
     controller : str or ControllerSpec
-        A name of :data:`heavecomp.controllers.CONTROLLERS` ("pid", "pid-smith",
-        "pid-smith-ar", "pid-smith-ar-ff", "ar-ff-robust", "kalman", "recommended",
-        "wiener", "oracle"), or a specification of your own
+        A name of :data:`heavecomp.controllers.CONTROLLERS` (listed by
+        :func:`heavecomp.controllers.names`), or a specification of your own
         (:class:`heavecomp.controllers.ControllerSpec`, e.g. a preset with
         ``dataclasses.replace``).
     engine : str
