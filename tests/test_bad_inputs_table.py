@@ -313,6 +313,16 @@ case("live", "tp-tiny", f"{LIVE} --hs 2 --tp 1e-6", "--tp", "1e-06")
 case("live", "tss1-status-empty", [*LIVE.split(), "--format", "tss1", "--tss1-ok-status", ""],
      "--tss1-ok-status")
 case("live", "motion-missing", f"{LIVE} --motion {{in}}/nope.csv", "nope.csv")
+# issue 17: the MRU's timed faults of the simulator, checked as the winch's
+case("live", "mru-fault-kind", f"{LIVE} --mru-fault wobble 1 1", "--mru-fault", "wobble")
+case("live", "mru-fault-short", f"{LIVE} --mru-fault bias 1", "--mru-fault", "KIND START")
+case("live", "mru-fault-nan", f"{LIVE} --mru-fault bias nan 1", "--mru-fault", "START", "nan")
+case("live", "mru-fault-length", f"{LIVE} --mru-fault bias 1 0", "--mru-fault LENGTH", "0")
+case("live", "mru-fault-size-dropout", f"{LIVE} --mru-fault dropout 1 1 3", "--mru-fault",
+     "SIZE")
+case("live", "mru-fault-size-huge", f"{LIVE} --mru-fault spike 1 1 1e9", "--mru-fault SIZE")
+case("live", "winch-fault-size-inf", f"{LIVE} --winch-fault bias 1 1 inf", "--winch-fault",
+     "SIZE", "inf")
 
 # operability: options
 OPS = "operability"

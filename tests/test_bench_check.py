@@ -65,12 +65,12 @@ def test_check_of_a_results_file(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert main(["bench", "--check", "--json", "--results", str(ok)]) == 0
     cap = capsys.readouterr()
     assert json.loads(cap.out)["bench_runs"] == 300
-    assert "all 9 targets met" in cap.err and "Test CPU 9000" in cap.err
+    assert f"all {len(TARGETS)} targets met" in cap.err and "Test CPU 9000" in cap.err
 
     bad = _write(tmp_path, {**_passing(), "bench_wall_s": 6.3, "step_median_us": 25.0})
     assert main(["bench", "--check", "--json", "--results", str(bad)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert "2 of 9 targets failed" in err[0] and "Test CPU 9000, 2 cores" in err[0]
+    assert f"2 of {len(TARGETS)} targets failed" in err[0] and "Test CPU 9000, 2 cores" in err[0]
     assert len(err) == 3
     assert err[1].strip().startswith("bench_wall_s:") and "6.3" in err[1] and "< 5 s" in err[1]
     assert err[2].strip().startswith("step_median_us:")

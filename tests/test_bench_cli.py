@@ -11,7 +11,7 @@ KEYS = ("bench_wall_s", "ratio_vs_python_control", "max_abs_diff_vs_python_contr
         "ratio_vs_statsmodels", "same_order_as_statsmodels", "step_median_us", "step_p99_us",
         "peak_memory_mb_24h", "spectral_study_s", "spectral_cells_per_s",
         "campaign_runs_per_s_1", "campaign_runs_per_s_2", "campaign_overhead_pct",
-        "campaign_extrapolated_10k_s")  # fmt: skip
+        "campaign_extrapolated_10k_s", "robust_design_s")  # fmt: skip
 
 
 def test_bench_quick_json_has_every_figure(capsys, tmp_path) -> None:

@@ -110,7 +110,7 @@ def test_package_caches_are_registered_in_one_place() -> None:
 
 
 def test_memoised_public_functions_pickle_by_reference() -> None:
-    from heavecomp.simulation.setup import robust_tuning, tuned
+    from heavecomp.control.build import robust_tuning, tuned
 
     for f in (tuned, robust_tuning):
         assert pickle.loads(pickle.dumps(f)) is f
@@ -124,7 +124,7 @@ def test_tip_motion_keys_on_the_vessel_itself(heave_only_vessel) -> None:
     from heavecomp.vessel import CraneVessel
 
     sc = bench_scenario(AHC_BENCH.cases[1], "displacement", 0)
-    args = (sc.sea, 11, sc.dt, 500, sc.noise_std, 0.5)
+    args = (sc.sea, 11, sc.system.dt, 500, sc.system.mru.noise_std, 0.5)
     memo = caches.CACHES["tip_motion"]
     a = tip_motion(*args)
     hits = memo.info().hits

@@ -64,7 +64,7 @@ def test_lost_samples_and_dead_encoders_same_as_the_readable_controller(name: st
     v[rng.choice(np.arange(setup.k_on, n), 50, replace=False)] = np.inf
     a = _feed(setup.new_controller(), setup.k_on, z, y, v)
     b = _feed(setup.new_compiled_controller(), setup.k_on, z, y, v)
-    lo, hi = sc.winch.command_limits()
+    lo, hi = sc.system.winch.command_limits()
     assert np.all(np.isfinite(b)) and np.all((b >= lo) & (b <= hi))
     np.testing.assert_allclose(b, a, rtol=0, atol=1e-9)
     bad = ~(np.isfinite(y) & np.isfinite(v))[setup.k_on :]

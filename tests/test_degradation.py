@@ -19,7 +19,6 @@ import math
 import numpy as np
 import pytest
 
-from heavecomp.control.ahc import AHCController
 from heavecomp.controllers import CONTROLLERS, FALLBACK_RULE
 from heavecomp.scenarios import Scenario
 from heavecomp.sea import SeaState
@@ -30,7 +29,7 @@ SHORT = {"t_on": 100.0, "t_metric": 110.0, "t_end": 160.0}  # [s]
 
 
 def _short(hs: float, tp: float, mode: str, **changes: object) -> Scenario:
-    return Scenario(sea=SeaState(hs=hs, tp=tp), mode=mode, **{**SHORT, **changes})
+    return Scenario(sea=SeaState(hs=hs, tp=tp), mode=mode, **SHORT).with_(**changes)
 
 
 def _expected_fallback(name: str, speed: bool) -> str | None:
@@ -68,7 +67,7 @@ def test_engage_falls_back_like_prepare(name: str) -> None:
     setup = prepare(sc, name)
     assert setup.fallback is not None
     fresh = prepare(sc, name, with_motion=False)  # no pre-fit: engage decides
-    py = AHCController(fresh.config, fresh.model, fresh.gains, True, ar=fresh.new_ar())
+    py = fresh.new_controller()
     cc = fresh.new_compiled_controller()
     z = setup.motion.z_meas
     for k in range(setup.k_on):
@@ -81,8 +80,8 @@ def test_engage_falls_back_like_prepare(name: str) -> None:
     assert not py.uses_kalman and py.kalman is None and py.ar.order > 0
     u_py, u_cc = [], []
     for k in range(setup.k_on, setup.k_on + 600):
-        u_py.append(py.step(k * sc.dt, z[k], 0.0, 0.0))
-        u_cc.append(cc.step(k * sc.dt, z[k], 0.0, 0.0))
+        u_py.append(py.step(k * sc.system.dt, z[k], 0.0, 0.0))
+        u_cc.append(cc.step(k * sc.system.dt, z[k], 0.0, 0.0))
     np.testing.assert_allclose(u_cc, u_py, rtol=0.0, atol=1e-12)
 
 

@@ -11,9 +11,8 @@ import pytest
 from heavecomp.cli import main
 from heavecomp.control.gate import MRU_RESYNC, GateParams, gate_series
 from heavecomp.control.health import FAULT_MRU, FAULT_STATE, failsafe_u
-from heavecomp.scenarios import AHC_BENCH, bench_scenario
+from heavecomp.scenarios import AHC_BENCH, SensorFault, bench_scenario
 from heavecomp.simulation import simulate
-from heavecomp.simulation.faults import SensorFault
 from heavecomp.simulation.reference import run_reference
 from heavecomp.simulation.setup import FAULT, prepare
 

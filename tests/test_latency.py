@@ -64,7 +64,7 @@ def test_bound_ordering_holds_with_latency(mode: str) -> None:
 def test_readable_equals_the_engine_with_latency(mode: str, name: str) -> None:
     sc = bench_scenario(S4, mode, 2, t_on=30.0, t_metric=40.0, t_end=60.0, mru_latency=0.15)
     setup = prepare(sc, name)
-    assert setup.new_controller().forecast_horizon == pytest.approx(sc.delay + 0.15)
+    assert setup.new_controller().forecast_horizon == pytest.approx(sc.system.delay + 0.15)
     fast = simulate(sc, name, keep_traces=True).traces
     slow = run_reference(setup, setup.new_controller()).u
     np.testing.assert_allclose(slow, fast.u, rtol=0, atol=1e-9)
@@ -74,7 +74,7 @@ def test_rig_and_command_line_latency(tmp_path: Path, capsys: pytest.CaptureFixt
                                       ) -> None:
     rig = tmp_path / "r.toml"
     rig.write_text("[mru]\nlatency = 0.2\n")
-    assert load_rig(rig).scenario_fields()["mru_latency"] == 0.2
+    assert load_rig(rig).system().mru.latency == 0.2
     rig.write_text("[mru]\nlatency = -0.1\n")
     with pytest.raises(HeavecompInputError, match=r"mru.latency: must be in \[0, 2\] s"):
         load_rig(rig)

@@ -10,8 +10,8 @@ from heavecomp.sea import SeaState
 from heavecomp.simulation import simulate
 
 S4 = AHC_BENCH.cases[3]
-AHC_BENCH_WINCH_RELIEF = bench_scenario(S4, "speed", 0).winch.relief_pressure  # [Pa]
-AHC_BENCH_STROKE = bench_scenario(S4, "speed", 0).winch.spec.stroke  # [m]
+AHC_BENCH_WINCH_RELIEF = bench_scenario(S4, "speed", 0).system.winch.relief_pressure  # [Pa]
+AHC_BENCH_STROKE = bench_scenario(S4, "speed", 0).system.winch.spec.stroke  # [m]
 
 
 @pytest.mark.parametrize(("hs", "tp", "mode", "name"), [
@@ -24,7 +24,7 @@ def test_halving_the_plant_step_moves_accuracy_by_less_than_005_points(hs, tp, m
     # at S4; at Hs 6 m the speed limit acts a fifth of the time, and the relief valves in
     # displacement mode): resolved at the sub-step, 1 ms and 0.5 ms agree to < 0.05 points
     sea = SeaState(hs=hs, tp=tp, heading=AHC_BENCH.heading)
-    runs = [simulate(Scenario(sea=sea, mode=mode, seed=0, plant_step=h), name).metrics
+    runs = [simulate(Scenario(sea=sea, mode=mode, seed=0).with_(plant_step=h), name).metrics
             for h in (1e-3, 5e-4)]
     assert runs[0].limit_fraction > 0.05 or runs[0].relief_fraction > 0.001
     assert abs(runs[0].accuracy - runs[1].accuracy) * 100 < 0.05
@@ -60,7 +60,7 @@ def test_the_stroke_guard_alone_keeps_the_hook_within_the_stroke() -> None:
     # within +-3 m; the dead time and the load make it overrun by a little only
     sea = SeaState(hs=9.0, tp=12.0, heading=AHC_BENCH.heading)
     for mode in ("speed", "displacement"):
-        m = simulate(Scenario(sea=sea, mode=mode, seed=0, end_stop=False),
+        m = simulate(Scenario(sea=sea, mode=mode, seed=0).with_(end_stop=False),
                      "pid-smith-ar").metrics
         assert m.stroke_guard_fraction > 0.01
         assert m.end_stop_fraction == 0.0
@@ -83,7 +83,7 @@ def test_linear_plant_option_reproduces_the_papers_model() -> None:
     # plant="linear": eq. (1)-(4) as the controllers' model sees it, so a perfect-model
     # Smith loop in a calm sea is limit-free; the orifice plant differs from it
     sc = bench_scenario(AHC_BENCH.cases[1], "displacement", 0)
-    lin = simulate(sc.with_(plant="linear"), "pid-smith-ar").metrics
+    lin = simulate(sc.with_(plant_kind="linear"), "pid-smith-ar").metrics
     ori = simulate(sc, "pid-smith-ar").metrics
     assert lin.accuracy != ori.accuracy
     assert 0.5 < lin.accuracy < 1.0 and 0.5 < ori.accuracy < 1.0

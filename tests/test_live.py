@@ -638,7 +638,7 @@ def test_simulated_sea_is_the_benchmark_sea() -> None:
     from heavecomp.live.simulator import _Sea
     from heavecomp.simulation.signals import tip_motion
 
-    m = tip_motion(S4.sea, S4.seed, S4.dt, 300, S4.noise_std, 0.5, None)
+    m = tip_motion(S4.sea, S4.seed, S4.system.dt, 300, S4.system.mru.noise_std, 0.5, None)
     sea = _Sea(S4)
     parts = [sea.chunk(k0, 100) for k0 in (0, 100, 200)]
     for key in ("z", "vz", "az"):
@@ -761,9 +761,15 @@ def test_live_replays_a_measured_record(tmp_path) -> None:
     path = tmp_path / "rec.csv"
     np.savetxt(path, np.column_stack([np.arange(0, 2401, 40) * 0.01, m.z[::40]]),
                delimiter=",", header="time,heave", comments="")
+    from heavecomp.io import read_record
+    from heavecomp.live.simulator import RecordMotion
+    from heavecomp.simulation.measured import record_motion
+
+    mm = record_motion(read_record(path, "time", "heave"), 0.01, S4.system.mru.noise_std, 0.5, 0)
+    mo = mm.motion
+    record = RecordMotion(str(path), mo.z, mo.vz, mo.az, mo.z_meas, mm.duration)
     cfg = LiveConfig(train=6.0, duration=23.5, stop_ramp=0.3)
-    sim = SimConfig(S4, record=(str(path), "time", "heave", "tip", 1.0), metric_after=10.5,
-                    min_window=3.0)
+    sim = SimConfig(S4, record=record, metric_after=10.5, min_window=3.0)
     res = run_session("pid-smith-ar", cfg, sim, mru_port=0, winch_port=0, command_port=0)
     _check_commands(res.live)
     out = res.simulator
@@ -1001,7 +1007,7 @@ def test_compiled_controller_state_fault_recovers() -> None:
         pytest.skip("the controller has no self-check yet")
 
     def make():
-        return make_controller("pid-smith", dt=0.01)
+        return make_controller("pid-smith", "displacement", S4.system)
 
     def corrupt(rt: LiveRuntime) -> None:
         time.sleep(1.0)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from heavecomp.control.build import robust_tuning, tuned
 from heavecomp.control.margins import (
     closed_loop_matrix,
     loop_core,
@@ -19,7 +20,6 @@ from heavecomp.control.tuning import step_response
 from heavecomp.delay import DeadTime
 from heavecomp.hydraulics import HydraulicWinch
 from heavecomp.plant import DiscreteDrive
-from heavecomp.simulation.setup import robust_tuning, tuned
 
 W = HydraulicWinch()
 TAU, DT = 0.5, 0.01

@@ -21,8 +21,8 @@ T_END = 400.0
 
 def _synthetic(mode: str = "displacement"):
     sc = bench_scenario(AHC_BENCH.cases[3], mode, 0, t_end=T_END)
-    n = int(round(T_END / sc.dt)) + 1
-    return sc, tip_motion(sc.sea, 0, sc.dt, n, 0.0, sc.delay, None)
+    n = int(round(T_END / sc.system.dt)) + 1
+    return sc, tip_motion(sc.sea, 0, sc.system.dt, n, 0.0, sc.system.delay, None)
 
 
 def _write_csv(path: Path, t: np.ndarray, z: np.ndarray) -> Path:
@@ -37,10 +37,11 @@ def test_a_synthetic_sea_replayed_from_a_record_gives_the_same_figures(step: int
     # accuracy. Measured differences <= 0.23 points over these cases and the 700 s runs;
     # the record loses the sea's content above its Nyquist frequency (0.64 Hz at 1.28 Hz)
     sc, m = _synthetic()
-    rec = HeaveRecord(t=np.arange(0, m.z.size, step) * sc.dt, z=m.z[::step], dt=step * sc.dt)
-    mm = record_motion(rec, sc.dt, sc.noise_std, sc.delay, sc.seed)
+    dt = sc.system.dt
+    rec = HeaveRecord(t=np.arange(0, m.z.size, step) * dt, z=m.z[::step], dt=step * dt)
+    mm = record_motion(rec, sc.system.dt, sc.system.mru.noise_std, sc.system.delay, sc.seed)
     n = mm.motion.z.size
-    sc_r = sc.with_(t_end=(n - 1) * sc.dt)
+    sc_r = sc.with_(t_end=(n - 1) * sc.system.dt)
     # the replayed motion itself: within 1 % of the motion's range, in the band that matters
     np.testing.assert_allclose(mm.motion.z, m.z[:n], atol=0.01 * np.ptp(m.z))
     for ctrl in ("pid-smith-ar", "recommended", "oracle"):
@@ -52,7 +53,7 @@ def test_a_synthetic_sea_replayed_from_a_record_gives_the_same_figures(step: int
 
 def test_simulate_motion_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     sc, m = _synthetic()
-    path = _write_csv(tmp_path / "rec.csv", np.arange(0, m.z.size, 40) * sc.dt, m.z[::40])
+    path = _write_csv(tmp_path / "rec.csv", np.arange(0, m.z.size, 40) * sc.system.dt, m.z[::40])
     assert main(["simulate", "--motion", str(path), "--mode", "speed", "--json",
                  "--controller", "recommended", "--mru-noise", "0.01"]) == 0
     out = json.loads(capsys.readouterr().out)  # valid JSON: no NaN in it
@@ -85,7 +86,7 @@ def test_long_gaps_keep_the_longest_stretch() -> None:
 def test_bad_motion_runs_get_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                       argv: list[str], message: str) -> None:
     sc, m = _synthetic()
-    path = _write_csv(tmp_path / "rec.csv", np.arange(0, m.z.size, 40) * sc.dt, m.z[::40])
+    path = _write_csv(tmp_path / "rec.csv", np.arange(0, m.z.size, 40) * sc.system.dt, m.z[::40])
     assert main(["simulate", "--motion", str(path), "--mode", "speed", *argv]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
@@ -104,10 +105,10 @@ def test_no_controller_diverges_on_a_clean_band_limited_record_over_an_hour(mode
     # normal matrix is near singular above 0.64 Hz) for 1 h. Measured (S4, seed 0):
     # predictors 91.7-99.6 %, pid / pid-smith 33-62 % (their lag, as with noise)
     sc = bench_scenario(AHC_BENCH.cases[3], mode, 0, t_end=3700.0, noise_std=0.0)
-    n = int(round(sc.t_end / sc.dt)) + 1
-    m = tip_motion(sc.sea, 0, sc.dt, n, 0.0, sc.delay, None)
-    rec = HeaveRecord(t=np.arange(0, n, 78) * sc.dt, z=m.z[::78], dt=78 * sc.dt)
-    mm = record_motion(rec, sc.dt, 0.0, sc.delay, 0)
+    n = int(round(sc.t_end / sc.system.dt)) + 1
+    m = tip_motion(sc.sea, 0, sc.system.dt, n, 0.0, sc.system.delay, None)
+    rec = HeaveRecord(t=np.arange(0, n, 78) * sc.system.dt, z=m.z[::78], dt=78 * sc.system.dt)
+    mm = record_motion(rec, sc.system.dt, 0.0, sc.system.delay, 0)
     sc = sc.with_(t_end=mm.duration)
     for ctrl in ("pid", "pid-smith", "pid-smith-ar", "pid-smith-ar-ff", "kalman",
                  "ar-ff-robust", "recommended", "oracle"):

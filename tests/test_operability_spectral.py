@@ -40,8 +40,8 @@ def test_spectral_matches_the_linear_time_domain(mode: str, name: str, points: f
     # the AR's finite data against the Wiener forecast, the seeds' scatter (two seeds)
     # and the fade-in's transient; the tolerances in points of Pc/Hc are the measured
     # gaps (0.1-0.9 points, session 5) with margin
-    sc = bench_scenario(S4, mode, 0, plant="linear")
-    fig = screen(spectral_loop(sc, name), [sc.sea])
+    sc = bench_scenario(S4, mode, 0, plant_kind="linear")
+    fig = screen(spectral_loop(sc.system, name, sc.mode), [sc.sea])
     runs = [simulate(sc.with_(seed=s), name).metrics for s in (0, 1)]
     acc = np.mean([m.accuracy for m in runs])
     assert 100 * abs(fig["accuracy"][0] - acc) < points
@@ -59,9 +59,9 @@ def test_spectral_matches_the_linear_time_domain(mode: str, name: str, points: f
 def test_the_bound_is_a_bound_in_the_spectral_method_too() -> None:
     sc = bench_scenario(S4, "displacement", 0)
     seas = [sc.sea, sc.sea.__class__(hs=1.0, tp=6.5), sc.sea.__class__(hs=3.0, tp=9.0)]
-    oracle = screen(spectral_loop(sc, "oracle"), seas)["accuracy"]
+    oracle = screen(spectral_loop(sc.system, "oracle", sc.mode), seas)["accuracy"]
     for name in ("pid-smith", "pid-smith-ar", "recommended"):
-        assert np.all(screen(spectral_loop(sc, name), seas)["accuracy"] <= oracle)
+        assert np.all(screen(spectral_loop(sc.system, name, sc.mode), seas)["accuracy"] <= oracle)
 
 
 def _diagram() -> ScatterDiagram:

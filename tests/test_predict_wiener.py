@@ -81,7 +81,8 @@ def test_wiener_error_is_what_it_promises_on_a_synthetic_crane_tip(tip_vessel) -
     motion = prepare(sc, "pid-smith").motion
     omega = np.linspace(0.01, 6.0, 6000)
     wp = WienerPredictor.from_spectrum(
-        omega, tip_spectrum(sc.sea, sc.vessel, omega), sc.dt, sc.noise_std, 0.5
+        omega, tip_spectrum(sc.sea, sc.system.vessel, omega), sc.system.dt,
+        sc.system.mru.noise_std, 0.5
     )
     pz, pv = wp.apply(motion.z_meas)
     k = slice(12000, 69000)

@@ -12,7 +12,8 @@ import pytest
 from heavecomp.cli import main
 from heavecomp.hydraulics import HydraulicWinch
 from heavecomp.rig import Rig, load_rig, parse_rig
-from heavecomp.scenarios import AHC_BENCH, Scenario
+from heavecomp.scenarios import AHC_BENCH
+from heavecomp.system import System
 from heavecomp.vessel import CraneVessel
 
 
@@ -20,12 +21,10 @@ def test_default_rig_round_trips_and_is_the_built_in_system() -> None:
     rig = Rig.default()
     back = parse_rig(tomllib.loads(rig.to_toml()))
     assert back == rig
-    f = back.scenario_fields()
-    assert f["winch"] == HydraulicWinch()
-    assert f["vessel"] is None  # the built-in barge, not a copy of it
-    defaults = Scenario(sea=None)  # type: ignore[arg-type]  # fields only
-    for name in ("delay", "dt", "noise_std", "plant", "plant_step", "end_stop"):
-        assert f[name] == getattr(defaults, name), name
+    system = back.system()
+    assert system.winch == HydraulicWinch()
+    assert system.vessel is None  # the built-in barge, not a copy of it
+    assert system == System()  # the default rig is AHC-Bench v2's system
 
 
 def _json(capsys: pytest.CaptureFixture[str], argv: list[str]) -> dict:
@@ -198,8 +197,9 @@ def test_rig_changes_the_benchmark_runs() -> None:
     kw = {"seeds": (0,), "controllers": ("pid-smith",), "modes": ("displacement",),
           "cases": AHC_BENCH.cases[3:4]}
     base = run_bench(**kw)[0].result
-    mine = run_bench(**kw, rig_fields=rig.scenario_fields())[0].result
-    assert mine.scenario.winch.load_mass == 150000.0 and mine.scenario.noise_std == 0.01
+    mine = run_bench(**kw, system=rig.system())[0].result
+    sy = mine.scenario.system
+    assert sy.winch.load_mass == 150000.0 and sy.mru.noise_std == 0.01
     assert mine.metrics.accuracy != base.metrics.accuracy
     assert CraneVessel.default().tip_position == (-40.0, 22.0, 45.0)
 
@@ -218,8 +218,9 @@ def test_predict_and_live_take_the_rig(tmp_path: Path, capsys: pytest.CaptureFix
     args = p.parse_args(["live", "--simulate", "--rig", str(rig), "--delay", "0.4"])
     args.delay = 0.4
     sc = live_cli._scenario(args)
-    assert sc.winch.load_mass == 150000.0 and sc.noise_std == 0.01 and sc.delay == 0.4
-    assert sc.vessel.tip_position == (-30.0, 18.0, 40.0)
+    sy = sc.system
+    assert sy.winch.load_mass == 150000.0 and sy.mru.noise_std == 0.01 and sy.delay == 0.4
+    assert sc.system.vessel.tip_position == (-30.0, 18.0, 40.0)
 
 
 def test_python_m_heavecomp_live_does_not_import_the_main_cli() -> None:

@@ -54,7 +54,7 @@ CASE_IDS = [f"{m}-{c}-op{op}" for m, c, op in CASES]
 def test_compiled_engine_equals_reference(short_runs, mode: str, ctrl: str, op: float) -> None:
     fast, ref = short_runs[(mode, ctrl, op)]
     a, b = fast.traces, ref.traces
-    assert len(a.y) == len(b.y) == int(round(SHORT["t_end"] / AHC_BENCH.dt)) + 1
+    assert len(a.y) == len(b.y) == int(round(SHORT["t_end"] / AHC_BENCH.system.dt)) + 1
     # same operations in the same order; the only differences are the association of a
     # few sums (matrix products, expm splits): ~1e-14 observed, 1e-9 is the contract
     np.testing.assert_allclose(a.y, b.y, rtol=0, atol=1e-9)
@@ -110,7 +110,7 @@ def test_compiled_engine_equals_reference_with_model_mismatch(tip_vessel) -> Non
     from heavecomp.plant import DiscreteDrive
 
     model = DiscreteDrive.build(HydraulicWinch(bulk_modulus=0.7e9, load_mass=150e3),
-                                DeadTime(0.45, AHC_BENCH.dt))  # fmt: skip
+                                DeadTime(0.45, AHC_BENCH.system.dt))  # fmt: skip
     sc = _short(tip_vessel, "displacement")
     a = simulate(sc, "pid-smith", model=model, keep_traces=True).traces
     b = simulate(sc, "pid-smith", model=model, engine="reference", keep_traces=True).traces
@@ -241,12 +241,12 @@ def test_switching_off_is_bumpless_and_both_engines_agree(tip_vessel, mode: str)
     fast = simulate(sc, "pid-smith-ar", keep_traces=True).traces
     ref = simulate(sc, "pid-smith-ar", engine="reference", keep_traces=True).traces
     np.testing.assert_allclose(fast.y, ref.y, rtol=0, atol=1e-9)
-    k_off = int(round(60.0 / sc.dt))
+    k_off = int(round(60.0 / sc.system.dt))
     # no bump: the hook speed changes by no more than it does while compensating
     dv = np.abs(np.diff(fast.v))
     assert dv[k_off - 200 : k_off + 1500].max() < 3.0 * dv[k_off - 2000 : k_off].max() + 1e-6
     # and 20 s after the fade ended the winch is back near its parked position
-    k_done = int(round(90.0 / sc.dt))
+    k_done = int(round(90.0 / sc.system.dt))
     assert np.max(np.abs(fast.y[k_done:])) < 0.05
 
 

@@ -7,12 +7,12 @@ import math
 import numpy as np
 import pytest
 
+from heavecomp.control.build import tuned  # lru-cached tune_pid, shared with other tests
 from heavecomp.control.pid import PIDGains
 from heavecomp.control.tuning import decay_ratio, step_response
 from heavecomp.delay import DeadTime
 from heavecomp.hydraulics import HydraulicWinch
 from heavecomp.plant import DiscreteDrive
-from heavecomp.simulation.setup import tuned  # lru-cached tune_pid, shared with other tests
 
 W = HydraulicWinch()
 DELAY, DT = 0.5, 0.01

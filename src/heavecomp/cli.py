@@ -273,14 +273,13 @@ def _simulate(args: argparse.Namespace) -> int:
                 f"--spreading must be in (0, 1000] (the cos-2s exponent s), got {spreading}")
     sea = SeaState(hs=hs, tp=tp, gamma=gamma, heading=heading, spectrum=args.spectrum,
                    spreading=spreading)
-    fields = _run_fields(args, rig)
+    system = _run_system(args, rig)
     timeline = {}
     if args.hours is not None:
         hours = _check_range("--hours", args.hours, 0.0, HOURS_MAX, "h")
         timeline = {"t_end": AHC_BENCH.t_on + 3600.0 * hours}
-    sc = Scenario(sea=sea, mode=args.mode, seed=args.seed,
-                  operator_speed=args.operator_speed / 60.0, fault=_fault(args), **fields,
-                  **timeline)
+    sc = Scenario(sea=sea, mode=args.mode, seed=args.seed, system=system,
+                  operator_speed=args.operator_speed / 60.0, fault=_fault(args), **timeline)
     _require_run_memory(args, sc)
     _prepare_out(args)  # before the run, not after it
     if args.hours is not None:  # long run: piecewise, metrics streamed, flat memory
@@ -305,14 +304,11 @@ def _simulate(args: argparse.Namespace) -> int:
         "spreading_s": sea.spreading})
     if sc.fault is not None:
         out["fault"] = _fault_report(sc, controller, res)
-    heading = (f"{controller.name} {sc.mode} Hs={hs:g} m Tp={tp:g} s tau={sc.delay:g} s"
+    heading = (f"{controller.name} {sc.mode} Hs={hs:g} m Tp={tp:g} s tau={sc.system.delay:g} s"
                f" seed={sc.seed}")
     rc = _print_run(args, out, heading, res.ar_order)
     if args.out is not None:
-        from heavecomp.simulation.setup import prepare
-
-        motion = None if res.traces is None else prepare(sc, controller).motion
-        _write_outputs(args, out, res, motion, sc)
+        _write_outputs(args, out, res, res.motion, sc)
     return rc
 
 
@@ -322,7 +318,7 @@ def _fault(args: argparse.Namespace):
         if args.fault_size is not None:
             raise HeavecompInputError("--fault-size needs --fault spike or --fault bias")
         return None
-    from heavecomp.simulation.faults import SensorFault
+    from heavecomp.scenarios import SensorFault
 
     size = args.fault_size
     if size is None:
@@ -335,16 +331,16 @@ def _fault_report(sc, controller, res) -> dict:
     import numpy as np
 
     from heavecomp.simulation.faults import fault_report
-    from heavecomp.simulation.setup import FAULT, prepare
+    from heavecomp.simulation.traces import FAULT
 
     out = {"faults": res.metrics.faults, "fault_fraction": res.metrics.fault_fraction}
     tr = res.traces
     if tr is None:  # a long run keeps no traces: the counts only
         return out
-    motion = prepare(sc, controller).motion
+    motion = res.motion
     t = tr.t
     # the operator's travel as delivered (tau late), as the metrics take it
-    late = t - sc.delay - sc.t_on
+    late = t - sc.system.delay - sc.t_on
     op_y = res.metrics.operator_speed * np.maximum(late, 0.0)
     op_v = np.where(late >= 0.0, res.metrics.operator_speed, 0.0)
     disp = motion.z - (tr.y - op_y)
@@ -383,10 +379,10 @@ def _require_run_memory(args: argparse.Namespace, sc) -> None:
         from heavecomp.simulation.stream import simulate_long
 
         chunk = float(inspect.signature(simulate_long).parameters["chunk_s"].default)
-        n = int(min(chunk, sc.t_end) / sc.dt) + 1
+        n = int(min(chunk, sc.t_end) / sc.system.dt) + 1
         what, detail = f"--hours {args.hours:g}", f"{n:,} samples of one streamed piece"
     else:
-        n = int(sc.t_end / sc.dt) + 1
+        n = int(sc.t_end / sc.system.dt) + 1
         what, detail = f"a run of {sc.t_end:g} s", f"{n:,} samples of traces"
     require_memory(what, n * RUN_BYTES_PER_SAMPLE, detail,
                    "use a rig with a longer loop.period or a shorter --hours")
@@ -427,48 +423,49 @@ def _write_outputs(args: argparse.Namespace, out: dict, res, motion, sc) -> None
 def _run_summary(sc, res, rig, hs: float, tp: float, benchmark: str | None,
                  extra: dict) -> dict:
     """The JSON object of one run (``simulate --json``): what ran, every figure, the rig."""
-    vessel = sc.vessel
+    vessel = sc.system.vessel
     g = res.gains
     return {
-        "mode": sc.mode, "hs_m": hs, "tp_s": tp, "delay_s": sc.delay, **extra,
-        "mru_noise_m": sc.noise_std, "mru_latency_s": sc.mru_latency,
+        "mode": sc.mode, "hs_m": hs, "tp_s": tp, "delay_s": sc.system.delay, **extra,
+        "mru_noise_m": sc.system.mru.noise_std, "mru_latency_s": sc.system.mru.latency,
         "controller": res.controller, "fallback": res.fallback, "seed": sc.seed,
-        "t_end_s": sc.t_end, "plant": sc.plant, **res.metrics.report(),
+        "t_end_s": sc.t_end, "plant": sc.system.plant_kind, **res.metrics.report(),
         "ar_order": res.ar_order, "kp": g.kp, "ti_s": g.ti if math.isfinite(g.ti) else None,
         "td_s": g.td, "vessel": "default" if vessel is None else vessel.name,
         "benchmark": benchmark, "heavecomp_version": res.version, "rig": rig.summary(),
     }
 
 
-def _run_fields(args: argparse.Namespace, rig) -> dict:
-    """The rig's scenario fields with the command line's overrides, checked."""
-    fields = rig.scenario_fields()
+def _run_system(args: argparse.Namespace, rig):
+    """The rig's :class:`heavecomp.system.System` with the command line's overrides, checked."""
+    system = rig.system()
     if args.seed < 0:
         raise HeavecompInputError(f"--seed must be >= 0, got {args.seed}")
+    changes: dict = {}
     if args.rao_csv is not None:
         from dataclasses import replace
 
-        from heavecomp.vessel import CraneVessel, load_rao_csv
+        from heavecomp.vessel import load_rao_csv
 
         path = require_input_path("--rao-csv", args.rao_csv)
-        base = fields["vessel"] or CraneVessel.default()
-        fields["vessel"] = replace(base, name=str(path), raos=load_rao_csv(path))
+        changes["vessel"] = replace(system.crane_vessel(), name=str(path),
+                                    raos=load_rao_csv(path))
     if args.delay is not None:
-        fields["delay"] = _check_range("--delay", args.delay, 0.0, 5.0, "s", lo_open=False)
+        changes["delay"] = _check_range("--delay", args.delay, 0.0, 5.0, "s", lo_open=False)
     if args.mru_noise is not None:
-        fields["noise_std"] = _check_range("--mru-noise", args.mru_noise, 0.0, NOISE_MAX, "m",
-                                           lo_open=False)
+        changes["noise_std"] = _check_range("--mru-noise", args.mru_noise, 0.0, NOISE_MAX, "m",
+                                            lo_open=False)
     if args.mru_latency is not None:
-        fields["mru_latency"] = _check_range("--mru-latency", args.mru_latency, 0.0, 2.0, "s",
-                                             lo_open=False)
+        changes["mru_latency"] = _check_range("--mru-latency", args.mru_latency, 0.0, 2.0, "s",
+                                              lo_open=False)
     if args.plant is not None:
-        fields["plant"] = args.plant
-    max_speed = fields["winch"].spec.max_speed * 60.0
+        changes["plant_kind"] = args.plant
+    max_speed = system.winch.spec.max_speed * 60.0
     if not abs(require_finite("--operator-speed", args.operator_speed)) <= max_speed:
         raise HeavecompInputError(
             f"--operator-speed must be within +-{max_speed:g} m/min (the winch's top speed),"
             f" got {args.operator_speed:g} m/min")
-    return fields
+    return system.with_(**changes) if changes else system
 
 
 def _json_safe(obj: object) -> object:
@@ -512,7 +509,7 @@ def _simulate_record(args: argparse.Namespace, rig, controller: Any) -> int:
     from heavecomp.simulation import simulate
     from heavecomp.simulation.measured import record_motion
 
-    fields = _run_fields(args, rig)
+    system = _run_system(args, rig)
     scale = require_finite("--motion-scale", args.motion_scale)
     if scale == 0.0:
         raise HeavecompInputError("--motion-scale must not be 0")
@@ -520,12 +517,12 @@ def _simulate_record(args: argparse.Namespace, rig, controller: Any) -> int:
     record, warnings = _screen_record("--motion", record, scale=scale,
                                       column_option="--motion-column",
                                       scale_option="--motion-scale")
-    n = int(record.duration_s / fields["dt"]) + 1  # at most: the whole record
+    n = int(record.duration_s / system.dt) + 1  # at most: the whole record
     require_memory(f"--motion {args.motion}", n * RUN_BYTES_PER_SAMPLE,
                    f"a run of up to {record.duration_s:g} s, {n:,} samples of traces",
                    "give a shorter record (split the file)")
-    mm = record_motion(record, fields["dt"], fields["noise_std"], fields["delay"], args.seed,
-                       kind=args.motion_kind, scale=scale, latency=fields["mru_latency"],
+    mm = record_motion(record, system.dt, system.mru.noise_std, system.delay, args.seed,
+                       kind=args.motion_kind, scale=scale, latency=system.mru.latency,
                        screen=False)
     t_on, t_metric = AHC_BENCH.t_on, AHC_BENCH.t_metric
     if mm.duration < t_metric + 60.0:
@@ -537,8 +534,8 @@ def _simulate_record(args: argparse.Namespace, rig, controller: Any) -> int:
     _warn("--motion", warnings)
     hs, tp = mm.sea_estimate()
     sea = SeaState(hs=hs, tp=tp)  # nominal: what the record measures (not used to synthesise)
-    sc = Scenario(sea=sea, mode=args.mode, seed=args.seed, t_end=mm.duration,
-                  operator_speed=args.operator_speed / 60.0, **fields)
+    sc = Scenario(sea=sea, mode=args.mode, seed=args.seed, system=system, t_end=mm.duration,
+                  operator_speed=args.operator_speed / 60.0)
     _prepare_out(args)
     res = simulate(sc, controller, motion=mm.motion, keep_traces=args.out is not None)
     out = _run_summary(sc, res, rig, hs, tp, None, {
@@ -547,11 +544,13 @@ def _simulate_record(args: argparse.Namespace, rig, controller: Any) -> int:
         "motion_method": mm.method, "motion_notes": list(mm.notes),
         "motion_warnings": list(warnings)})
     heading = (f"{controller.name} {sc.mode} on {args.motion} ({mm.duration:.0f} s, Hs {hs:.2f} m,"
-               f" Tp {tp:.1f} s) tau={sc.delay:g} s seed={sc.seed}")
+               f" Tp {tp:.1f} s) tau={sc.system.delay:g} s seed={sc.seed}")
     rc = _print_run(args, out, heading, res.ar_order)
     if args.out is not None:
         _write_outputs(args, out, res, mm.motion, sc)
     return rc
+
+
 # --- predict --------------------------------------------------------------
 def _check_range(option: str, value: float, lo: float, hi: float, unit: str,
                  lo_open: bool = True) -> float:
@@ -657,7 +656,7 @@ def _predict(args: argparse.Namespace) -> int:
         hs = args.hs
         tp = bench_tp(hs) if args.tp is None else args.tp
         sea = SeaState(hs=hs, tp=tp, heading=AHC_BENCH.heading)
-        rig_dt = float(_rig(args).scenario_fields()["dt"])
+        rig_dt = float(_rig(args).system().dt)
         _require_samples(train, horizon, 10 * rig_dt, "of the 10-sample block means")
         n = int((train + horizon) / rig_dt) + 1
         require_memory(f"--train {train:g} --horizon {horizon:g}", n * PREDICT_BYTES_PER_SAMPLE,
@@ -665,7 +664,7 @@ def _predict(args: argparse.Namespace) -> int:
                        "give a shorter --train or --horizon")
         case = prediction_case(sea, args.seed, args.train, horizon,
                                label=f"Hs={hs:g} m Tp={tp:g} s seed {args.seed}",
-                               rig_fields=_rig(args).scenario_fields())
+                               system=_rig(args).system())
         source = {"hs_m": hs, "tp_s": tp, "seed": args.seed, "sample_period_s": case.dt}
     out = {
         **source, "train_s": args.train, "horizon_s": horizon, "order": case.order,
@@ -719,10 +718,10 @@ def _predict_rolling(args: argparse.Namespace) -> int:
                                   f" ({0.5 * rec.dt:g} s), got {horizon:g} s")
     names = [name] + [n for n in ("persistence", "ar") if n != name]
     results = {n: rolling_forecast(rec, n, horizon, train, refit) for n in names}
+    _warn("--input", warnings)
     if name != args.predictor:  # after every refusal check, as the warnings
         print(f"heavecomp: note: --predictor {args.predictor} is now called {name}; the old"
               " name will go", file=sys.stderr)
-    _warn("--input", warnings)
     chosen = results[name]
     out: dict[str, object] = {
         "input": str(args.input), **chosen.as_dict(),
@@ -807,7 +806,7 @@ def _reproduce_into(out: Path, rig: Any, seeds: tuple[int, ...]) -> tuple[int, f
 
         rows = experiments.run_bench(
             seeds=seeds, controllers=REPRODUCE, progress=tick, workers=None,
-            rig_fields=rig.scenario_fields(),
+            system=rig.system(),
         )
     wall = time.perf_counter() - t0
     summary = experiments.summarise(rows)
@@ -819,7 +818,7 @@ def _reproduce_into(out: Path, rig: Any, seeds: tuple[int, ...]) -> tuple[int, f
          **r.result.metrics.as_dict(), "ar_order": r.result.ar_order}
         for r in rows
     ]
-    tuning = experiments.tuning_records(rig.scenario_fields())
+    tuning = experiments.tuning_records(rig.system())
     reporting.write_json(out / "summary.json", {
         "benchmark": AHC_BENCH.version, "seeds": list(seeds), "wall_time_s": wall,
         "rig": rig.summary(), "tuning": tuning, "tables": summary, "runs": runs,
@@ -833,10 +832,10 @@ def _reproduce_into(out: Path, rig: Any, seeds: tuple[int, ...]) -> tuple[int, f
                           "Table 1: speed compensation accuracy Hc (eq. 29)", ctrls)
     reporting.print_table(summary, "displacement",
                           "Table 2: displacement compensation accuracy Pc (eq. 30)", ctrls)
-    diagnosis = experiments.noise_diagnosis(rig.scenario_fields())
+    diagnosis = experiments.noise_diagnosis(rig.system())
     reporting.print_noise_diagnosis(diagnosis)
     reporting.write_csv(out / "diagnosis_noise.csv", diagnosis, list(diagnosis[0]))
-    reporting.plot_paper_figures(experiments.paper_figures(rig.scenario_fields()), out)
+    reporting.plot_paper_figures(experiments.paper_figures(rig.system()), out)
     return len(rows), wall
 
 
@@ -858,7 +857,7 @@ def _compare_into(out: Path, rig: Any, seeds: tuple[int, ...], quick: bool
     from heavecomp import experiments, reporting
     from heavecomp.scenarios import AHC_BENCH
 
-    fields = rig.scenario_fields()
+    system = rig.system()
     ctrls = experiments.COMPARE_CONTROLLERS
     t0 = time.perf_counter()
     with Progress(transient=True) as bar:
@@ -871,17 +870,17 @@ def _compare_into(out: Path, rig: Any, seeds: tuple[int, ...], quick: bool
         delays = (0.0, 0.5, 1.0) if quick else experiments.SWEEP_DELAYS
         rows = experiments.run_bench(
             seeds=seeds, controllers=ctrls, cases=cases, progress=tick, workers=None,
-            rig_fields=fields,
+            system=system,
         )
         summary = experiments.summarise(rows)
         cols = reporting.TABLE_COLUMNS
         reporting.write_csv(out / "compare.csv", summary, ("mode", "case", *cols[:-2]))
         reporting.plot_compare_bars(summary, ctrls, out / "compare.png")
         sweep = experiments.delay_sweep(delays=delays, seeds=seeds, progress=tick,
-                                        rig_fields=fields)
+                                        system=system)
         reporting.write_csv(out / "delay_sweep.csv", sweep, list(sweep[0]))
         reporting.plot_delay_sweep(sweep, out / "delay_sweep.png")
-        robust = experiments.robustness(cases=cases, progress=tick, rig_fields=fields)
+        robust = experiments.robustness(cases=cases, progress=tick, system=system)
         reporting.write_csv(out / "robustness.csv", robust, list(robust[0]))
     wall = time.perf_counter() - t0
     for mode, title in (("speed", "Hc (eq. 29)"), ("displacement", "Pc (eq. 30)")):

@@ -297,7 +297,7 @@ class ControllerSpec:
     robust : bool
         Detune the Smith-loop PID for robustness to model errors: the widest of +-40,
         30, 20, 10 % whose most robust detuning still decays at 0.1 1/s or faster
-        (:func:`heavecomp.simulation.setup.robust_tuning`).
+        (:func:`heavecomp.control.build.robust_tuning`).
     gain : GainAdaptation or None
         Online gain adaptation (None: the model's gain).
     ramp : float

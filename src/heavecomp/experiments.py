@@ -2,19 +2,19 @@
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
 
 from heavecomp._validation import HeavecompInputError, require_finite_array, require_positive
-from heavecomp.control.ahc import controller_config
 from heavecomp.controllers import CONTROLLERS, names
 from heavecomp.predict import fit_selected
 from heavecomp.scenarios import AHC_BENCH, MODES, BenchCase, bench_scenario
 from heavecomp.sea import SeaState
-from heavecomp.simulation import RunResult, simulate
+from heavecomp.simulation import simulate
+from heavecomp.simulation.batch import BenchRow, run_bench  # noqa: F401  (re-exported)
+from heavecomp.system import System
 
 __all__ = [
     "BenchRow",
@@ -28,162 +28,6 @@ __all__ = [
 
 #: The three "typical" sea states of our Fig. 4 reproduction (case label, seed).
 FIG4_CASES = (("S2", 0), ("S4", 0), ("S6", 0))
-
-
-@dataclass(frozen=True)
-class BenchRow:
-    """One AHC-Bench run's headline numbers."""
-
-    case: BenchCase
-    mode: str
-    controller: str
-    seed: int
-    result: RunResult
-
-
-def run_bench(
-    seeds: Iterable[int] = AHC_BENCH.seeds,
-    controllers: Iterable[str] = AHC_BENCH.controllers,
-    modes: Iterable[str] = MODES,
-    cases: Iterable[BenchCase] = AHC_BENCH.cases,
-    progress: Callable[[int, int, str], None] | None = None,
-    workers: int | None = 1,
-    rig_fields: dict[str, object] | None = None,
-) -> list[BenchRow]:
-    """Run AHC-Bench: every case x mode x controller x seed.
-
-    Parameters
-    ----------
-    seeds, controllers, modes, cases
-        Which part of the benchmark to run (default: all of it).
-    progress : callable or None
-        Called as ``progress(done, total, label)`` after each run.
-    workers : int or None
-        Worker processes (None: one per CPU core; 1: in this process). The runs
-        of one (case, mode, seed) stay together, so each worker synthesises a sea
-        once; the rows come back in the same order and with the same numbers
-        whatever the number of workers.
-    rig_fields : dict or None
-        :class:`heavecomp.scenarios.Scenario` fields of a user's rig
-        (:meth:`heavecomp.rig.Rig.scenario_fields`: drive, vessel, MRU noise, dead time,
-        period, plant) that replace AHC-Bench's in every run.
-    """
-    controllers = tuple(controllers)
-    fields_ = dict(rig_fields or {})
-    for name in controllers:
-        controller_config(name)  # one clear error before anything runs
-    modes = tuple(modes)
-    seeds = tuple(seeds)
-    # one task per (case, seed): both modes share its sea synthesis and the Wiener design
-    groups = [(c, modes, s) for c in cases for s in seeds]
-    total = len(groups) * len(modes) * len(controllers)
-    n_workers = (os.cpu_count() or 1) if workers is None else int(workers)
-    n_workers = max(1, min(n_workers, len(groups)))
-    rows: list[BenchRow] = []
-
-    def collect(group_rows: list[BenchRow]) -> None:
-        for row in group_rows:
-            rows.append(row)
-            if progress is not None:
-                progress(len(rows), total,
-                         f"{row.case.case} {row.mode} {row.controller} seed {row.seed}")
-
-    if n_workers == 1:
-        for case, group_modes, seed in groups:
-            collect(_bench_group(case, group_modes, seed, controllers, fields_))
-        return _in_order(rows, modes)
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
-    _warm_up(groups[0][0], set(modes), controllers, fields_)  # inherited by the workers
-
-    from heavecomp._interrupt import prepare_fork, stop_pool
-
-    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-    ctx = multiprocessing.get_context(method)
-    prepare_fork()
-    ex = ProcessPoolExecutor(n_workers, mp_context=ctx, initializer=_worker_init,
-                             initargs=(os.getpid(),))
-    futures = []
-    try:
-        futures = [ex.submit(_bench_group, c, m, s, controllers, fields_)
-                   for c, m, s in groups]
-        for fut in futures:  # in submission order: deterministic row order
-            collect(fut.result())
-    except BaseException:  # Ctrl-C, SIGTERM, a failed run: end the workers, wait on nothing
-        stop_pool(ex, futures)
-        raise
-    ex.shutdown(wait=True)
-    return _in_order(rows, modes)
-
-
-def _in_order(rows: list[BenchRow], modes: tuple[str, ...]) -> list[BenchRow]:
-    """Rows ordered case, mode, seed, controller (the order of the tables and CSVs)."""
-    rank = {m: i for i, m in enumerate(modes)}
-    cases = {}
-    for r in rows:
-        cases.setdefault(r.case.case, len(cases))
-    return sorted(rows, key=lambda r: (cases[r.case.case], rank[r.mode]))  # stable: seeds
-
-
-def _worker_init(parent_pid: int) -> None:
-    """Worker initialiser: the interrupt rules of :func:`heavecomp._interrupt.worker_init`
-    (SIGINT ignored, dies with its parent), then BLAS on one thread."""
-    from heavecomp._interrupt import worker_init
-
-    worker_init(parent_pid)
-    _one_blas_thread()
-
-
-def _one_blas_thread() -> None:
-    """BLAS on one thread (workers already use every core; a multi-threaded BLAS per
-    worker oversubscribes them and runs several times slower)."""
-    from threadpoolctl import threadpool_limits
-
-    global _BLAS_LIMIT
-    _BLAS_LIMIT = threadpool_limits(limits=1, user_api="blas")
-
-
-_BLAS_LIMIT = None
-
-
-def _warm_up(case: BenchCase, modes: set[str], controllers: tuple[str, ...],
-             rig_fields: dict[str, object]) -> None:
-    """Fill the tuning caches and load the compiled functions once, before forking.
-
-    A short run of each controller in each mode: the section-4.2 tuning and the
-    robust detuning (seconds each, cached per process) and numba's cache loads
-    are then inherited by every worker instead of repeated in each.
-    """
-    b = AHC_BENCH
-    for mode in sorted(modes):
-        for name in controllers:
-            simulate(bench_scenario(case, mode, 0, t_end=b.t_on + 2.0, t_metric=b.t_on,
-                                    **rig_fields), name)
-
-
-def _bench_group(case: BenchCase, modes: tuple[str, ...], seed: int,
-                 controllers: tuple[str, ...], rig_fields: dict[str, object]
-                 ) -> list[BenchRow]:
-    """Every controller in every mode on one (case, seed): one sea synthesis (cached).
-
-    The information limit depends on the sea, the MRU, the dead time and the mode
-    only: it is computed with the first run of each mode and shared by its rows.
-    """
-    from dataclasses import replace
-
-    rows = []
-    for mode in modes:
-        sc = bench_scenario(case, mode, seed, **rig_fields)
-        info = None
-        for k in controllers:
-            res = simulate(sc, k, information_limit=info is None)
-            if info is None:
-                info = res.metrics.information_limit
-            else:
-                res = replace(res, metrics=replace(res.metrics, information_limit=info))
-            rows.append(BenchRow(case, mode, k, seed, res))
-    return rows
 
 
 def summarise(rows: list[BenchRow]) -> list[dict[str, object]]:
@@ -321,24 +165,23 @@ def prediction_case(
     horizon: float = 15.0,
     decimation: int = 10,
     label: str = "",
-    rig_fields: dict[str, object] | None = None,
+    system: System | None = None,
 ) -> PredictionCase:
     """Fig. 4 on a synthetic sea: MRU at 100 Hz with AHC-Bench noise, block-averaged.
 
-    ``rig_fields`` (:meth:`heavecomp.rig.Rig.scenario_fields`) replace AHC-Bench's
-    vessel, MRU noise and period.
+    ``system`` (:meth:`heavecomp.rig.Rig.system`) replaces AHC-Bench's vessel, MRU
+    noise and period.
 
     The AR runs on the same 10 Hz block means the in-loop predictor uses
     (:class:`heavecomp.control.reference.ARHeavePredictor`); the forecast is
     scored against the true crane-tip motion at the block centres.
     """
-    from heavecomp.simulation.signals import tip_motion
+    from heavecomp.motion import tip_motion
 
-    f = rig_fields or {}
-    dt = float(f.get("dt", AHC_BENCH.dt))
+    system = AHC_BENCH.system if system is None else system
+    dt = system.dt
     n = int(round((train + horizon) / dt)) + decimation
-    m = tip_motion(sea, seed, dt, n, float(f.get("noise_std", AHC_BENCH.noise_std)), 0.0,
-                   f.get("vessel"))
+    m = tip_motion(sea, seed, dt, n, system.mru.noise_std, 0.0, system.vessel)
     k = (n // decimation) * decimation
     meas = m.z_meas[:k].reshape(-1, decimation).mean(axis=1)
     # truth at the block centres, (decimation - 1)/2 samples into each block
@@ -360,7 +203,7 @@ def delay_sweep(
     mode: str = "displacement",
     seeds: Iterable[int] = AHC_BENCH.seeds,
     progress: Callable[[int, int, str], None] | None = None,
-    rig_fields: dict[str, object] | None = None,
+    system: System | None = None,
 ) -> list[dict[str, object]]:
     """Accuracy of each controller against the loop dead time tau (mean over seeds).
 
@@ -370,8 +213,8 @@ def delay_sweep(
     jobs = [(d, c, s) for d in delays for c in controllers for s in seeds]
     acc: dict[tuple[float, str], list[float]] = {}
     for i, (d, c, s) in enumerate(jobs):
-        res = simulate(bench_scenario(case, mode, s, **{**(rig_fields or {}), "delay": float(d)}),
-                       c)
+        system_d = (AHC_BENCH.system if system is None else system).with_(delay=float(d))
+        res = simulate(bench_scenario(case, mode, s, system=system_d), c)
         acc.setdefault((float(d), c), []).append(res.metrics.accuracy)
         if progress is not None:
             progress(i + 1, len(jobs), f"tau={d:g} s {c} seed {s}")
@@ -389,7 +232,7 @@ def robustness(
     mode: str = "displacement",
     seeds: Iterable[int] = (0,),
     progress: Callable[[int, int, str], None] | None = None,
-    rig_fields: dict[str, object] | None = None,
+    system: System | None = None,
 ) -> list[dict[str, object]]:
     """How the controllers degrade when their internal model is wrong, or the MRU noisier.
 
@@ -399,13 +242,11 @@ def robustness(
     doubled. Each row also carries the linearised loop's stability
     (:func:`heavecomp.control.margins.loop_margins`).
     """
+    from heavecomp.control.build import build_controller
     from heavecomp.control.margins import loop_margins, model_errors
-    from heavecomp.simulation.setup import _drive as drive_of
-    from heavecomp.simulation.setup import prepare
 
-    rig_fields = dict(rig_fields or {})
-    base = bench_scenario(AHC_BENCH.cases[0], mode, 0, **rig_fields)
-    nominal = drive_of(base.winch, base.delay, base.dt)  # no sea needed for the models
+    system = AHC_BENCH.system if system is None else system
+    nominal = system.drive()  # no sea needed for the models
     variants: list[tuple[str, object, float]] = [("nominal", None, 1.0)]
     variants += [(k, m, 1.0) for k, m in model_errors(nominal, spread).items()]
     variants.append(("noise x2", None, 2.0))
@@ -415,14 +256,14 @@ def robustness(
     rows: list[dict[str, object]] = []
     margins_cache: dict[tuple[str, str], object] = {}
     for i, ((name, model, noise_factor), ctrl, case, seed) in enumerate(jobs):
-        sc = bench_scenario(case, mode, seed, **{
-            **rig_fields, "noise_std": base.noise_std * noise_factor})
+        noisy = system.with_(noise_std=system.mru.noise_std * noise_factor)
+        sc = bench_scenario(case, mode, seed, system=noisy)
         res = simulate(sc, ctrl, model=model)
         key = (name, ctrl)
         if key not in margins_cache:
-            st = prepare(sc, ctrl, model)
-            margins_cache[key] = loop_margins(st.drive, st.gains, sc.speed_mode, st.model,
-                                              smith=st.config.smith)
+            c = build_controller(system, ctrl, mode, model=model)
+            margins_cache[key] = loop_margins(nominal, c.gains, sc.speed_mode, c.model,
+                                              smith=c.config.smith)
         mg = margins_cache[key]
         rows.append({
             "variant": name, "controller": ctrl, "case": case.case, "hs_m": case.hs,
@@ -436,16 +277,16 @@ def robustness(
     return rows
 
 
-def tuning_records(rig_fields: dict[str, object] | None = None) -> list[dict[str, object]]:
+def tuning_records(system: System | None = None) -> list[dict[str, object]]:
     """The section-4.2 tuning of each loop (both modes, with and without the Smith
-    predictor) for AHC-Bench's drive, or a rig's (its scenario fields), with the log."""
-    from heavecomp.simulation.setup import tuned
+    predictor) for AHC-Bench's drive, or a system's, with the log."""
+    from heavecomp.control.build import tuned
 
-    base = bench_scenario(AHC_BENCH.cases[0], "speed", 0, **(rig_fields or {}))
+    system = AHC_BENCH.system if system is None else system
     recs = []
     for mode in MODES:
         for smith in (False, True):
-            r = tuned(base.winch, base.delay, base.dt, mode == "speed", smith)
+            r = tuned(system.winch, system.delay, system.dt, mode == "speed", smith)
             g = r.gains
             recs.append({
                 "mode": mode, "loop": "inside the Smith predictor" if smith else "plain PID",
@@ -455,20 +296,21 @@ def tuning_records(rig_fields: dict[str, object] | None = None) -> list[dict[str
     return recs
 
 
-def noise_diagnosis(rig_fields: dict[str, object] | None = None,
+def noise_diagnosis(system: System | None = None,
                     controller: str = "pid-smith-ar") -> list[dict[str, object]]:
     """What limits the paper's scheme: each sea state (seed 0) with and without MRU noise.
 
     One record per case: ``{mode}_noisy_pct`` and ``{mode}_noise_free_pct``.
     """
-    fields = dict(rig_fields or {})
-    noise = float(fields.pop("noise_std", AHC_BENCH.noise_std))
+    system = AHC_BENCH.system if system is None else system
+    noise = system.mru.noise_std
     recs = []
     for case in AHC_BENCH.cases:
         rec: dict[str, object] = {"case": case.case, "hs_m": case.hs, "tp_s": case.tp}
         for mode in ("speed", "displacement"):
             for label, std in (("noisy", noise), ("noise_free", 0.0)):
-                res = simulate(bench_scenario(case, mode, 0, noise_std=std, **fields), controller)
+                res = simulate(bench_scenario(case, mode, 0, system=system.with_(noise_std=std)),
+                               controller)
                 rec[f"{mode}_{label}_pct"] = 100 * res.metrics.accuracy
         recs.append(rec)
     return recs
@@ -491,12 +333,10 @@ class FigureData:
     compensation: list[dict[str, object]]
 
 
-def paper_figures(rig_fields: dict[str, object] | None = None,
+def paper_figures(system: System | None = None,
                   controller: str = "pid-smith-ar") -> FigureData:
     """The runs behind the paper's Fig. 4 and Figs. 6-9, 11-14 (seed 0, 200-260 s)."""
-    from heavecomp.simulation.setup import prepare
-
-    fields = dict(rig_fields or {})
+    system = AHC_BENCH.system if system is None else system
     by_name = {c.case: c for c in AHC_BENCH.cases}
     cases = []
     for name, seed in FIG4_CASES:
@@ -504,19 +344,19 @@ def paper_figures(rig_fields: dict[str, object] | None = None,
         sea = bench_scenario(c, "displacement", seed).sea
         cases.append(prediction_case(
             sea, seed, label=f"Case {'ABC'[len(cases)]}: {name} Hs={c.hs:g} m Tp={c.tp:g} s",
-            rig_fields=fields))
+            system=system))
     comp = []
     for mode, name, num in PAPER_FIGURES:
         c = by_name[name]
-        sc = bench_scenario(c, mode, 0, **fields)
+        sc = bench_scenario(c, mode, 0, system=system)
         res = simulate(sc, controller, keep_traces=True)
-        tr, motion = res.traces, prepare(sc, controller).motion
-        k = slice(int(200 / sc.dt), int(260 / sc.dt))
+        tr, motion = res.traces, res.motion
+        k = slice(int(200 / sc.system.dt), int(260 / sc.system.dt))
         speed = mode == "speed"
         comp.append({
             "mode": mode, "case": name, "number": num, "hs_m": c.hs, "tp_s": c.tp,
             "controller": controller, "accuracy_pct": 100 * res.metrics.accuracy,
-            "t": np.arange(len(tr.y))[k] * sc.dt,
+            "t": np.arange(len(tr.y))[k] * sc.system.dt,
             "reference": (motion.vz if speed else motion.z)[k],
             "output": (tr.v if speed else tr.y)[k],
         })

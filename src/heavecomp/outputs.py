@@ -31,7 +31,7 @@ def timeseries_columns(traces: Any, motion: Any, scenario: Any) -> dict[str, np.
     """The run's series by column name (SI units in the names)."""
     n = traces.y.shape[0]
     t = np.arange(n) * traces.dt
-    td = t - scenario.delay  # the operator's travel as delivered
+    td = t - scenario.system.delay  # the operator's travel as delivered
     op = np.where(td >= scenario.t_on, scenario.operator_speed * (td - scenario.t_on), 0.0)
     return {
         "t_s": t,

@@ -23,12 +23,13 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from heavecomp.caches import CACHES
 from heavecomp.delay import DeadTime
 from heavecomp.hydraulics import GRAVITY, HydraulicWinch, discretize, state_space
 from heavecomp.valve import orifice_flow
 
 __all__ = ["DiscreteDrive", "Plant", "PlantParams", "plant_step", "PLANTS", "RELIEF",
-           "END_STOP", "SPOOL_SATURATION"]
+           "END_STOP", "SPOOL_SATURATION", "drive_of", "plant_of"]
 
 
 @dataclass(frozen=True)
@@ -533,3 +534,17 @@ def _far_from_limits(pp, x0, x1, x2, x3, y0, y1, y2, y3, u, accel, op0, op1):
         if max(abs(r * x2 - op0), abs(r * y2 - op1)) + travel > pp.stroke:
             return False
     return True
+
+
+@CACHES.memo("drive", maxsize=32)
+def drive_of(winch: HydraulicWinch, delay: float, dt: float) -> DiscreteDrive:
+    """The :class:`DiscreteDrive` of ``winch`` with dead time ``delay`` [s] at period
+    ``dt`` [s] (cached: ``"drive"``)."""
+    return DiscreteDrive.build(winch, DeadTime(delay, dt))
+
+
+@CACHES.memo("plant", maxsize=32)
+def plant_of(winch: HydraulicWinch, delay: float, dt: float, kind: str, max_step: float,
+             end_stop: bool) -> Plant:
+    """The true drive :class:`Plant` (cached: ``"plant"``; one per drive)."""
+    return Plant(winch, DeadTime(delay, dt), kind=kind, max_step=max_step, end_stop=end_stop)

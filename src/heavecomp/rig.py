@@ -346,10 +346,14 @@ class WinchConfig:
         return HydraulicWinch(spec=spec, **rest)
 
 
-def _scenario_default(name: str) -> Any:
-    from heavecomp.scenarios import Scenario
+def _system_default(name: str) -> Any:
+    """A default of :class:`heavecomp.system.System` (``noise_std``, ``mru_latency``: of its
+    MRU)."""
+    from heavecomp.system import MRU, System
 
-    return next(f.default for f in fields(Scenario) if f.name == name)
+    if name in ("noise_std", "mru_latency"):
+        return getattr(MRU(), {"noise_std": "noise_std", "mru_latency": "latency"}[name])
+    return getattr(System(), name)
 
 
 @dataclass(frozen=True)
@@ -368,13 +372,13 @@ class MRUConfig:
         predictors forecast ``loop.dead_time`` + latency ahead.
     """
 
-    noise_std: float = field(default_factory=lambda: _scenario_default("noise_std"),
+    noise_std: float = field(default_factory=lambda: _system_default("noise_std"),
                              metadata=_spec("m", "white noise std on each sample (0 allowed)",
                                             "range", 0.0, 5.0))  # 5 m hides any sea
-    rate: float = field(default_factory=lambda: 1.0 / _scenario_default("dt"),
+    rate: float = field(default_factory=lambda: 1.0 / _system_default("dt"),
                         metadata=_spec("Hz", "sample rate; must equal 1 / loop.period",
                                        "range", 10.0, 1e4))  # 1 / loop.period's range
-    latency: float = field(default_factory=lambda: _scenario_default("mru_latency"),
+    latency: float = field(default_factory=lambda: _system_default("mru_latency"),
                            metadata=_spec("s", "output lag of the MRU (filters, link)",
                                           "range", 0.0, 2.0))
 
@@ -397,13 +401,13 @@ class LoopConfig:
         Whether the hard end stop at +-stroke acts.
     """
 
-    dead_time: float = field(default_factory=lambda: _scenario_default("delay"),
+    dead_time: float = field(default_factory=lambda: _system_default("delay"),
                              metadata=_spec("s", "loop dead time tau", "range", 0.0, 5.0))
-    period: float = field(default_factory=lambda: _scenario_default("dt"),
+    period: float = field(default_factory=lambda: _system_default("dt"),
                           metadata=_spec("s", "controller period", "range", 1e-4, 0.1))
     plant: str = field(default="orifice", metadata=_spec(
         "-", "true drive: \"orifice\" (AHC-Bench v2) or \"linear\" (paper's eq. 1-4)", "plant"))
-    plant_step: float = field(default_factory=lambda: _scenario_default("plant_step"),
+    plant_step: float = field(default_factory=lambda: _system_default("plant_step"),
                               metadata=_spec("s", "longest plant integration step",
                                              "range", 1e-6, 0.1))
     end_stop: bool = field(default=True, metadata=_spec(
@@ -498,19 +502,16 @@ class Rig:
                            draft=hull.draft, mass=hull.mass(), raos=table)
         return replace(out, name=str(v.rao_path(folder)), raos=table)
 
-    def scenario_fields(self) -> dict[str, Any]:
-        """The :class:`heavecomp.scenarios.Scenario` fields this rig sets."""
-        return {
-            "winch": self.winch.hydraulic_winch(),
-            "delay": self.loop.dead_time,
-            "dt": self.loop.period,
-            "noise_std": self.mru.noise_std,
-            "mru_latency": self.mru.latency,
-            "vessel": self.crane_vessel(),
-            "plant": self.loop.plant,
-            "plant_step": self.loop.plant_step,
-            "end_stop": self.loop.end_stop,
-        }
+    def system(self) -> Any:
+        """The :class:`heavecomp.system.System` this rig describes: its drive, vessel, MRU
+        and loop (a rigid rope and an ideal supply)."""
+        from heavecomp.system import MRU, System
+
+        return System(
+            winch=self.winch.hydraulic_winch(), vessel=self.crane_vessel(),
+            mru=MRU(noise_std=self.mru.noise_std, latency=self.mru.latency),
+            delay=self.loop.dead_time, dt=self.loop.period, plant_kind=self.loop.plant,
+            plant_step=self.loop.plant_step, end_stop=self.loop.end_stop)
 
     def summary(self) -> dict[str, Any]:
         """The rig's values as plain data (for a run's JSON)."""

@@ -7,28 +7,25 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from heavecomp._validation import (
     HeavecompInputError,
     require_choice,
-    require_nonnegative,
+    require_finite,
     require_positive,
     require_range,
 )
 from heavecomp.controllers import names as controller_names
-from heavecomp.hydraulics import HydraulicWinch
 from heavecomp.sea import SeaState
-from heavecomp.vessel import CraneVessel
-
-if TYPE_CHECKING:
-    from heavecomp.simulation.faults import SensorFault
+from heavecomp.system import SYSTEM_FIELDS, System
 
 __all__ = [
     "BenchCase",
     "AHC_BENCH",
+    "FAULT_KINDS",
+    "SensorFault",
     "Scenario",
     "MODES",
     "CONTROLLER_NAMES",
@@ -73,15 +70,12 @@ class _Bench:
     sigma_a: float = 0.07
     sigma_b: float = 0.09
     heading: float = math.radians(150.0)
-    noise_std: float = 0.02
-    dt: float = 0.01
-    delay: float = 0.5
+    system: System = field(default_factory=System)
     t_on: float = 100.0
     t_end: float = 700.0
     t_metric: float = 120.0
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
     controllers: tuple[str, ...] = CONTROLLER_NAMES
-    plant_step: float = 1.0e-3
     version: str = "AHC-Bench v2"
 
 
@@ -98,8 +92,51 @@ AHC_BENCH = _Bench(
 """AHC-Bench v2: six JONSWAP sea states, the loop, timeline, noise and seeds.
 
 v2 keeps v1's sea states, MRU, timeline and seeds; its plant is the orifice drive
-resolved at 1 ms, and every limit is counted (``shared/benchmark/AHC-BENCH.md``).
+resolved at 1 ms, and every limit is counted (``shared/benchmark/AHC-BENCH.md``). Its
+system (drive, vessel, MRU with 0.02 m white noise, 0.5 s dead time at 100 Hz, the
+orifice plant at 1 ms) is :class:`heavecomp.system.System`'s default.
 """
+
+
+FAULT_KINDS = ("dropout", "spike", "frozen", "bias")
+
+
+@dataclass(frozen=True)
+class SensorFault:
+    """A fault of the MRU's output from ``start`` for ``duration`` (SI units).
+
+    Attributes
+    ----------
+    kind : str
+        One of :data:`FAULT_KINDS`.
+    start : float
+        When it begins [s] (simulation time).
+    duration : float
+        How long it lasts [s].
+    size : float
+        Outlier size of a ``spike``, offset of a ``bias`` [m] (unused otherwise).
+    """
+
+    kind: str
+    start: float
+    duration: float
+    size: float = 5.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in FAULT_KINDS:
+            raise HeavecompInputError(
+                f"--fault: must be one of {', '.join(FAULT_KINDS)}, got {self.kind!r}")
+        require_positive("--fault-at [s]", self.start)
+        require_positive("--fault-for [s]", self.duration)
+        require_finite("--fault-size [m]", self.size)
+        if abs(self.size) > 1e3:
+            raise HeavecompInputError(
+                f"--fault-size: must be within +-1000 m, got {self.size:g} m")
+
+    @property
+    def end(self) -> float:
+        """When it ends [s]."""
+        return self.start + self.duration
 
 
 def bench_tp(hs: float) -> float:
@@ -112,7 +149,7 @@ def bench_tp(hs: float) -> float:
 
 @dataclass(frozen=True)
 class Scenario:
-    """Everything one closed-loop run needs, except the controller.
+    """One closed-loop run of a system, except the controller: what varies per run.
 
     Parameters
     ----------
@@ -122,18 +159,9 @@ class Scenario:
         "speed" (section 5.1, eq. 29) or "displacement" (section 5.2, eq. 30).
     seed : int
         Seed of the sea and of the MRU noise.
-    winch : HydraulicWinch
-        The drive.
-    delay : float
-        Loop dead time tau [s].
-    dt : float
-        Controller period [s].
-    noise_std : float
-        MRU noise standard deviation on each sample [m].
-    mru_latency : float
-        The MRU's output lags the motion by this much [s] (its filters and its link,
-        before the loop's dead time): a sample at t_k measures z(t_k - latency). The
-        predictors then forecast tau + latency ahead.
+    system : System
+        The compensated crane: drive, vessel, MRU, rope, supply, dead time, period,
+        plant (:class:`heavecomp.system.System`; default: AHC-Bench v2's).
     t_on : float
         Compensation switched on [s] (MRU data is collected before).
     t_end : float
@@ -145,78 +173,46 @@ class Scenario:
     t_off : float or None
         Compensation switched off (faded out) at this time [s]; None: stays on.
         The metric window then ends at ``t_off``.
-    vessel : CraneVessel or None
-        Crane vessel and tip P; None is the default crane barge
-        (:meth:`heavecomp.vessel.CraneVessel.default`).
-    plant : str
-        The true drive's valve model: "orifice" (AHC-Bench v2, default) or "linear"
-        (the paper's eq. (1)-(4), as the controllers' model; :class:`heavecomp.plant.Plant`).
-    plant_step : float
-        Longest integration step of the plant [s] (AHC-Bench: <= 1 ms); relief
-        valves, end stop, spool saturation and the orifice are resolved at it.
-    end_stop : bool
-        Whether the hard end stop at +-stroke acts (False: only the controllers'
-        stroke guard keeps the hook within the stroke).
     fault : SensorFault or None
-        A fault of the MRU's output injected into the run
-        (:class:`heavecomp.simulation.faults.SensorFault`); None: a healthy MRU.
+        A fault of the MRU's output injected into the run; None: a healthy MRU.
+
+    :meth:`with_` and :func:`bench_scenario` also take the system's fields
+    (``delay=0.7``, ``winch=...``, ``noise_std=...``) and change the system.
     """
 
     sea: SeaState
     mode: str = "displacement"
     seed: int = 0
-    winch: HydraulicWinch = field(default_factory=HydraulicWinch)
-    delay: float = AHC_BENCH.delay
-    dt: float = AHC_BENCH.dt
-    noise_std: float = AHC_BENCH.noise_std
-    mru_latency: float = 0.0
+    system: System = field(default_factory=System)
     t_on: float = AHC_BENCH.t_on
     t_end: float = AHC_BENCH.t_end
     t_metric: float = AHC_BENCH.t_metric
     operator_speed: float = 0.0
     t_off: float | None = None
-    vessel: CraneVessel | None = None
-    plant: str = "orifice"
-    plant_step: float = AHC_BENCH.plant_step
-    end_stop: bool = True
     fault: SensorFault | None = None
 
     def __post_init__(self) -> None:
-        from heavecomp.plant import PLANTS
-        from heavecomp.simulation.faults import SensorFault
-
+        if not isinstance(self.system, System):
+            raise HeavecompInputError("system must be a heavecomp.system.System")
         if self.fault is not None:
             if not isinstance(self.fault, SensorFault):
-                raise HeavecompInputError("fault must be a heavecomp.simulation.faults."
-                                          "SensorFault or None")
+                raise HeavecompInputError("fault must be a heavecomp.scenarios.SensorFault"
+                                          " or None")
             if self.fault.start <= self.t_on or self.fault.end >= self.t_end:
                 raise HeavecompInputError(
                     f"--fault-at/--fault-for: the fault ({self.fault.start:g} to"
                     f" {self.fault.end:g} s) must lie within the compensated run"
                     f" ({self.t_on:g} to {self.t_end:g} s)")
-
         require_choice("mode", self.mode, MODES)
-        require_choice("plant", self.plant, PLANTS)
-        require_range("plant_step [s]", self.plant_step, 1e-6, 0.1)
         if not isinstance(self.seed, int | np.integer) or self.seed < 0:
             raise HeavecompInputError(f"seed must be a whole number >= 0, got {self.seed!r}")
-        require_range("delay [s]", self.delay, 0.0, 5.0)
-        require_range("dt [s]", self.dt, 1e-4, 0.1)
-        require_nonnegative("noise_std [m]", self.noise_std)
-        require_range("mru_latency [s]", self.mru_latency, 0.0, 2.0)
         require_positive("t_on [s]", self.t_on)
         require_range("t_end [s]", self.t_end, self.t_on, 1e7, lo_open=True)
         require_range("t_metric [s]", self.t_metric, self.t_on, self.t_end, hi_open=True)
-        if self.vessel is not None and not isinstance(self.vessel, CraneVessel):
-            raise HeavecompInputError("vessel must be a heavecomp.vessel.CraneVessel or None")
         if self.t_off is not None:
             require_range("t_off [s]", self.t_off, self.t_metric, self.t_end, lo_open=True)
-        require_range(
-            "operator_speed [m/s]",
-            self.operator_speed,
-            -self.winch.spec.max_speed,
-            self.winch.spec.max_speed,
-        )
+        v_max = self.system.winch.spec.max_speed
+        require_range("operator_speed [m/s]", self.operator_speed, -v_max, v_max)
 
     @property
     def speed_mode(self) -> bool:
@@ -229,15 +225,25 @@ class Scenario:
         return self.t_end if self.t_off is None else self.t_off
 
     def with_(self, **changes: object) -> Scenario:
-        """A copy with some fields changed (validated again)."""
-        return replace(self, **changes)
+        """A copy with some fields changed (validated again); the system's fields
+        (:data:`heavecomp.system.SYSTEM_FIELDS`) change its system."""
+        return replace(self, **_route(self.system, changes))
+
+
+def _route(system: System, changes: dict) -> dict:
+    """``changes`` with the system's fields applied to ``system`` (as ``system=``)."""
+    own = {k: changes.pop(k) for k in list(changes) if k in SYSTEM_FIELDS}
+    if own:
+        changes["system"] = changes.get("system", system).with_(**own)
+    return changes
 
 
 def bench_scenario(case: BenchCase, mode: str, seed: int, **changes: object) -> Scenario:
-    """The AHC-Bench scenario for ``case`` in ``mode`` with ``seed``."""
+    """The AHC-Bench scenario for ``case`` in ``mode`` with ``seed`` (``changes``: fields
+    of the scenario or of its system, as :meth:`Scenario.with_`)."""
     b = AHC_BENCH
     sea = SeaState(
         hs=case.hs, tp=case.tp, gamma=b.gamma, sigma_a=b.sigma_a, sigma_b=b.sigma_b,
         heading=b.heading,
     )
-    return Scenario(sea=sea, mode=mode, seed=seed, **changes)
+    return Scenario(sea=sea, mode=mode, seed=seed, **_route(b.system, dict(changes)))

@@ -40,7 +40,7 @@ def bench_ahc(workers: int | None = None, seeds: tuple[int, ...] = AHC_BENCH.see
         ``runs``, ``workers``, ``bench_wall_s``, ``simulated_s``,
         ``sim_s_per_wall_s_per_core`` and ``mean_accuracy_pct`` (a checksum of the work).
     """
-    from heavecomp.experiments import run_bench
+    from heavecomp.simulation.batch import run_bench
 
     # warm-up: numba's compiled functions loaded from its cache, tuning caches filled
     run_bench(seeds=(seeds[0],), controllers=BENCH_CONTROLLERS, cases=AHC_BENCH.cases[:1],
@@ -70,20 +70,23 @@ def bench_step(n_steps: int = 100_000, controller: str = "recommended") -> dict:
     with ``time.perf_counter_ns``; the timer's own cost (measured, ~0.1 us) is
     included, so the figures are an upper bound.
     """
-    from heavecomp.simulation.setup import prepare
+    from heavecomp.control.build import build_controller
+    from heavecomp.motion import tip_motion
 
     if n_steps < 100:
         raise HeavecompInputError(f"n_steps must be >= 100, got {n_steps}")
     # speed mode: recommended runs its Kalman filter there as well (the heavier step)
     sc = bench_scenario(AHC_BENCH.cases[3], "speed", 0, t_end=AHC_BENCH.t_on + 60.0)
-    setup = prepare(sc, controller)
-    m = setup.motion
-    ctrl = setup.new_compiled_controller()
-    ctrl.observe_many(m.z_meas[: setup.k_on])
+    sy = sc.system
+    k_on = int(round(sc.t_on / sy.dt))
+    m = tip_motion(sc.sea, sc.seed, sy.dt, int(round(sc.t_end / sy.dt)) + 1,
+                   sy.mru.noise_std, sy.delay, sy.vessel, sy.mru.latency)
+    ctrl = build_controller(sy, controller, sc.mode, compiled=True)
+    ctrl.observe_many(m.z_meas[:k_on])
     t0 = time.perf_counter()
     ctrl.engage()
     engage_s = time.perf_counter() - t0
-    tail = slice(setup.k_on, None)
+    tail = slice(k_on, None)
     z = np.resize(m.z_meas[tail], n_steps + 1000)
     y = 0.9 * np.resize(m.z[tail], n_steps + 1000)
     v = 0.9 * np.resize(m.vz[tail], n_steps + 1000)
@@ -159,7 +162,7 @@ print(json.dumps({"hours": hours, "controller": controller, "wall_s": wall,
                   "run_peak_measured": run_peak is not None,
                   "process_peak_mb": process_peak, "startup_peak_mb": start_peak,
                   "baseline_memory_mb": base, "accuracy_pct": 100 * r.metrics.accuracy,
-                  "samples": int(round(sc.t_end / sc.dt)) + 1}))
+                  "samples": int(round(sc.t_end / sc.system.dt)) + 1}))
 """
 
 

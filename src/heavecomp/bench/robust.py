@@ -19,11 +19,9 @@ __all__ = ["bench_robust_design"]
 
 
 def _robust_tuning() -> Callable[..., Any]:
-    """The design function, wherever the tree keeps it (issue 18 moves it)."""
-    try:
-        from heavecomp.control.build import robust_tuning
-    except ImportError:  # before the move out of heavecomp.simulation.setup
-        from heavecomp.simulation.setup import robust_tuning  # type: ignore[no-redef]
+    """The design function (:func:`heavecomp.control.build.robust_tuning`)."""
+    from heavecomp.control.build import robust_tuning
+
     return robust_tuning
 
 

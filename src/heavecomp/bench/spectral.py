@@ -43,18 +43,14 @@ def bench_spectral(repeats: int = 3) -> dict[str, Any]:
         time-domain runs ``--method both`` would add: the combinations near a
         criterion's limit and the 5 % sample).
     """
+    from heavecomp.control.build import build_controller
     from heavecomp.operability.study import judge, select_for_time, spectral_rows
-    from heavecomp.rig import Rig
-    from heavecomp.scenarios import Scenario
-    from heavecomp.sea import SeaState
-    from heavecomp.simulation.setup import prepare
 
     study = _shipped_study("spectral")
     t0 = time.perf_counter()
-    base = Scenario(sea=SeaState(hs=1.0, tp=8.0), mode=study.mode,
-                    **Rig.default().scenario_fields())
+    system = study.rig().system()
     for c in study.controllers:
-        prepare(base, c, with_motion=False)  # the design: tuning, robust detuning
+        build_controller(system, c, study.mode)  # the design: tuning, robust detuning
     design = time.perf_counter() - t0
     spectral_rows(study)  # compiles / loads the kernels, warms the caches
     best, result = float("inf"), None

@@ -62,7 +62,7 @@ from heavecomp.bench._timing import median_time, require_repeats
 from heavecomp.hydraulics import GRAVITY
 from heavecomp.plant import RELIEF, DiscreteDrive
 from heavecomp.scenarios import AHC_BENCH, Scenario, bench_scenario
-from heavecomp.simulation.setup import RunSetup, Traces, prepare
+from heavecomp.simulation import RunSetup, Traces, prepare
 
 __all__ = [
     "CONTROLLER",
@@ -115,7 +115,7 @@ def loop_scenario(seconds: float = 700.0, seed: int = 0) -> Scenario:
     scale = min(t_end / AHC_BENCH.t_end, 1.0)
     return bench_scenario(  # whole seconds: engagement on a sample; the linear drive
         _CASE, _MODE, seed, t_end=t_end, t_on=float(round(AHC_BENCH.t_on * scale)),
-        t_metric=float(round(AHC_BENCH.t_metric * scale)), plant="linear",
+        t_metric=float(round(AHC_BENCH.t_metric * scale)), plant_kind="linear",
     )
 
 
@@ -213,7 +213,7 @@ def _pid_block(ct: ModuleType, setup: RunSetup) -> tuple[Any, np.ndarray]:
     At engagement e = 0 (r = w(t_on) s = 0, y = v = 0 and x_f = x_s), so the starting
     e[k-1] = 0 gives the loop's first derivative, 0.
     """
-    g, dt = setup.gains, setup.scenario.dt
+    g, dt = setup.gains, setup.scenario.system.dt
     ki = g.kp * dt / g.ti if math.isfinite(g.ti) else 0.0
     u0 = setup.drive.winch.hold_spool
     if g.td > 0.0:
@@ -238,7 +238,7 @@ def _position_block(ct: ModuleType, setup: RunSetup) -> Any:
     ctrl = setup.new_controller()
     a, tc = ctrl._alpha_pos, ctrl.position_time
     return ct.ss([[1.0 - a]], [[a, -a]], [[(1.0 - a) / tc]], [[a / tc, -a / tc]],
-                 setup.scenario.dt, inputs=["z", "y"], outputs=["vpos"], name="position")
+                 setup.scenario.system.dt, inputs=["z", "y"], outputs=["vpos"], name="position")
 
 
 def _loop_blocks(ct: ModuleType, setup: RunSetup) -> tuple[list[Any], list[np.ndarray]]:
@@ -278,7 +278,7 @@ def closed_loop_system(setup: RunSetup, z_name: str = "z") -> tuple[Any, np.ndar
     Parameters
     ----------
     setup : RunSetup
-        A prepared ``pid-smith`` run (:func:`heavecomp.simulation.setup.prepare`).
+        A prepared ``pid-smith`` run (:func:`heavecomp.simulation.prepare`).
 
     Returns
     -------
@@ -323,14 +323,14 @@ def _whole_run_system(ct: ModuleType, setup: RunSetup) -> tuple[Any, np.ndarray]
     def engaged(t: float, x: np.ndarray, u: np.ndarray, params: dict) -> np.ndarray:
         return u[:1] if t >= t_on else u[1:]  # before t_on z - y = 0: the hold waits
 
-    gate = ct.nlsys(None, fade, inputs=["s"], outputs=["r"], dt=sc.dt, name="fade")
-    hold_gate = ct.nlsys(None, engaged, inputs=["z", "y"], outputs=["zg"], dt=sc.dt,
+    gate = ct.nlsys(None, fade, inputs=["s"], outputs=["r"], dt=sc.system.dt, name="fade")
+    hold_gate = ct.nlsys(None, engaged, inputs=["z", "y"], outputs=["zg"], dt=sc.system.dt,
                          name="engaged")
     loop, x_loop = closed_loop_system(setup, z_name="zg")
     if sc.speed_mode:
         src = ct.ss(_differentiator(ct, setup), inputs=["z"], outputs=["s"], name="diff")
     else:
-        src = ct.ss([], [], [], [[1.0]], sc.dt, inputs=["z"], outputs=["s"], name="mru")
+        src = ct.ss([], [], [], [[1.0]], sc.system.dt, inputs=["z"], outputs=["s"], name="mru")
     system = ct.interconnect([src, gate, hold_gate, loop], inplist=["z", "d", "g0"],
                              outlist=_OUTPUTS, check_unused=False, name="pid_smith_run")
     return system, np.concatenate([np.zeros(src.nstates), x_loop])
@@ -339,7 +339,7 @@ def _whole_run_system(ct: ModuleType, setup: RunSetup) -> tuple[Any, np.ndarray]
 def _inputs(setup: RunSetup) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Sample times [s], the fade weight w [-] and the drive load d = g + mean a_P [m/s^2]."""
     sc, m = setup.scenario, setup.motion
-    t = np.arange(setup.n) * sc.dt
+    t = np.arange(setup.n) * sc.system.dt
     ramp = setup.new_controller().ramp
     w = _smoothstep((t - sc.t_on) / ramp)
     d = np.empty(setup.n)
@@ -351,7 +351,7 @@ def _inputs(setup: RunSetup) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def _differentiator(ct: ModuleType, setup: RunSetup) -> Any:
     """The speed reference's filtered differentiator as a discrete ``tf`` (Tustin biquad)."""
     diff = setup.new_controller().differentiator
-    return ct.tf(diff.b, diff.a, setup.scenario.dt)
+    return ct.tf(diff.b, diff.a, setup.scenario.system.dt)
 
 
 def python_control_forced(setup: RunSetup) -> ControlLoopResponse:
@@ -488,7 +488,8 @@ def linearity_report(
 def _describe(sc: Scenario) -> str:
     return (
         f"Hs {sc.sea.hs:g} m, Tp {sc.sea.tp:g} s, {sc.mode} mode, seed {sc.seed},"
-        f" {sc.t_end:g} s at {1.0 / sc.dt:g} Hz, tau {sc.delay:g} s, on at {sc.t_on:g} s"
+        f" {sc.t_end:g} s at {1.0 / sc.system.dt:g} Hz, tau {sc.system.delay:g} s, on at"
+        f" {sc.t_on:g} s"
     )
 
 
@@ -568,9 +569,9 @@ def compare_python_control(
         nonlinearity acts in the run.
     """
     ct = _control()
+    from heavecomp.motion import synthesize_tip_motion
     from heavecomp.simulation.kernel import run_fast
     from heavecomp.simulation.run import simulate
-    from heavecomp.simulation.signals import synthesize_tip_motion
 
     repeats = require_repeats("repeats", repeats)
     sc = loop_scenario(seconds) if scenario is None else scenario
@@ -584,7 +585,8 @@ def compare_python_control(
     sim_s, _ = median_time(lambda: simulate(sc, CONTROLLER), repeats)
     mo = setup.motion
     synth_s, _ = median_time(lambda: synthesize_tip_motion(
-        sc.sea, sc.seed, sc.dt, setup.n, sc.noise_std, mo.preview, sc.vessel), 1)
+        sc.sea, sc.seed, sc.system.dt, setup.n, sc.system.mru.noise_std, mo.preview,
+        sc.system.vessel), 1)
     build_s, (system, _) = median_time(lambda: closed_loop_system(setup), repeats)
     fr_s, fr = median_time(lambda: python_control_forced(setup), repeats)
     checks = linearity_report(setup, traces, fr.y_pred)

@@ -68,7 +68,7 @@ def heave_samples(n: int = 1000, seed: int = 0, case: str = "S2") -> np.ndarray:
     n : int
         Number of AR samples [-] (1000: 100 s).
     seed : int
-        Seed of the sea and the MRU noise (:func:`heavecomp.simulation.signals.streams`).
+        Seed of the sea and the MRU noise (:func:`heavecomp.motion.streams`).
     case : str
         AHC-Bench sea state, "S1" .. "S6".
 
@@ -78,12 +78,13 @@ def heave_samples(n: int = 1000, seed: int = 0, case: str = "S2") -> np.ndarray:
         Crane-tip vertical displacement measured by the MRU (0.02 m noise), averaged
         over blocks of 10 samples [m]; a new array.
     """
-    from heavecomp.simulation.signals import tip_motion
+    from heavecomp.motion import tip_motion
 
     n = _require_int("n", n, 8)
     seed = _require_int("seed", seed, 0)
     sc = bench_scenario(_CASES[require_choice("case", case, _CASES)], "displacement", seed)
-    m = tip_motion(sc.sea, sc.seed, sc.dt, n * DECIMATION, sc.noise_std, 0.0, sc.vessel)
+    sy = sc.system
+    m = tip_motion(sc.sea, sc.seed, sy.dt, n * DECIMATION, sy.mru.noise_std, 0.0, sy.vessel)
     return m.z_meas.reshape(n, DECIMATION).mean(axis=1)
 
 

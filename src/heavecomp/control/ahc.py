@@ -79,7 +79,7 @@ POSITION_FILTER = 2.0 / 3.0  # the residual's low-pass time, a fraction of POSIT
 # how a fallback note names the fit that failed ("kalman -> ar: Kalman model fit: ...")
 KALMAN_FIT, AR_FIT = "Kalman model fit:", "AR fit:"
 
-# bits of a command's limit flags (as in heavecomp.simulation.setup.Traces.flags)
+# bits of a command's limit flags (as in heavecomp.simulation.traces.Traces.flags)
 SPEED_LIMIT, STROKE_GUARD = 8, 16
 
 

@@ -580,7 +580,7 @@ class CompiledController:
     Examples
     --------
     >>> from heavecomp.scenarios import AHC_BENCH, bench_scenario
-    >>> from heavecomp.simulation.setup import prepare
+    >>> from heavecomp.simulation import prepare
     >>> sc = bench_scenario(AHC_BENCH.cases[3], "displacement", 0)
     >>> setup = prepare(sc, "recommended")
     >>> ctrl = setup.new_compiled_controller()

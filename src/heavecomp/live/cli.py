@@ -157,9 +157,9 @@ def _scenario(args: argparse.Namespace):
         raise HeavecompInputError(f"--seed must be >= 0, got {args.seed}")
     rig = Rig.default() if args.rig is None else load_rig(
         require_input_path("--rig", args.rig, example="rig.toml"))
-    fields = rig.scenario_fields()
+    system = rig.system()
     if args.delay is not None:
-        fields["delay"] = _in_range("--delay", args.delay, 0.0, 5.0, "s")
+        system = system.with_(delay=_in_range("--delay", args.delay, 0.0, 5.0, "s"))
     if args.sea is not None and (args.hs is not None or args.tp is not None):
         raise HeavecompInputError("give either --sea S1..S6 or --hs/--tp, not both")
     if args.hs is None and args.tp is not None:
@@ -168,12 +168,12 @@ def _scenario(args: argparse.Namespace):
         hs = _in_range("--hs", args.hs, 0.01, 30.0, "m")
         tp = bench_tp(hs) if args.tp is None else _in_range("--tp", args.tp, 1.0, 40.0, "s")
         sea = SeaState(hs=hs, tp=tp, heading=AHC_BENCH.heading)
-        return Scenario(sea=sea, mode=args.mode, seed=args.seed, **fields)
+        return Scenario(sea=sea, mode=args.mode, seed=args.seed, system=system)
     cases = {c.case: c for c in AHC_BENCH.cases}
     name = (args.sea or "S4").upper()
     if name not in cases:
         raise HeavecompInputError(f"unknown --sea {args.sea!r}; choose one of: {', '.join(cases)}")
-    return bench_scenario(cases[name], args.mode, args.seed, **fields)
+    return bench_scenario(cases[name], args.mode, args.seed, system=system)
 
 
 def _in_range(option: str, value: float, lo: float, hi: float, unit: str,
@@ -294,16 +294,17 @@ def _configs(args: argparse.Namespace):
             raise HeavecompInputError("--motion replaces the synthetic sea: leave out --sea/--hs")
         from heavecomp._validation import require_input_path
         from heavecomp.io import read_record
+        from heavecomp.live.simulator import RecordMotion
         from heavecomp.simulation.measured import record_motion
 
         require_input_path("--motion", args.motion, hint="give the path of a heave record")
-        sc = _scenario(args)
-        record = (str(args.motion), args.motion_time_column, args.motion_column,
-                  args.motion_kind, args.motion_scale)
+        sy = _scenario(args).system
         mm = record_motion(read_record(args.motion, args.motion_time_column,
-                                       args.motion_column), sc.dt, sc.noise_std, sc.delay,
-                           sc.seed, kind=args.motion_kind, scale=args.motion_scale,
-                           latency=sc.mru_latency)
+                                       args.motion_column), sy.dt, sy.mru.noise_std, sy.delay,
+                           args.seed, kind=args.motion_kind, scale=args.motion_scale,
+                           latency=sy.mru.latency)
+        m = mm.motion
+        record = RecordMotion(str(args.motion), m.z, m.vz, m.az, m.z_meas, mm.duration)
         duration = mm.duration if duration is None else min(duration, mm.duration)
     live = LiveConfig(
         mode=args.mode, fmt=args.fmt, train=args.train, duration=duration,
@@ -363,11 +364,10 @@ def run(args: argparse.Namespace) -> int:
             if sim.record is None:
                 settings.update({"hs_m": sim.scenario.sea.hs, "tp_s": sim.scenario.sea.tp})
             else:
-                settings.update({"motion_file": sim.record[0]})
+                settings.update({"motion_file": sim.record.path})
         res = run_session(rig.controller.spec(args.controller), live, sim, host=args.host,
-                          delay=args.delay, mru_latency=rig.mru.latency,
-                          settings=settings, on_start=banner,
-                          winch=rig.scenario_fields()["winch"], **ports)
+                          system=rig.system().with_(delay=args.delay), settings=settings,
+                          on_start=banner, **ports)
     finally:
         logger.removeHandler(handler)
         logger.setLevel(old_level)

@@ -103,6 +103,7 @@ from heavecomp.live.timing import (
     set_realtime,
 )
 from heavecomp.live.tracking import StreamTracker, Verdict
+from heavecomp.system import System
 
 __all__ = [
     "Controller",
@@ -167,40 +168,30 @@ def min_training(name: str) -> float:
     return max(cfg.reference.min_training, kalman)
 
 
-def make_controller(
-    name: Any = DEFAULT_CONTROLLER, mode: str = "displacement", delay: float = 0.5,
-    dt: float = 0.01, winch: object | None = None, mru_latency: float = 0.0,
-) -> Controller:
+def make_controller(name: Any = DEFAULT_CONTROLLER, mode: str = "displacement",
+                    system: System | None = None) -> Controller:
     """A fresh controller for the live loop: the one swap point for another implementation.
 
     Parameters
     ----------
     name : str or ControllerSpec
-        One of :data:`LIVE_CONTROLLERS` (default
-        :data:`heavecomp.controllers.DEFAULT_CONTROLLER`), or a spec that needs no true
-        future (e.g. a rig's, :meth:`heavecomp.rig.ControllerChoice.spec`).
+        One of :data:`LIVE_CONTROLLERS`, or a spec that needs no true future (e.g. a
+        rig's, :meth:`heavecomp.rig.ControllerChoice.spec`).
     mode : str
         "displacement" or "speed" compensation.
-    delay : float
-        Loop dead time tau the controller is designed for [s].
-    dt : float
-        Controller period [s].
-    winch : HydraulicWinch or None
-        The drive the controller's model is of (None: the default winch; a rig's,
-        :meth:`heavecomp.rig.Rig.scenario_fields`).
-    mru_latency : float
-        The MRU's output lag [s]: the predictors forecast ``delay`` + this ahead.
+    system : System or None
+        The system it is designed for (its drive, dead time, period and MRU lag: the
+        predictors forecast the dead time plus the lag ahead; None: the default one).
 
     Returns
     -------
     Controller
         A :class:`~heavecomp.control.compiled.CompiledController` (one compiled call
         per period) tuned by section 4.2 for this loop, with a perfect internal
-        model of the winch.
+        model of the winch (:func:`heavecomp.control.build.build_controller`).
     """
+    from heavecomp.control.build import build_controller
     from heavecomp.controllers import ControllerSpec
-    from heavecomp.scenarios import AHC_BENCH, bench_scenario
-    from heavecomp.simulation.setup import prepare
 
     if isinstance(name, ControllerSpec):
         if name.needs_future:
@@ -208,12 +199,7 @@ def make_controller(
                 f"controller {name.name!r} needs the true future; it cannot run a winch")
     else:
         require_choice("controller", name, LIVE_CONTROLLERS)
-    # the sea is irrelevant to the controller (its predictors learn from the MRU);
-    # a short scenario keeps the prepared tip motion cheap
-    sc = bench_scenario(AHC_BENCH.cases[0], mode, 0, delay=delay, dt=dt,
-                        t_on=1.0, t_end=2.0, t_metric=1.0, mru_latency=mru_latency,
-                        **({} if winch is None else {"winch": winch}))
-    return prepare(sc, name).new_compiled_controller()
+    return build_controller(System() if system is None else system, name, mode, compiled=True)
 
 
 def warm_up(controller: Controller, dt: float = 0.01, seconds: float = 15.0, seed: int = 0) -> None:

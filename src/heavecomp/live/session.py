@@ -20,7 +20,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from heavecomp._validation import HeavecompInputError
@@ -28,6 +28,7 @@ from heavecomp.live.results import LiveResult
 from heavecomp.live.runtime import LiveConfig, LiveRuntime, make_controller, warm_up
 from heavecomp.live.simulator import SimConfig
 from heavecomp.live.sockets import LiveSockets, open_sockets
+from heavecomp.system import System
 
 __all__ = ["SessionResult", "run_session"]
 
@@ -53,12 +54,10 @@ def run_session(
     mru_port: int = 5601,
     winch_port: int = 5602,
     command_port: int = 5603,
-    delay: float = 0.5,
+    system: System | None = None,
     warm: bool = True,
-    winch: object | None = None,
     settings: dict | None = None,
     on_start: Callable[[LiveSockets], None] | None = None,
-    mru_latency: float = 0.0,
 ) -> SessionResult:
     """Run one live session; see the module docstring.
 
@@ -74,18 +73,16 @@ def run_session(
         Address everything binds to and sends to.
     mru_port, winch_port, command_port : int
         UDP ports (0: any free one; with a simulator the command port may be 0 too).
-    delay : float
-        Loop dead time the controller is designed for [s].
-    winch : HydraulicWinch or None
-        The drive of the controller's model (None: the default winch).
+    system : System or None
+        The system the controller is designed for (its drive, dead time, MRU lag;
+        None: with a simulator, the simulated one's; else the default system at the
+        loop's period).
     warm : bool
         Run a throwaway controller first (compiles the numba kernels).
     settings : dict or None
         Extra entries for the summary's settings.
     on_start : callable or None
         Called with the bound sockets just before the loop starts (a banner).
-    mru_latency : float
-        The MRU's output lag the controller is designed for [s].
     """
     import multiprocessing as mp
 
@@ -93,12 +90,12 @@ def run_session(
         raise HeavecompInputError("--command-port 0 (any free port) needs --simulate")
     # with a simulator, the command port is the one it binds (it says which)
     name = getattr(controller, "name", controller)
-    spec = getattr(winch, "spec", None)
-    if spec is not None:  # the winch gate's range and speed from the rig's drive
-        from dataclasses import replace
-
-        config = replace(config, winch_range=max(config.winch_range, spec.stroke + 0.5),
-                         winch_speed=max(config.winch_speed, 1.5 * spec.max_speed))
+    if system is None:
+        system = (simulator.scenario.system if simulator is not None
+                  else System(dt=config.period))
+    spec = system.winch.spec  # the winch gate's range and speed from the drive
+    config = replace(config, winch_range=max(config.winch_range, spec.stroke + 0.5),
+                     winch_speed=max(config.winch_speed, 1.5 * spec.max_speed))
     sockets = open_sockets(host, mru_port, winch_port, command_port or 1)
     proc = conn = stop = None
     started = False
@@ -118,13 +115,10 @@ def run_session(
             )
             p.start()
             proc = p
-        ctrl = make_controller(controller, config.mode, delay, config.period, winch,
-                               mru_latency)
+        ctrl = make_controller(controller, config.mode, system)
         if warm:
             try:
-                warm_up(make_controller(controller, config.mode, delay, config.period, winch,
-                               mru_latency),
-                        config.period)
+                warm_up(make_controller(controller, config.mode, system), config.period)
             except Exception as exc:  # only a compile-ahead: the real run reports problems
                 log.debug("warm-up failed: %s", exc)
         t0 = None
@@ -146,8 +140,7 @@ def run_session(
         log.info("live: %s; MRU on %s:%d, winch feedback on %s:%d, commands to %s:%d",
                  name, *sockets.mru_addr, *sockets.winch_addr, *sockets.command_addr)
         def factory():
-            return make_controller(controller, config.mode, delay, config.period, winch,
-                               mru_latency)
+            return make_controller(controller, config.mode, system)
 
         runtime = LiveRuntime(ctrl, config, sockets, name=name, settings=info,
                               factory=factory)

@@ -22,7 +22,7 @@ period later (the controller runs half a period after the simulator, see
 offline. The true loop latency is measured from the commands' ``mru_seq``.
 
 The sea is synthesised in one-second chunks from the same wave components and
-noise streams as :func:`heavecomp.simulation.signals.tip_motion` (the same
+noise streams as :func:`heavecomp.motion.tip_motion` (the same
 samples), so a run can go on as long as it is left running; each chunk is made
 half a chunk ahead, after a period's datagrams are out (it takes a few
 milliseconds, which would otherwise delay that period's MRU sample).
@@ -41,6 +41,7 @@ import socket
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -62,10 +63,9 @@ from heavecomp.live.protocol import (
 from heavecomp.live.safety import failsafe_command
 from heavecomp.live.timing import DeadlineSchedule, RingStats, set_realtime
 from heavecomp.live.tracking import StreamTracker, Verdict
-from heavecomp.scenarios import Scenario
 
-__all__ = ["WINCH_FAULTS", "MRU_FAULTS", "FAULT_SIZES", "FaultConfig", "SimConfig", "Simulator",
-           "simulator_process"]
+__all__ = ["WINCH_FAULTS", "MRU_FAULTS", "FAULT_SIZES", "FaultConfig", "RecordMotion",
+           "SimConfig", "Simulator", "simulator_process"]
 
 CHUNK = 100  # [samples] sea synthesised per chunk (1 s at 100 Hz)
 WINCH_FAULTS = ("dropout", "spike", "frozen", "bias")
@@ -186,12 +186,39 @@ class FaultConfig:
 
 
 @dataclass(frozen=True)
+class RecordMotion:
+    """A measured record as the simulated crane tip's motion (arrays at the loop period).
+
+    Attributes
+    ----------
+    path : str
+        Where it came from (for the report).
+    z, vz, az : np.ndarray
+        True displacement [m], speed [m/s] and acceleration [m/s^2] of the tip.
+    z_meas : np.ndarray
+        What the MRU sends [m] (the rig's noise and lag).
+    duration : float
+        Its usable length [s]; past it the tip holds its last position.
+    """
+
+    path: str
+    z: np.ndarray
+    vz: np.ndarray
+    az: np.ndarray
+    z_meas: np.ndarray
+    duration: float
+
+
+@dataclass(frozen=True)
 class SimConfig:
     """The simulated vessel and winch.
 
     Attributes
     ----------
     scenario : Scenario
+        The run (a :class:`heavecomp.scenarios.Scenario`, or anything with its ``sea``,
+        ``mode``, ``seed``, ``system`` and ``speed_mode``; the live layer takes it as
+        given and imports no simulation):
         Sea, mode, seed, winch, dead time tau, dt, MRU noise and vessel (its
         timeline fields are not used).
     fmt : str
@@ -217,14 +244,14 @@ class SimConfig:
     realtime : bool
         Run the simulator process under SCHED_FIFO (see
         :func:`heavecomp.live.timing.set_realtime`).
-    record : tuple or None
-        Replay a measured record instead of the scenario's sea: (path, time column,
-        heave column, kind, scale), read with :func:`heavecomp.io.read_record` and
-        prepared by :func:`heavecomp.simulation.measured.record_motion` (the rig's MRU
+    record : RecordMotion or None
+        Replay a measured record instead of the scenario's sea: its motion as prepared
+        by :func:`heavecomp.simulation.measured.record_motion` (``heavecomp live`` does
+        that for ``--motion``; the rig's MRU
         noise added from the seed); the vessel's attitude is then level.
     """
 
-    scenario: Scenario
+    scenario: Any
     fmt: str = "heavecomp"
     faults: FaultConfig = field(default_factory=FaultConfig)
     duration: float | None = None
@@ -235,15 +262,22 @@ class SimConfig:
     watchdog_ramp: float = 2.0
     spin: float = 1e-3
     realtime: bool = False
-    record: tuple | None = None
+    record: RecordMotion | None = None
 
     def __post_init__(self) -> None:
+        from heavecomp.system import System
+
+        missing = [a for a in ("sea", "mode", "seed", "system", "speed_mode")
+                   if not hasattr(self.scenario, a)]
+        if missing or not isinstance(self.scenario.system, System):
+            raise HeavecompInputError("scenario must be a heavecomp.scenarios.Scenario (its"
+                                      " sea, mode, seed and system)")
         if self.fmt not in MRU_FORMATS:
             raise HeavecompInputError(f"unknown format {self.fmt!r}; choose one of {MRU_FORMATS}")
         if self.duration is not None:
             require_range("simulator duration [s]", self.duration, 0.0, 1e7, lo_open=True)
         if self.transport is not None:
-            require_range("transport [s]", self.transport, 0.0, self.scenario.delay)
+            require_range("transport [s]", self.transport, 0.0, self.scenario.system.delay)
         require_nonnegative("metric_after [s]", self.metric_after)
         require_nonnegative("min_window [s]", self.min_window)
         require_range("watchdog [s]", self.watchdog, 0.0, 10.0, lo_open=True)
@@ -252,19 +286,18 @@ class SimConfig:
     @property
     def drive_delay(self) -> float:
         """Dead time of the simulated drive, tau - transport [s]."""
-        tr = self.scenario.dt if self.transport is None else self.transport
-        return max(self.scenario.delay - tr, 0.0)
+        tr = self.scenario.system.dt if self.transport is None else self.transport
+        return max(self.scenario.system.delay - tr, 0.0)
 
 
 class _Sea:
     """Crane-tip motion and vessel attitude, synthesised chunk by chunk."""
 
-    def __init__(self, sc: Scenario) -> None:
+    def __init__(self, sc: Any) -> None:
+        from heavecomp.motion import N_COMPONENTS, sea_transfer, streams
         from heavecomp.sea import wave_components
-        from heavecomp.simulation.signals import N_COMPONENTS, sea_transfer, streams
-        from heavecomp.vessel import CraneVessel
 
-        vessel = CraneVessel.default() if sc.vessel is None else sc.vessel
+        vessel = sc.system.crane_vessel()
         sea_rng, self.noise_rng = streams(sc.seed)  # the streams tip_motion uses
         comp = wave_components(sc.sea, sea_rng, n_components=N_COMPONENTS)
         a = comp.complex_amplitude()
@@ -277,9 +310,9 @@ class _Sea:
             _, roll, pitch = raos.interpolate(comp.omega, sc.sea.heading)
             self.c_roll = a * roll
             self.c_pitch = -a * pitch  # body frame: bow down +; MRU convention: bow up +
-        self.dt = sc.dt
-        self.noise_std = sc.noise_std
-        self.latency = sc.mru_latency
+        self.dt = sc.system.dt
+        self.noise_std = sc.system.mru.noise_std
+        self.latency = sc.system.mru.latency
 
     def chunk(self, k0: int, n: int) -> dict[str, np.ndarray]:
         """Samples k0 .. k0 + n (n + 1 of the true signals, n of the measured heave)."""
@@ -307,17 +340,10 @@ class _Record:
     Past the record's end the tip holds its last position (at rest).
     """
 
-    def __init__(self, sc: Scenario, record: tuple) -> None:
-        from heavecomp.io import read_record
-        from heavecomp.simulation.measured import record_motion
-
-        path, time_column, heave_column, kind, scale = record
-        mm = record_motion(read_record(path, time_column, heave_column), sc.dt, sc.noise_std,
-                           sc.delay, sc.seed, kind=kind, scale=scale,
-                           latency=sc.mru_latency)
-        m = mm.motion
-        self.arrays = {"z": m.z, "vz": m.vz, "az": m.az, "z_meas": m.z_meas}
-        self.duration = mm.duration
+    def __init__(self, record: RecordMotion) -> None:
+        self.arrays = {"z": record.z, "vz": record.vz, "az": record.az,
+                       "z_meas": record.z_meas}
+        self.duration = record.duration
 
     def chunk(self, k0: int, n: int) -> dict[str, np.ndarray]:
         """Samples k0 .. k0 + n (n + 1 of the true signals, n of the measured heave)."""
@@ -383,17 +409,18 @@ class Simulator:
         sc = config.scenario
         self.mru_addr, self.winch_addr = tuple(mru_addr), tuple(winch_addr)
         # the true drive of every run (orifice valve, 1 ms sub-steps, limits at each one)
-        self.plant = Plant(sc.winch, DeadTime(config.drive_delay, sc.dt), kind=sc.plant,
-                           max_step=sc.plant_step, end_stop=sc.end_stop)
+        sy = sc.system
+        self.plant = Plant(sy.winch, DeadTime(config.drive_delay, sy.dt), kind=sy.plant_kind,
+                           max_step=sy.plant_step, end_stop=sy.end_stop)
         from heavecomp.hydraulics import GRAVITY
         from heavecomp.plant import plant_step
 
         # compile (or load) the plant step now, not in the first real-time period
         plant_step(self.plant.params(), self.plant.linear_stack, self.plant.x_hold,
-                   sc.winch.hold_spool, sc.winch.hold_spool, GRAVITY, 0.0, 0.0)
-        self.u_min, self.u_max = sc.winch.command_limits()
-        self.u_hold = sc.winch.hold_spool
-        self.sea = _Sea(sc) if config.record is None else _Record(sc, config.record)
+                   sc.system.winch.hold_spool, sc.system.winch.hold_spool, GRAVITY, 0.0, 0.0)
+        self.u_min, self.u_max = sc.system.winch.command_limits()
+        self.u_hold = sc.system.winch.hold_spool
+        self.sea = _Sea(sc) if config.record is None else _Record(config.record)
         self.fault_rng = np.random.default_rng(np.random.SeedSequence(sc.seed).spawn(3)[2])
         from heavecomp.live.sockets import bind_error
 
@@ -422,7 +449,7 @@ class Simulator:
         from heavecomp.plant import plant_step
 
         cfg, sc, plant = self.cfg, self.cfg.scenario, self.plant
-        dt = sc.dt
+        dt = sc.system.dt
         faults, rng = cfg.faults, self.fault_rng
         n_max = None if cfg.duration is None else int(round(cfg.duration / dt))
         r_eff = plant.winch.effective_radius
@@ -641,7 +668,7 @@ class Simulator:
                    u_range) -> dict:
         from heavecomp.metrics import compensation_accuracy, rms_efficiency
 
-        sc, dt = self.cfg.scenario, self.cfg.scenario.dt
+        sc, dt = self.cfg.scenario, self.cfg.scenario.system.dt
         engaged_k, engaged_last = engaged
         run = np.isfinite(a["y"])  # periods that ran
         a = {key: v[run] for key, v in a.items()}
@@ -649,8 +676,8 @@ class Simulator:
         out: dict = {
             "mode": sc.mode, "format": self.cfg.fmt, "seed": sc.seed,
             **({"hs_m": sc.sea.hs, "tp_s": sc.sea.tp} if self.cfg.record is None
-               else {"motion_file": self.cfg.record[0]}),
-            "delay_s": sc.delay, "drive_delay_s": self.cfg.drive_delay,
+               else {"motion_file": self.cfg.record.path}),
+            "delay_s": sc.system.delay, "drive_delay_s": self.cfg.drive_delay,
             "periods": sched.k + 1 - sched.skipped, "skipped_periods": sched.skipped,
             "deadline_misses": sched.misses, "jitter_us": jitter.summary(1e6).as_dict(),
             "loop_latency_ms": latency.summary(1e3).as_dict(),

@@ -171,34 +171,31 @@ def _pid(gains, dt: float, z: np.ndarray) -> np.ndarray:
     return c
 
 
-def spectral_loop(scenario, controller) -> SpectralLoop:
-    """The linearised loop of ``controller`` (a name or spec) on ``scenario``'s rig.
-
-    Only the rig's parts of ``scenario`` matter (drive, dead time, period, MRU, mode);
-    its sea is not used.
-    """
+def spectral_loop(system, controller, mode: str) -> SpectralLoop:
+    """The linearised loop of ``controller`` (a name or spec) on ``system`` in ``mode``
+    (drive, dead time, period, MRU: :class:`heavecomp.system.System`)."""
+    from heavecomp.control.build import build_controller
     from heavecomp.controllers import ARReference, KalmanReference, controller_config
-    from heavecomp.simulation.setup import prepare
 
     spec = controller_config(controller)
-    setup = prepare(scenario, spec, with_motion=False)
-    ctrl = setup.new_controller()
-    drive, sc = setup.drive, scenario
-    speed = sc.speed_mode
+    ctrl = build_controller(system, spec, mode)
+    drive = system.drive()
+    speed = mode == "speed"
+    dt = system.dt
     src = spec.reference
-    step, lag, taps = sc.dt, 0.0, int(round(_MEMORY / sc.dt))
+    step, lag, taps = dt, 0.0, int(round(_MEMORY / dt))
     if isinstance(src, ARReference):
         d = src.decimation
-        step, lag, taps = d * sc.dt, (d - 1) * sc.dt, src.max_order
+        step, lag, taps = d * dt, (d - 1) * dt, src.max_order
     elif isinstance(src, KalmanReference):
-        step = 5 * sc.dt  # the Kalman filter's forecast, as a Wiener forecast at 20 Hz
+        step = 5 * dt  # the Kalman filter's forecast, as a Wiener forecast at 20 Hz
         taps = int(round(_MEMORY / step))
     omega_n = np.geomspace(0.02, math.pi / step, 200)
     out = {}
     for tag, om in (("", _W_SIGNAL), ("n", omega_n)):
         plant, free, z = _responses(drive, om)
-        model, model_free, _ = _responses(setup.model, om)
-        c = _pid(setup.gains, sc.dt, z)
+        model, model_free, _ = _responses(ctrl.model, om)
+        c = _pid(ctrl.gains, dt, z)
         k = 1 if speed else 0
         smith = (model_free[:, k] - model[:, k]) if spec.smith else 0.0
         den = 1.0 + c * (smith + plant[:, k])
@@ -219,9 +216,9 @@ def spectral_loop(scenario, controller) -> SpectralLoop:
                     f"g_v{tag}": plant[:, 1], f"g_p{tag}": plant[:, 2], f"h_d{tag}": h_d})
     w = drive.winch
     return SpectralLoop(
-        name=spec.name, mode=sc.mode, source=src.kind, dt=sc.dt, tau=sc.delay,
+        name=spec.name, mode=mode, source=src.kind, dt=dt, tau=system.delay,
         horizon=ctrl.forecast_horizon, step=step, lag=lag, taps=taps,
-        noise_std=sc.noise_std,
+        noise_std=system.mru.noise_std,
         omega=_W_SIGNAL, omega_n=omega_n, k_u=out["k_u"], k_v=out["k_v"], k_un=out["k_un"],
         k_vn=out["k_vn"], k_m=out["k_m"], k_mn=out["k_mn"], g_y=out["g_y"], g_v=out["g_v"],
         g_p=out["g_p"], g_yn=out["g_yn"],
@@ -340,8 +337,8 @@ def screen(loop: SpectralLoop, seas: Sequence, vessel=None, duration: float = 58
     dict
         :data:`ROW_KEYS` and ``residual_m0``, ``tip_m0`` as arrays over the cells (SI).
     """
+    from heavecomp.motion import sea_transfer
     from heavecomp.sea import densities
-    from heavecomp.simulation.signals import sea_transfer
     from heavecomp.vessel import CraneVessel
 
     vessel = CraneVessel.default() if vessel is None else vessel

@@ -123,7 +123,7 @@ def run_batch(tasks: Sequence[RunTask]) -> list[dict[str, Any]]:
             from heavecomp.simulation import simulate
 
             res = simulate(sc, task.controller)
-            fig = row_from_metrics(res.metrics, sc.winch.spec.max_speed)
+            fig = row_from_metrics(res.metrics, sc.system.winch.spec.max_speed)
             fig["accuracy"] = float(res.metrics.accuracy)
             rows.append(_row(task, "time", task.seed, fig, time.perf_counter() - t0))
     return rows
@@ -159,9 +159,9 @@ def _scenario(task: RunTask):
     else:
         rig = Rig.default()
     sea = SeaState(hs=task.hs, tp=task.tp, heading=math.radians(task.heading_deg))
-    return Scenario(sea=sea, mode=task.mode, seed=task.seed, t_end=task.duration,
-                    t_on=AHC_BENCH.t_on, t_metric=min(AHC_BENCH.t_metric, task.duration - 60.0),
-                    **rig.scenario_fields())
+    return Scenario(sea=sea, mode=task.mode, seed=task.seed, system=rig.system(),
+                    t_end=task.duration, t_on=AHC_BENCH.t_on,
+                    t_metric=min(AHC_BENCH.t_metric, task.duration - 60.0))
 
 
 @dataclass(frozen=True)
@@ -428,21 +428,19 @@ def spectral_rows(study: Study) -> list[dict[str, Any]]:
     import time
 
     from heavecomp.operability.spectral import screen, spectral_loop
-    from heavecomp.scenarios import AHC_BENCH, Scenario
+    from heavecomp.scenarios import AHC_BENCH
     from heavecomp.sea import SeaState
 
-    rig = study.rig()
-    fields = rig.scenario_fields()
-    base = Scenario(sea=SeaState(hs=1.0, tp=8.0), mode=study.mode, **fields)
+    system = study.rig().system()
     window = study.duration - min(AHC_BENCH.t_metric, study.duration - 60.0)
     rows: list[dict[str, Any]] = []
     for controller in study.controllers:
         combos = [(c, h, cell) for c, h, cell in study.combinations() if c == controller]
         t0 = time.perf_counter()
-        loop = spectral_loop(base, controller)
+        loop = spectral_loop(system, controller, study.mode)
         seas = [SeaState(hs=cell.hs, tp=cell.period, heading=math.radians(h))
                 for _, h, cell in combos]
-        fig = screen(loop, seas, fields["vessel"], duration=window)
+        fig = screen(loop, seas, system.vessel, duration=window)
         wall = (time.perf_counter() - t0) / max(len(combos), 1)
         for k, (c, h, cell) in enumerate(combos):
             task = RunTask(c, study.mode, float(h), cell.hs, cell.period, cell.i, cell.j,
@@ -547,7 +545,6 @@ def residual_series(study: Study, result: StudyResult, n: int = 3) -> list[dict[
     import numpy as np
 
     from heavecomp.simulation import simulate
-    from heavecomp.simulation.setup import prepare
 
     if not result.cells:
         return []
@@ -562,9 +559,8 @@ def residual_series(study: Study, result: StudyResult, n: int = 3) -> list[dict[
                        v.j_period, v.probability, 0, study.duration, study.rig_toml)
         sc = _scenario(task)
         res = simulate(sc, v.controller, keep_traces=True)
-        tr = res.traces
-        motion = prepare(sc, v.controller).motion
-        t = np.arange(tr.y.size) * sc.dt
+        tr, motion = res.traces, res.motion
+        t = np.arange(tr.y.size) * sc.system.dt
         keep = t >= sc.t_metric
         residual = (motion.z - tr.y)[keep]
         step = max(1, residual.size // 4000)

@@ -1,7 +1,7 @@
 """Sensor faults injected into a simulated run, and what the controller made of them.
 
-:class:`SensorFault` corrupts the MRU's output over a time window, as a real
-sensor or its link fails:
+:class:`heavecomp.scenarios.SensorFault` (a part of a run's scenario) corrupts the MRU's
+output over a time window, as a real sensor or its link fails:
 
 * ``dropout``: no samples (NaN: lost datagrams, a cable pulled);
 * ``spike``: a burst of outliers, alternately ``+size`` and ``-size`` metres off the
@@ -23,54 +23,13 @@ motion by one sensor and is compensated as motion (the report then shows no faul
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
-from heavecomp._validation import HeavecompInputError, require_finite, require_positive
+from heavecomp._validation import HeavecompInputError
+from heavecomp.scenarios import FAULT_KINDS, SensorFault  # noqa: F401  (re-exported)
 
 __all__ = ["FAULT_KINDS", "SensorFault", "FaultInjector", "fault_report"]
-
-FAULT_KINDS = ("dropout", "spike", "frozen", "bias")
-
-
-@dataclass(frozen=True)
-class SensorFault:
-    """A fault of the MRU's output from ``start`` for ``duration`` (SI units).
-
-    Attributes
-    ----------
-    kind : str
-        One of :data:`FAULT_KINDS`.
-    start : float
-        When it begins [s] (simulation time).
-    duration : float
-        How long it lasts [s].
-    size : float
-        Outlier size of a ``spike``, offset of a ``bias`` [m] (unused otherwise).
-    """
-
-    kind: str
-    start: float
-    duration: float
-    size: float = 5.0
-
-    def __post_init__(self) -> None:
-        if self.kind not in FAULT_KINDS:
-            raise HeavecompInputError(
-                f"--fault: must be one of {', '.join(FAULT_KINDS)}, got {self.kind!r}")
-        require_positive("--fault-at [s]", self.start)
-        require_positive("--fault-for [s]", self.duration)
-        require_finite("--fault-size [m]", self.size)
-        if abs(self.size) > 1e3:
-            raise HeavecompInputError(
-                f"--fault-size: must be within +-1000 m, got {self.size:g} m")
-
-    @property
-    def end(self) -> float:
-        """When it ends [s]."""
-        return self.start + self.duration
-
 
 class FaultInjector:
     """Applies a :class:`SensorFault` to consecutive pieces of a run's MRU samples.

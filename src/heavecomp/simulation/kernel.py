@@ -70,7 +70,8 @@ def plant_arrays(setup: RunSetup) -> PlantArrays:
     """The true drive of ``setup`` at its holding equilibrium."""
     sc, plant = setup.scenario, setup.plant
     w = plant.winch
-    q = np.array([sc.dt, plant.dead_time.delay, sc.operator_speed, sc.t_on, w.hold_spool, 0.0,
+    q = np.array([sc.system.dt, plant.dead_time.delay, sc.operator_speed, sc.t_on, w.hold_spool,
+                  0.0,
                   0.0])
     return PlantArrays(q, plant.params(), plant.linear_stack, plant.x_hold,
                        np.full(plant.dead_time.whole + 1, w.hold_spool))
@@ -237,7 +238,7 @@ def run_fast(setup: RunSetup) -> Traces:
     """Run ``setup`` on the compiled engine and return full traces."""
     m = setup.motion
     eng = Engine(setup)
-    tr = Traces.empty(setup.n, setup.scenario.dt)
+    tr = Traces.empty(setup.n, setup.scenario.system.dt)
     eng.feed(*(np.ascontiguousarray(a) for a in (m.z_meas, m.az, m.preview_z, m.preview_vz)),
              tr)
     ctrl = eng.ctrl

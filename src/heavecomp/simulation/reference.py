@@ -53,10 +53,10 @@ def run_reference(setup: RunSetup, ctrl: Controller | None = None) -> Traces:
     x = plant.x_hold
     line = DelayLine(plant.dead_time, initial=w.hold_spool)
     r_eff = w.effective_radius
-    tr = Traces.empty(n, sc.dt)
+    tr = Traces.empty(n, sc.system.dt)
     op_speed, op_limited = sc.operator_speed, False
     for k in range(n):
-        t = k * sc.dt
+        t = k * sc.system.dt
         y, v = r_eff * x[2], r_eff * x[3]
         tr.y[k], tr.v[k], tr.p[k] = y, v, x[1]
         tr.p_peak[k], tr.v_peak[k] = abs(x[1]), abs(v)
@@ -81,7 +81,7 @@ def run_reference(setup: RunSetup, ctrl: Controller | None = None) -> Traces:
         accel = GRAVITY + 0.5 * (m.az[k] + m.az[k + 1])
         # the operator's travel as delivered (tau late): the end stop is relative to it
         op0 = setup.operator(t - plant.dead_time.delay, op_speed)[0]
-        op1 = setup.operator(t + sc.dt - plant.dead_time.delay, op_speed)[0]
+        op1 = setup.operator(t + sc.system.dt - plant.dead_time.delay, op_speed)[0]
         tr.flags[k] |= plant_step(pp, lin, x, first, second, accel, op0, op1)
         tr.p_peak[k] = max(x[5], tr.p_peak[k])
         tr.v_peak[k] = max(r_eff * x[6], tr.v_peak[k])

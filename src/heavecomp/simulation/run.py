@@ -12,8 +12,9 @@ from heavecomp.controllers import ControllerSpec
 from heavecomp.metrics import RunMetrics
 from heavecomp.plant import DiscreteDrive
 from heavecomp.scenarios import Scenario
-from heavecomp.simulation.setup import Traces, metrics_of, prepare
+from heavecomp.simulation.setup import Traces, prepare
 from heavecomp.simulation.signals import TipMotion
+from heavecomp.simulation.sums import metrics_of
 
 __all__ = ["RunResult", "simulate", "ENGINES"]
 
@@ -44,6 +45,9 @@ class RunResult:
         ``"<from> -> <to>: <reason>"`` where the controller's predictor could not be
         trained and it ran a simpler reference instead
         (:data:`heavecomp.controllers.FALLBACK_RULE`); None where it ran as specified.
+    motion : TipMotion or None
+        The crane-tip motion the run compensated (as the MRU sent it, a fault
+        included), kept with the traces.
     """
 
     scenario: Scenario
@@ -54,6 +58,7 @@ class RunResult:
     traces: Traces | None
     version: str = __version__
     fallback: str | None = None
+    motion: TipMotion | None = None
 
 
 def simulate(
@@ -117,4 +122,5 @@ def simulate(
         ar_order=tr.ar_order,
         traces=tr if keep_traces else None,
         fallback=setup.fallback,
+        motion=setup.motion if keep_traces else None,
     )

@@ -6,7 +6,7 @@ motion in pieces (:func:`heavecomp.simulation.signals.tip_motion_chunks`), runs
 each through the compiled engine (:class:`heavecomp.simulation.kernel.Engine`,
 whose state lives in its arrays between pieces) and folds the traces into
 :class:`MetricSums`, which gives the same :class:`heavecomp.metrics.RunMetrics`
-as :func:`heavecomp.simulation.setup.metrics_of` on the full traces. Only a
+as :func:`heavecomp.simulation.sums.metrics_of` on the full traces. Only a
 piece's worth of samples is ever held.
 """
 
@@ -15,227 +15,20 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 
-import numba
 import numpy as np
 
 from heavecomp._validation import HeavecompInputError, require_positive
-from heavecomp.metrics import RunMetrics, running_mean_extreme
 from heavecomp.plant import DiscreteDrive
 from heavecomp.scenarios import Scenario
 from heavecomp.simulation.run import RunResult
-from heavecomp.simulation.setup import (
-    FAULT,
-    LIMIT_BITS,
-    OPERATOR_LIMITED,
-    SPEED_LIMIT,
-    STROKE_GUARD,
-    RunSetup,
-    Traces,
-    prepare,
+from heavecomp.simulation.setup import Traces, prepare
+from heavecomp.simulation.signals import tip_motion_chunks
+from heavecomp.simulation.sums import (  # noqa: F401  (re-exported)
+    MetricSums,
+    information_limit_predictor,
 )
-from heavecomp.simulation.signals import TipMotion, tip_motion_chunks
 
 __all__ = ["MetricSums", "simulate_long", "information_limit_predictor"]
-
-
-class MetricSums:
-    """Running sums of the AHC-Bench metrics over the metric window.
-
-    Feed consecutive pieces of a run with :meth:`add`; :meth:`metrics` gives the
-    metrics of everything added. :func:`heavecomp.simulation.setup.metrics_of` is
-    this class fed the whole run at once, so pieces and whole give the same
-    numbers (up to the summation order, ~1e-12 relative).
-
-    Parameters
-    ----------
-    setup : RunSetup
-        The run (scenario: mode, metric window, operator, delay).
-    information_limit : bool
-        Also compute the information limit (the Wiener forecast's accuracy,
-        :attr:`heavecomp.metrics.RunMetrics.information_limit`).
-    drift_window : float
-        Length of the running mean of the residual for the drift [s].
-    """
-
-    def __init__(self, setup: RunSetup, information_limit: bool = True,
-                 drift_window: float = 60.0) -> None:
-        sc = setup.scenario
-        self.sc = sc
-        self.k0 = int(round(sc.t_metric / sc.dt))
-        self.k1 = int(round(sc.t_metric_end / sc.dt)) + 1
-        self.abs_err = self.abs_ref = self.sq_err = self.sq_ref = 0.0
-        self.count = 0
-        self.limits = {bit: 0 for bit in (1, 2, 4, SPEED_LIMIT, STROKE_GUARD, FAULT,
-                                          OPERATOR_LIMITED)}
-        self.any_limit = 0
-        self.operator_speed = sc.operator_speed  # as delivered (set by the run) [m/s]
-        self.faults = 0  # fail-safe stretches begun in the window
-        self._in_fault = False
-        self.peak = self.stroke = self.speed = self.pressure = 0.0
-        self.res_sum = self.res_sq = 0.0
-        self.window = max(1, int(round(drift_window / sc.dt)))
-        self.res_tail = np.zeros(0)
-        self.drift = 0.0
-        self.wiener = information_limit_predictor(sc) if information_limit else None
-        self.info_err = 0.0
-        self.z_tail = np.zeros(0)  # MRU samples before the piece (the FIR's memory)
-        self.fc_tail = np.zeros(0)  # forecasts made before the piece, still to come true
-
-    def add(self, k0: int, tr: Traces, motion: TipMotion) -> None:
-        """Fold in samples k0 .. k0 + len(tr.y) - 1 (traces and the tip motion)."""
-        sc = self.sc
-        n_piece = len(tr.y)
-        fc = self._forecasts(motion) if self.wiener is not None else None
-        lo = max(self.k0, k0)
-        hi = min(self.k1, k0 + n_piece)
-        if hi <= lo:
-            return
-        j0, j1 = lo - k0, hi - k0
-        (abs_err, abs_ref, sq_err, sq_ref, peak, res_sum, res_sq, stroke, speed, pressure,
-         residual) = _piece_sums(tr.y, tr.v, motion.z, motion.vz, tr.v_peak, tr.p_peak, j0, j1,
-                                 lo, sc.dt, sc.delay, sc.t_on, self.operator_speed,
-                                 sc.speed_mode)
-        self.abs_err += abs_err
-        self.abs_ref += abs_ref
-        self.sq_err += sq_err
-        self.sq_ref += sq_ref
-        self.count += hi - lo
-        flags = tr.flags[j0:j1]
-        for bit in self.limits:
-            self.limits[bit] += int(np.count_nonzero(flags & bit))
-        self.any_limit += int(np.count_nonzero(flags & LIMIT_BITS))
-        fault = (flags & FAULT) != 0
-        if fault.size:
-            self.faults += int(np.count_nonzero(fault[1:] & ~fault[:-1]))
-            self.faults += int(bool(fault[0]) and not self._in_fault)
-            self._in_fault = bool(fault[-1])
-        self.peak = max(self.peak, peak)
-        self.res_sum += res_sum
-        self.res_sq += res_sq
-        both = np.concatenate([self.res_tail, residual])
-        self.drift = max(self.drift, running_mean_extreme(both, self.window))
-        self.res_tail = both[-(self.window - 1):] if self.window > 1 else np.zeros(0)
-        self.stroke = max(self.stroke, stroke)
-        self.speed = max(self.speed, speed)
-        self.pressure = max(self.pressure, pressure)
-        j = slice(j0, j1)
-        ref = motion.vz[j] if sc.speed_mode else motion.z[j]
-        if fc is not None:
-            est = fc[0][j] if not sc.speed_mode else fc[1][j]
-            self.info_err += float(np.sum(np.abs(est - ref)))
-
-    def _forecasts(self, motion: TipMotion) -> tuple[np.ndarray, np.ndarray]:
-        """The Wiener estimates of (z, dz/dt) at each sample of the piece.
-
-        The estimate for t_k is the forecast made at t_(k-h) from the MRU samples up
-        to it (h: the information horizon of :func:`information_limit_predictor`).
-        """
-        from scipy.signal import fftconvolve
-
-        wp = self.wiener
-        zm = np.concatenate([self.z_tail, motion.z_meas])
-        n_new = len(motion.z_meas)
-        pos = fftconvolve(zm, wp.w_pos)[len(self.z_tail):len(zm)]
-        vel = fftconvolve(zm, wp.w_vel)[len(self.z_tail):len(zm)]
-        self.z_tail = zm[-(len(wp.w_pos) - 1):]
-        # made h samples before its target: the horizon less the MRU's latency (the
-        # forecast starts from the motion the latest sample measured, latency earlier)
-        h = int(round((wp.horizon - self.sc.mru_latency) / wp.dt))
-        both = np.concatenate([self.fc_tail, np.column_stack([pos, vel]).ravel()])
-        both = both.reshape(-1, 2)
-        if len(both) < n_new + h:  # the start of the run: no forecast yet
-            both = np.vstack([np.full((n_new + h - len(both), 2), np.nan), both])
-        est = both[len(both) - n_new - h:len(both) - h]
-        self.fc_tail = both[len(both) - h:].ravel()
-        return est[:, 0], est[:, 1]
-
-    def metrics(self) -> RunMetrics:
-        """The metrics of everything added (eq. 29/30 and companions)."""
-        if self.count == 0 or self.abs_ref == 0.0:
-            raise HeavecompInputError("no motion in the metric window: metrics are undefined")
-        n = self.count
-        var = max(self.res_sq / n - (self.res_sum / n) ** 2, 0.0)
-        return RunMetrics(
-            accuracy=1.0 - self.abs_err / self.abs_ref,
-            rms_efficiency=1.0 - float(np.sqrt(self.sq_err / self.sq_ref)),
-            peak_residual=self.peak,
-            residual_significant=4.0 * float(np.sqrt(var)),
-            residual_drift=self.drift,
-            max_stroke=self.stroke,
-            max_speed=self.speed,
-            max_pressure=self.pressure,
-            relief_fraction=self.limits[1] / n,
-            end_stop_fraction=self.limits[2] / n,
-            spool_saturation_fraction=self.limits[4] / n,
-            speed_limit_fraction=self.limits[SPEED_LIMIT] / n,
-            stroke_guard_fraction=self.limits[STROKE_GUARD] / n,
-            limit_fraction=self.any_limit / n,
-            fault_fraction=self.limits[FAULT] / n,
-            faults=self.faults,
-            operator_limited_fraction=self.limits[OPERATOR_LIMITED] / n,
-            operator_speed=self.operator_speed,
-            information_limit=(1.0 - self.info_err / self.abs_ref) if self.wiener is not None
-            else float("nan"),
-        )
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _piece_sums(y, v, z, vz, v_peak, p_peak, j0, j1, k_lo, dt, delay, t_on, op_speed,
-                speed_mode):
-    """One pass over samples j0 .. j1 - 1 of a piece (sample index k_lo at j0).
-
-    The compensation output (y or v less the operator's travel as delivered, i.e.
-    tau late) against the crane tip (z or dz/dt): sums of |error|, |reference| and
-    their squares (eq. 29-30), the load's residual displacement z - y_c (peak, sum,
-    sum of squares, and the samples, for the drift), the largest stroke |y_c|, hook
-    speed and load pressure.
-    """
-    n = j1 - j0
-    residual = np.empty(n)
-    abs_err = abs_ref = sq_err = sq_ref = 0.0
-    peak = res_sum = res_sq = stroke = speed = pressure = 0.0
-    for i in range(n):
-        j = j0 + i
-        t = (k_lo + i) * dt - delay  # the operator's travel as delivered
-        op_y = op_speed * (t - t_on) if t >= t_on else 0.0
-        op_v = op_speed if t >= t_on else 0.0
-        y_c = y[j] - op_y
-        if speed_mode:
-            out = v[j] - op_v
-            ref = vz[j]
-        else:
-            out = y_c
-            ref = z[j]
-        err = out - ref
-        abs_err += abs(err)
-        abs_ref += abs(ref)
-        sq_err += err * err
-        sq_ref += ref * ref
-        r = z[j] - y_c
-        residual[i] = r
-        peak = max(peak, abs(r))
-        res_sum += r
-        res_sq += r * r
-        stroke = max(stroke, abs(y_c))
-        speed = max(speed, v_peak[j])
-        pressure = max(pressure, p_peak[j])
-    return (abs_err, abs_ref, sq_err, sq_ref, peak, res_sum, res_sq, stroke, speed, pressure,
-            residual)
-
-
-def information_limit_predictor(scenario: Scenario):
-    """The Wiener predictor behind the information limit of ``scenario`` (cached).
-
-    A winch position at t_k depends on commands sent before t_k - tau, so on MRU
-    samples up to t_(k-m-1) (tau = (m + f) dt): the forecast horizon is (m + 1) dt,
-    plus the MRU's latency (those samples measure the motion that much earlier).
-    """
-    from heavecomp.delay import DeadTime
-    from heavecomp.simulation.signals import _wiener
-
-    sc = scenario
-    horizon = (DeadTime(sc.delay, sc.dt).whole + 1) * sc.dt + sc.mru_latency
-    return _wiener(sc.sea, sc.vessel, sc.dt, sc.noise_std, horizon)
 
 
 def simulate_long(
@@ -288,38 +81,38 @@ def _simulate_long(scenario: Scenario, controller: str, chunk_s: float,
 
     setup = prepare(scenario, controller, model, with_motion=False)
     sc = scenario
-    chunk = max(1, int(round(chunk_s / sc.dt)))
+    chunk = max(1, int(round(chunk_s / sc.system.dt)))
     eng = Engine(setup)
     sums = MetricSums(setup)
-    tr = Traces.empty(chunk, sc.dt)
+    tr = Traces.empty(chunk, sc.system.dt)
     pieces = tip_motion_chunks(
         sc.sea,
         sc.seed,
-        sc.dt,
+        sc.system.dt,
         setup.n,
-        sc.noise_std,
+        sc.system.mru.noise_std,
         setup.model.dead_time.delay,
-        sc.vessel,
+        sc.system.vessel,
         chunk,
         with_preview=setup.config.needs_future,
-        latency=sc.mru_latency,
+        latency=sc.system.mru.latency,
     )
     inject = None
     if sc.fault is not None:
         from heavecomp.simulation.faults import FaultInjector
 
-        inject = FaultInjector(sc.fault, sc.dt)
+        inject = FaultInjector(sc.fault, sc.system.dt)
     for k0, m, az_next in pieces:
         if inject is not None:  # the MRU's output as a faulty sensor sends it
             m = dataclasses.replace(m, z_meas=inject.apply(m.z_meas, k0))
         L = len(m.z)
-        part = tr if L == chunk else Traces.empty(L, sc.dt)
+        part = tr if L == chunk else Traces.empty(L, sc.system.dt)
         az = np.append(m.az, az_next) if np.isfinite(az_next) else m.az
         eng.feed(m.z_meas, az, m.preview_z, m.preview_vz, part)
         sums.operator_speed = eng.operator_speed
         sums.add(k0, part, m)
         if progress is not None:
-            progress((k0 + L) * sc.dt)
+            progress((k0 + L) * sc.system.dt)
     py = eng.ctrl._py
     return RunResult(
         scenario=scenario,
