@@ -278,7 +278,8 @@ def test_simulate_motion_after_a_time_jump_uses_the_longest_stretch(
 @pytest.mark.parametrize(("rate", "needle"), [
     (0.2, "too slowly for its waves"),  # an 8 s sea sampled every 5 s: aliased
     (1.28, "below 2 Hz"),  # a buoy's rate: resolved, warned of the rate only
-    (10.0, None),
+    (0.8, "would be aliased"),  # a 5-10 s sea at 0.8 Hz: its own spectrum looks clean,
+    (10.0, None),               # but 2-5 s waves could hide in it: never "little is lost"
 ])
 def test_a_record_sampled_too_slowly_is_warned(rate: float, needle: str | None) -> None:
     t = np.arange(0, 3000.0, 1.0 / rate)
@@ -290,4 +291,6 @@ def test_a_record_sampled_too_slowly_is_warned(rate: float, needle: str | None) 
         assert needle in line and f"{rate / 2:g} Hz" in line
     if rate == 1.28:
         assert "little wave motion is lost" in line
+    if rate == 0.8:
+        assert "little wave motion is lost" not in line
     np.testing.assert_array_equal(out.record.z, _sea(t))  # a warning changes nothing

@@ -68,7 +68,7 @@ from heavecomp.simulation.signals import TipMotion, streams
 
 __all__ = ["MeasuredMotion", "ScreenedRecord", "record_motion", "screen_record",
            "MOTION_KINDS", "MAX_BRIDGE", "IMPLAUSIBLE_MAX", "MIN_RATE_HZ", "ALIAS_BAND",
-           "ALIAS_SHARE"]
+           "ALIAS_SHARE", "ALIASED_BELOW_HZ"]
 
 MOTION_KINDS = ("tip", "vessel")
 
@@ -137,6 +137,10 @@ is well above a vessel's and crane tip's motion (periods of about 3 s and more).
 buoy's 1.28 Hz (CDIP, Datawell) resolves the sea to 0.64 Hz, which is enough for a
 vessel's motion, but not for every record: the warning then says how much of the
 record's spectrum lies near its Nyquist frequency, so that the user can judge."""
+
+ALIASED_BELOW_HZ = 0.5
+"""A Nyquist frequency below this (periods over 2 s cut off) cannot be judged by the
+record's own spectrum: sea waves of 2-4 s periods would be aliased into it unseen [Hz]."""
 
 ALIAS_BAND = 0.1
 """Top share of a record's band, below its Nyquist frequency, where :func:`screen_record`
@@ -324,8 +328,15 @@ def _sampling(record: HeaveRecord) -> str:
                 " are not the sea's; give a record sampled faster"
                 + (f" (at least {MIN_RATE_HZ:g} Hz)" if rate < MIN_RATE_HZ else ""))
     if rate < MIN_RATE_HZ:
-        judged = (f"; its spectrum near {fn:.4g} Hz is {100 * share:.1f} % of its peak, so"
-                  " little wave motion is lost" if math.isfinite(share) else "")
+        if fn < ALIASED_BELOW_HZ:  # periods the sea has are beyond its reach
+            judged = (f"; waves shorter than {2 * record.dt:.3g} s are common at sea and would"
+                      " be aliased into longer ones, which a record cannot show: its Tp and"
+                      f" the results may not be the sea's (give at least {MIN_RATE_HZ:g} Hz)")
+        elif math.isfinite(share):
+            judged = (f"; its spectrum near {fn:.4g} Hz is {100 * share:.1f} % of its peak,"
+                      " so little wave motion is lost")
+        else:
+            judged = ""
         return (f"{src}: sampled at {rate:.4g} Hz, below {MIN_RATE_HZ:g} Hz: it cannot hold"
                 f" motion faster than its Nyquist frequency {fn:.4g} Hz (periods under"
                 f" {2 * record.dt:.3g} s: filtered out or aliased){judged}")
