@@ -1,16 +1,18 @@
 """Issue 17.1: an MRU offset during a live run never drives the hook.
 
-A +2 m bias on the MRU datagrams for 3 s (``live --simulate --mru-fault bias 6 3 2``)
+A +2 m bias on the MRU datagrams for 3.5 s (``live --simulate --mru-fault bias 4 3.5 2``)
 made the controller fault and retrain; the fresh controller took the biased level as the
-truth, treated the real return as a bias, and drove the hook 2.35 m of the 3 m stroke
-while ENGAGED (accuracy -753 % on the code before the fix, measured with this test's
-settings). The MRU gate of the stream (:mod:`heavecomp.control.gate`, run by the live
+truth, treated the real return as a bias, and drove the hook 2.25 m of the 3 m stroke
+while ENGAGED (accuracy -1143 % on the code before the fix, measured with this test's
+settings; the clean run 93.6 %, 0.29 m; after the fix 89.3 %, 0.29 m). The MRU gate of the stream (:mod:`heavecomp.control.gate`, run by the live
 loop across controller renewals) now classes the offset, hands on none of its samples
 and ends it when the MRU is back at the motion, so that the retrain starts on clean data.
 
-The two sessions (clean and biased, ~35 s each in real time) use the paper's
-``pid-smith-ar`` with a 2 s fade, 3 s of training and 3 s of retraining, so that the
-re-engaged controller is fully back before the accuracy window (20-32 s) opens.
+The two sessions (clean and biased, ~24 s each in real time) use the paper's
+``pid-smith-ar`` with a 1 s fade, 2 s of training and 2 s of retraining, so that the
+re-engaged controller is fully back before the accuracy window (14-22 s) opens. The bias
+outlasts the fail-safe's hold and ramp (2.2 s), so that the retrain begins during it, as
+in the issue.
 """
 
 from __future__ import annotations
@@ -24,28 +26,28 @@ from heavecomp.live.simulator import FaultConfig, SimConfig
 from heavecomp.scenarios import AHC_BENCH, bench_scenario
 
 S4 = bench_scenario(AHC_BENCH.cases[3], "displacement", 0)
-SPEC = controller_config("pid-smith-ar").with_(ramp=2.0)
-CFG = LiveConfig(train=3.0, retrain=3.0, duration=32.0, stop_ramp=0.3)
+SPEC = controller_config("pid-smith-ar").with_(ramp=1.0)
+CFG = LiveConfig(train=2.0, retrain=2.0, duration=22.0, stop_ramp=0.3)
 
 
 def _session(faults: FaultConfig):
-    sim = SimConfig(S4, faults=faults, metric_after=17.0)  # engaged at 3 s: from 20 s
+    sim = SimConfig(S4, faults=faults, metric_after=12.0)  # engaged at 2 s: from 14 s
     return run_session(SPEC, CFG, sim, mru_port=0, winch_port=0, command_port=0)
 
 
 @pytest.fixture(scope="module")
 def clean_and_biased():
-    return _session(FaultConfig()), _session(FaultConfig(mru=("bias", 6.0, 3.0, 2.0)))
+    return _session(FaultConfig()), _session(FaultConfig(mru=("bias", 4.0, 3.5, 2.0)))
 
 
 def test_a_biased_mru_is_refused_and_the_retrain_starts_on_clean_data(clean_and_biased):
     clean, biased = clean_and_biased
     c, b = clean.simulator, biased.simulator
-    assert b["mru_fault_periods"]["bias"] == 300  # 3 s at 100 Hz reached the controller
+    assert b["mru_fault_periods"]["bias"] == 350  # 3.5 s at 100 Hz reached the controller
     s = biased.live.summary.safety
     # the offset was classed once; its samples (all but the ~0.5 s the gate needs to
     # tell a step from a burst, refused as implausible) were not used
-    assert s["mru_offsets"] == 1 and 200 <= s["mru_biased"] <= 300
+    assert s["mru_offsets"] == 1 and 250 <= s["mru_biased"] <= 350
     assert s["implausible_mru"] >= 40
     assert s["retrains"] == 1 and s["resumes"] == 1  # inputs back: a fresh controller
     # the issue's criteria: the hook within 1.5x the clean run's peak stroke, the
