@@ -149,6 +149,20 @@ class FilteredDifferentiator:
         return y
 
 
+#: Largest root modulus of a trained AR model: 1 % growth per AR sample (6 % over a
+#: 0.6 s horizon at 10 Hz); a stationary heave signal's model has all its roots inside
+#: the unit circle, near it for a narrow-band sea [-].
+AR_MAX_ROOT = 1.01
+
+
+def _ar_root_modulus(a: np.ndarray) -> float:
+    """Largest |root| of the AR polynomial z^p - a_1 z^(p-1) - ... - a_p [-]."""
+    a = np.asarray(a, dtype=float)
+    if a.size == 0:
+        return 0.0
+    return float(np.max(np.abs(np.roots(np.concatenate(([1.0], -a))))))
+
+
 class ARHeavePredictor:
     """The paper's AR extremely short-term heave prediction (section 4.4), in a loop.
 
@@ -256,7 +270,19 @@ class ARHeavePredictor:
                 f"the AR predictor has only {len(data)} training samples; switch"
                 " compensation on later (at least 8 AR samples are needed)"
             )
-        self.model = fit_selected(data, self.max_order, forgetting=self.forgetting)
+        model = fit_selected(data, self.max_order, forgetting=self.forgetting)
+        # a heave signal is stationary: a fitted AR whose roots lie outside the unit circle
+        # (a short training, an order near N/2) makes forecasts that explode within the
+        # horizon (10^5 m after 2 s of training, seen live): step the order down until the
+        # model is stable, as fit_selected does for a singular one
+        while _ar_root_modulus(model.coefficients) > AR_MAX_ROOT and model.order > 1:
+            model = RecursiveAR.from_batch(data, model.order - 1, forgetting=self.forgetting)
+        root = _ar_root_modulus(model.coefficients)
+        if root > AR_MAX_ROOT:
+            raise HeavecompInputError(
+                f"the AR model fitted to {len(data)} training samples is unstable (a root of"
+                f" modulus {root:.3g} > {AR_MAX_ROOT:g}); switch compensation on later")
+        self.model = model
         self._refresh(float(data[-1]))
 
     def _refresh(self, last: float) -> None:
