@@ -753,13 +753,15 @@ def test_live_config_validation() -> None:
 
 def test_live_replays_a_measured_record(tmp_path) -> None:
     # `live --simulate --motion FILE`: the simulator sends the record (resampled to 100 Hz)
-    # as the MRU's heave; 24 s of a synthetic S4 record at 2.5 Hz, 6 s of training, the
-    # accuracy taken after the 10 s fade-in (the CLI measured Pc 95.9 % on 40 s)
+    # as the MRU's heave; 16 s of a synthetic S4 record at 2.5 Hz, 4 s of training, the
+    # accuracy taken after a 2 s fade-in (the CLI measured Pc 95.9 % on 40 s; with a cold
+    # numba cache the engagement comes up to 1 s later: the window stays >= 3 s)
+    from heavecomp.controllers import controller_config
     from heavecomp.simulation.signals import tip_motion
 
-    m = tip_motion(S4.sea, 0, 0.01, 2401, 0.0, 0.5, None)
+    m = tip_motion(S4.sea, 0, 0.01, 1601, 0.0, 0.5, None)
     path = tmp_path / "rec.csv"
-    np.savetxt(path, np.column_stack([np.arange(0, 2401, 40) * 0.01, m.z[::40]]),
+    np.savetxt(path, np.column_stack([np.arange(0, 1601, 40) * 0.01, m.z[::40]]),
                delimiter=",", header="time,heave", comments="")
     from heavecomp.io import read_record
     from heavecomp.live.simulator import RecordMotion
@@ -768,9 +770,10 @@ def test_live_replays_a_measured_record(tmp_path) -> None:
     mm = record_motion(read_record(path, "time", "heave"), 0.01, S4.system.mru.noise_std, 0.5, 0)
     mo = mm.motion
     record = RecordMotion(str(path), mo.z, mo.vz, mo.az, mo.z_meas, mm.duration)
-    cfg = LiveConfig(train=6.0, duration=23.5, stop_ramp=0.3)
-    sim = SimConfig(S4, record=record, metric_after=10.5, min_window=3.0)
-    res = run_session("pid-smith-ar", cfg, sim, mru_port=0, winch_port=0, command_port=0)
+    cfg = LiveConfig(train=4.0, duration=14.5, stop_ramp=0.3)
+    sim = SimConfig(S4, record=record, metric_after=3.0, min_window=3.0)
+    spec = controller_config("pid-smith-ar").with_(ramp=2.0)
+    res = run_session(spec, cfg, sim, mru_port=0, winch_port=0, command_port=0)
     _check_commands(res.live)
     out = res.simulator
     assert out["motion_file"] == str(path) and "hs_m" not in out

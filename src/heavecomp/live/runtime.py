@@ -493,6 +493,7 @@ class LiveRuntime:
         # a level the gate has classed as an offset; a refused or biased sample is not
         # handed on (the supervisor sees no fresh MRU sample)
         self.mru_gate = MRUGate(config.period)
+        MRUGate(config.period).offer(math.nan)  # compiled (or loaded) now, not in period 0
         p = config.period
         self.mru_tracker = StreamTracker(p, config.late_after)
         self.winch_tracker = StreamTracker(p, config.late_after)
