@@ -289,8 +289,22 @@ def test_recommended_beats_persistence_and_ar_on_real_records(real_results) -> N
 
 # --- command line ---------------------------------------------------------
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "heavecomp", *args], capture_output=True,
-                          text=True, timeout=300)
+    """``heavecomp ARGS`` in this process (what the console script runs, without the
+    interpreter's start-up and numba's cache loading each time): its exit status, stdout
+    and stderr."""
+    import contextlib
+    import io
+
+    from heavecomp.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            rc = main(list(args))
+        except SystemExit as exc:  # argparse
+            rc = exc.code if isinstance(exc.code, int) else 2
+    return subprocess.CompletedProcess(["heavecomp", *args], rc, out.getvalue(),
+                                       err.getvalue())
 
 
 def test_cli_rolling_json_and_errors(tmp_path: Path) -> None:
