@@ -8,9 +8,15 @@ model of the Smith predictor, the tuning and the margins.
 :class:`Plant` and :func:`plant_step` are the true drive of a run: the orifice
 valve (:mod:`heavecomp.valve`) or the linear model, integrated in sub-steps of
 at most 1 ms, with the relief valves, the end stop and the spool's saturation
-acting at every sub-step and reported as limit flags. The simulation engine,
-the readable reference loop, the live simulator and the tests all step the
-plant through :func:`plant_step`.
+acting at every sub-step and reported as limit flags.
+
+:func:`drive_period` is one period of that drive in the loop, written once: the command
+through the loop's dead time (a ring of commands), the load m (g + a_P) with the mean
+crane-tip acceleration of the period's two ends, the operator's hoisting as the drive
+receives it (a dead time late; the end stop is relative to it), then
+:func:`plant_step`. The simulation engine, the readable reference loop and the live
+simulator all step the drive through it (:class:`DriveLoop` holds what it needs
+besides the drive).
 """
 
 from __future__ import annotations
@@ -29,7 +35,8 @@ from heavecomp.hydraulics import GRAVITY, HydraulicWinch, discretize, state_spac
 from heavecomp.valve import orifice_flow
 
 __all__ = ["DiscreteDrive", "Plant", "PlantParams", "plant_step", "PLANTS", "RELIEF",
-           "END_STOP", "SPOOL_SATURATION", "drive_of", "plant_of"]
+           "END_STOP", "SPOOL_SATURATION", "drive_of", "plant_of", "DriveLoop",
+           "drive_period", "delivered_travel"]
 
 
 @dataclass(frozen=True)
@@ -534,6 +541,71 @@ def _far_from_limits(pp, x0, x1, x2, x3, y0, y1, y2, y3, u, accel, op0, op1):
         if max(abs(r * x2 - op0), abs(r * y2 - op1)) + travel > pp.stroke:
             return False
     return True
+
+
+class DriveLoop(NamedTuple):
+    """The true drive's place in the loop: what a period of it needs besides the drive.
+
+    Attributes
+    ----------
+    dt : float
+        Controller period [s].
+    delay : float
+        The drive's dead time [s]: a command, and the operator's hoisting command,
+        reach it this much later.
+    t_on : float
+        When the operator's hoisting starts (with compensation) [s].
+    op_speed : float
+        The operator's hoisting speed as delivered [m/s] (0: none).
+    """
+
+    dt: float
+    delay: float
+    t_on: float
+    op_speed: float
+
+    def with_speed(self, op_speed: float) -> DriveLoop:
+        """This loop with the operator's delivered speed ``op_speed`` [m/s]."""
+        return self._replace(op_speed=float(op_speed))
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def delivered_travel(loop, t):
+    """The operator's hoisting travel the drive has received at ``t`` [m]: his command
+    of ``loop.delay`` before, ``op_speed`` from ``t_on`` on (0 without hoisting)."""
+    if loop.op_speed == 0.0:
+        return 0.0
+    return loop.op_speed * max(t - loop.t_on - loop.delay, 0.0)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def drive_period(pp, lin, x, ring, ip, loop, t, u, az0, az1):
+    """One period of the true drive in the loop, from ``t`` to ``t + dt``, in place.
+
+    Command ``u`` [-] enters the dead time's delay line ``ring`` (``ip``: index of its
+    oldest command, which acts for the dead time's fraction of the period, the next
+    oldest for the rest: :class:`heavecomp.delay.DelayLine`); the load is m (g + a_P)
+    with a_P the mean of the crane tip's accelerations ``az0``, ``az1`` [m/s^2] at the
+    period's two ends; the end stop is relative to the operator's travel as the drive
+    receives it (:func:`delivered_travel`) at both ends. Then :func:`plant_step` on
+    ``x``.
+
+    Returns
+    -------
+    flags : int
+        The limits that acted (bits :data:`RELIEF`, :data:`END_STOP`,
+        :data:`SPOOL_SATURATION`).
+    ip : int
+        The delay line's new index.
+    """
+    u1 = ring[ip]
+    ring[ip] = u
+    ip += 1
+    if ip == ring.shape[0]:
+        ip = 0
+    flags = plant_step(pp, lin, x, u1, ring[ip], GRAVITY + 0.5 * (az0 + az1),
+                       delivered_travel(loop, t), delivered_travel(loop, t + loop.dt))
+    return flags, ip
 
 
 @CACHES.memo("drive", maxsize=32)

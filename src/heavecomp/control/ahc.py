@@ -17,10 +17,20 @@ and off without a bump: the PID's integral is preset to the command already
 applied, and the reference fades in (and out) over ``ramp`` seconds. An
 operator's hoisting/lowering speed is superimposed on the compensation.
 
-The law of one period is :func:`heavecomp.control.law.law`, the kernel the compiled
-controller runs too; this class keeps its state (:class:`~heavecomp.control.law.LawState`)
-and the readable predictors, Smith model and differentiator, which call the same
-component kernels as :mod:`heavecomp.control.compiled`.
+The period is written once, in :mod:`heavecomp.control.period`: the measurement (MRU
+gate, differentiator, the predictors' data acquisition), the reference, the self-check
+and the law (:func:`heavecomp.control.law.law`), the re-engagement after a fault and
+the Smith model's update. The compiled controller and the simulation engine run its
+compiled form; this class, the readable reference, runs its pure-Python form
+(``period.py_func``, its component kernels compiled) on its own state, kept as the
+period's bundles (:attr:`AHCController.period_state`, ``line``, ``predictor_arrays``).
+The choice: one source for the period, so that the readable and the compiled controller
+cannot drift apart and a change of the period is a one-file edit; the readable
+predictor classes (:class:`~heavecomp.control.reference.ARHeavePredictor`, the Kalman
+predictor) train the predictors at :meth:`AHCController.engage` and hand their arrays
+to the period. The twin checks of the tests (this class against the compiled one,
+sample by sample) hold the state keeping and numba against CPython; the component
+kernels have references of their own.
 """
 
 from __future__ import annotations
@@ -32,24 +42,28 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from heavecomp._validation import HeavecompInputError, require_positive, require_range
-from heavecomp.control.gate import (
-    MRU_MAX_HEAVE,
-    MRU_MAX_RATE,
-    GateParams,
-    GateState,
-    gate,
-    stale_time,
-)
+from heavecomp.control.gate import MRU_MAX_HEAVE, MRU_MAX_RATE, GateParams
 from heavecomp.control.health import FaultRecovery
 from heavecomp.control.kernels import (
     fade_weight,
     lowpass_coefficient,
     smoothstep,
 )
-from heavecomp.control.law import LawParams, clear_reset, initial_state, law, select_reference
+from heavecomp.control.law import LawParams, LawState, initial_state
+from heavecomp.control.period import (
+    Inputs,
+    MeasureParams,
+    MeasureState,
+    PeriodState,
+    PredictorArrays,
+    SmithModel,
+    block_means,
+    measure,
+    period,
+)
 from heavecomp.control.pid import PIDGains
 from heavecomp.control.reference import ARHeavePredictor, FilteredDifferentiator
-from heavecomp.control.smith import SmithPredictor
+from heavecomp.control.smith import smith_tuple
 from heavecomp.controllers import (  # noqa: F401  (re-exported)
     CONTROLLERS,
     LIVE_CONTROLLERS,
@@ -158,10 +172,6 @@ class AHCController:
             jump_max=mru_max_jump, frozen_time=self.recovery.frozen_time)
         self.mru_max_heave = self.gate_params.z_max
         self.mru_max_jump = self.gate_params.jump_max
-        self.gate_state = GateState.fresh()  # the MRU gate's (heavecomp.control.gate)
-        self.lost = 0  # MRU samples lost (not finite) so far
-        self.implausible = 0  # MRU samples refused by the plausibility gate so far
-        self.biased = 0  # MRU samples taken while the MRU carried an offset (not used)
         self.requested = config
         self.config = config  # the spec in use: after a fallback at engage, its reference's
         self.fallback: str | None = None
@@ -187,8 +197,9 @@ class AHCController:
         self._alpha_d = lowpass_coefficient(model.dt, DISTURBANCE_TIME)
         self._alpha_pos = lowpass_coefficient(model.dt, POSITION_FILTER * self.position_time)
         self.gains = gains
-        self.smith = SmithPredictor(model, speed)
-        self.differentiator = FilteredDifferentiator(model.dt)
+        self.smith_model = SmithModel(smith_tuple(model), tuple(float(v) for v in model.x_hold),
+                                      model.dead_time.fraction > 0.0)
+        self.differentiator = FilteredDifferentiator(model.dt)  # (its coefficients)
         self.ar = ar
         if isinstance(config.reference, ARReference) and self.ar is None:
             self.ar = ARHeavePredictor(model.dt)
@@ -197,9 +208,15 @@ class AHCController:
         self._training: list[float] = []
         self.k = 0
         self.engaged = False
-        self.last_u = self.u_hold
+        self._u_now = self.u_hold  # the command in the valve before engaging
         self.params = self.law_params()
-        self.state = initial_state(self.u_hold)
+        self.measure_params = self.measurement_params()
+        self.meas = MeasureState.fresh()  # the measurement's state before engaging
+        #: the period's scalar state, the Smith model's delay line and the predictors'
+        #: arrays (:mod:`heavecomp.control.period`), from the engagement on (None before)
+        self.period_state: PeriodState | None = None
+        self.line: np.ndarray | None = None
+        self.predictor_arrays: PredictorArrays | None = None
 
     def law_params(self, t_on: float = math.inf, w_on: float = 0.0, t_off: float = math.inf,
                    w_off: float = 0.0) -> LawParams:
@@ -228,6 +245,53 @@ class AHCController:
             fault_ramp=float(self.recovery.ramp_time),
             recover_time=float(self.recovery.recover_time), z_max=float(self.mru_max_heave),
             v_max=float(MRU_MAX_RATE))
+
+    def measurement_params(self, k_on: int = 0, k_blk0: int = 0) -> MeasureParams:
+        """The parameters of the period's measurement
+        (:class:`heavecomp.control.period.MeasureParams`) for this controller, engaged at
+        sample ``k_on`` with the period's AR acquisition from sample ``k_blk0``."""
+        b0, b1, b2, a1, a2 = self.differentiator.coefficients
+        ar = self.ar
+        return MeasureParams(
+            dt=float(self.model.dt), b0=b0, b1=b1, b2=b2, a1=a1, a2=a2,
+            use_kf=bool(self.uses_kalman), prefilter=bool(self.prefilter), k_on=int(k_on),
+            k_blk0=int(k_blk0), dec=1 if ar is None else ar.decimation,
+            lam=1.0 if ar is None else ar.forgetting, horizon=float(self.forecast_horizon),
+            ref=self.config.reference.code, **self.gate_params._asdict())
+
+    @property
+    def state(self) -> LawState:
+        """The law's state (:class:`heavecomp.control.law.LawState`; before engaging, the
+        one it would engage with)."""
+        if self.period_state is None:
+            return initial_state(self._u_now)
+        return self.period_state.law
+
+    @property
+    def last_u(self) -> float:
+        """The last command sent (the command in the valve before engaging) [-]."""
+        return self._u_now if self.period_state is None else self.period_state.law.last_u
+
+    @property
+    def gate_state(self) -> MeasureState:
+        """The measurement's state: the MRU gate's fields first
+        (:class:`heavecomp.control.period.MeasureState`)."""
+        return self.meas if self.period_state is None else self.period_state.meas
+
+    @property
+    def lost(self) -> int:
+        """MRU samples lost (not finite) so far [-]."""
+        return int(self.gate_state.lost)
+
+    @property
+    def implausible(self) -> int:
+        """MRU samples refused by the plausibility gate so far [-]."""
+        return int(self.gate_state.implausible)
+
+    @property
+    def biased(self) -> int:
+        """MRU samples taken while the MRU carried an offset so far [-]."""
+        return int(self.gate_state.biased_n)
 
     @property
     def gain_ratio(self) -> float:
@@ -280,21 +344,46 @@ class AHCController:
         None if nothing fell back); :attr:`config` is then the spec in use and
         :attr:`requested` the one it was built with.
         """
+        if self.engaged:
+            return
         if u_now is not None:
-            self.last_u = float(u_now)
+            self._u_now = float(u_now)
         if self.uses_kalman and self.kalman is None:
             self._train_kalman()
         if self.ar is not None and self.ar.model is None:
             self._train_ar()
-        if self.ar is not None:  # the trained model, restored after a state fault
-            self._ar_trained = (self.ar.model.coefficients.copy(),
-                                self.ar.model.covariance.copy())
-        u = float(self.last_u)  # the PID starts from the command in the valve
-        self.state = self.state._replace(integral=u, derivative=0.0, e_prev=0.0,
-                                         have_prev=0.0, last_u=u)
-        self.smith.reset(u)
         self.params = self.law_params(t_on=t, w_on=self.fade(t))
+        self._start_period()
         self.engaged = True
+
+    def _start_period(self) -> None:
+        """The period's bundles at engagement (:mod:`heavecomp.control.period`): the
+        measurement's state so far, the PID preset to the command in the valve, the
+        Smith model at its holding equilibrium with that command in its line, and the
+        trained predictors' arrays (copies: the predictor objects keep their training)."""
+        u = float(self._u_now)  # the PID starts from the command in the valve (bumpless)
+        self.measure_params = self.measurement_params(self.k, self.k)
+        a = np.zeros(0)
+        P = np.zeros((0, 0))
+        hist = np.zeros(0)
+        fc = np.zeros(2)
+        acc, t_last = 0.0, 0.0
+        if self.ar is not None:
+            rar = self.ar.model
+            a, P, hist = rar.coefficients, rar.covariance, rar.history
+            acc, t_last = self.ar.block_sum, self.ar.t_last
+            fc = self.ar.forecasts
+        one = np.zeros(1)
+        kf = (np.zeros((1, 1)), one, one, one, one, one)
+        if self.uses_kalman:
+            pr = self.kalman.predictor
+            row_p, row_v = pr.preview_rows(self.forecast_horizon)
+            kf = (pr.phi, pr.gain, pr.c, self.kalman.state, row_p, row_v)
+        hold = self.smith_model.hold
+        self.period_state = PeriodState(self.meas._replace(acc=acc, t_last=t_last),
+                                        initial_state(u), 0, hold, hold)
+        self.line = np.full(self.model.dead_time.whole + 1, u)
+        self.predictor_arrays = PredictorArrays.build(a, P, hist, fc, *kf)
 
     def _train_kalman(self) -> None:
         """Fit the Kalman predictor's model to the training samples and warm it up; if
@@ -308,16 +397,29 @@ class AHCController:
             except ModelFitError as err:
                 self._fall_back(f"{KALMAN_FIT} {err}")
                 if self.ar is not None:  # the raw training samples, as measured
-                    for k, v in enumerate(data):
-                        self.ar.collect(k, float(v))
+                    self._collect_training(data)
                 return
         self.kalman = KalmanHeavePredictor(self.modal)
         if data.size:  # warm the filter up on the training data (compiled filter)
             states = self.modal.filter(data)
             self.kalman.reset(states[-1])
             if self.prefilter and self.ar is not None:  # AR data: filtered
-                for k, v in enumerate(states @ self.modal.c):
-                    self.ar.collect(k, float(v))
+                self._collect_training(states @ self.modal.c)
+
+    def _collect_training(self, x: np.ndarray) -> None:
+        """The AR's data acquisition over training samples ``x`` [m] numbered from 0, as
+        :meth:`ARHeavePredictor.collect` of each: the whole blocks' means in one compiled
+        call (:func:`heavecomp.control.period.block_means`, the same sums in the same
+        order), the block in progress sample by sample."""
+        ar = self.ar
+        d, k0 = ar.decimation, 0
+        if ar.block_mean and ar.block_sum == 0.0 and not ar.samples and ar.model is None:
+            k0 = (x.size // d) * d
+            if k0:
+                ar.add_training(block_means(np.ascontiguousarray(x[:k0], dtype=float), d),
+                                (k0 - 1 - 0.5 * (d - 1)) * self.model.dt)
+        for k in range(k0, x.size):
+            ar.collect(k, float(x[k]))
 
     def _train_ar(self) -> None:
         """AIC order and least squares on the AR's samples; too few: fall back."""
@@ -356,36 +458,21 @@ class AHCController:
         Only the samples are stored; the differentiator and the AR data acquisition
         are run by the compiled loop itself.
         """
-        self._training.extend(float(v) for v in z_meas)
+        self._training.extend(np.asarray(z_meas, dtype=float).tolist())
         self.k += len(z_meas)
 
     def observe(self, z_meas: float) -> None:
-        """Take one MRU sample while compensation is off (winch braked)."""
-        self._measure(z_meas)
+        """Take one MRU sample while compensation is off (winch braked): the period's
+        measurement (:func:`heavecomp.control.period.measure`: the gate, the
+        differentiator) and the predictors' training data."""
+        if self.engaged:
+            raise RuntimeError("observe() is for the samples before engage(); use step()")
+        _, z, self.meas = measure.py_func(self.measure_params, self.meas, float(z_meas))
+        if self.uses_kalman:  # the Kalman model's training data
+            self._training.append(z)
+        if self.ar is not None and not self.prefilter:  # (prefiltered: at engage)
+            self.ar.collect(self.k, z)
         self.k += 1
-
-    def _measure(self, z_meas: float) -> float:
-        # a lost, out-of-range, jumping or frozen sample: hold the last good one (count it)
-        self.gate_state, code = gate(self.gate_params, self.gate_state, float(z_meas))
-        self.lost += code == 1
-        self.implausible += code in (2, 3)
-        self.biased += code == 4
-        z_meas = self.gate_state.z_last
-        v_est = self.differentiator.step(z_meas)
-        ar_input = z_meas
-        if self.uses_kalman:
-            if self.kalman is None:
-                self._training.append(float(z_meas))
-            else:
-                self.kalman.step(float(z_meas))
-                ar_input = self.kalman.predict(0.0)[0]
-        # no fresh sample: the AR is fed its own forecast of it (a gap is no data)
-        if (self.engaged and self.gate_state.n_bad > 0.0 and not self.prefilter
-                and self.ar is not None and self.ar.model is not None):
-            ar_input = self.ar.predict(self.k * self.model.dt, 0.0)[0]
-        if self.ar is not None and not (self.prefilter and self.kalman is None):
-            self.ar.collect(self.k, ar_input)
-        return v_est
 
     def step(
         self,
@@ -402,7 +489,8 @@ class AHCController:
         Parameters
         ----------
         t : float
-            Time [s].
+            Time [s]; informative only: the controller counts periods (sample k is
+            time k dt), as the compiled one does.
         z_meas : float
             MRU crane-tip vertical displacement (noisy) [m]; NaN (a lost sample)
             holds the last good one.
@@ -419,43 +507,21 @@ class AHCController:
         float
             Spool command within the drive's command limits [-].
         """
-        v_est = self._measure(z_meas)
-        z = self.gate_state.z_last
-        fc_ref = self._forecast(t)
+        if not self.engaged:
+            self.engage(t)
         pz, pv = (0.0, 0.0) if preview is None else preview
         source = self.config.reference
         if preview is None and source.needs_future:
             raise ValueError(f"the {source.kind} reference needs the preview"
                              " (z, dz/dt) at t + tau")
-        r_pos, r_vel = select_reference(source.code, z, v_est, fc_ref, float(pz), float(pv))
-        u, self.state = law(self.params, self.state, float(t), r_pos, r_vel, z, float(y),
-                            float(v), float(operator_y), float(operator_v),
-                            *self.smith.outputs(),
-                            stale_time(self.gate_state, self.model.dt))
-        if self.state.reset != 0.0:  # re-engaging after a fault
-            self._reengage(u, z)
-        self.smith.update(u)
-        self.last_u = u
+        s = Inputs(self.k, float(z_meas), float(y), float(v), float(operator_y),
+                   float(operator_v), float(pz), float(pv))
+        # the period of heavecomp.control.period, run in Python on this object's state
+        u, self.period_state = period.py_func(self.params, self.measure_params,
+                                              self.smith_model, self.period_state, self.line,
+                                              self.predictor_arrays, s, True)
         self.k += 1
         return u
-
-    def _reengage(self, u: float, z: float) -> None:
-        """The Smith model at its holding equilibrium with ``u`` in its line, and after a
-        state fault the predictors as trained, their regressors at the last good sample
-        ``z`` (as :func:`heavecomp.control.compiled.reengage_`)."""
-        if self.state.reset == 2.0:  # a predictor whose state is not finite restarts
-            ar = self.ar
-            if ar is not None and ar.model is not None and not all(
-                    np.all(np.isfinite(x)) for x in (ar.model.coefficients,
-                                                     ar.model.covariance,
-                                                     ar.model.history, ar.forecasts)):
-                a0, P0 = self._ar_trained
-                ar.model.restore(a0, P0, z)
-                ar.forecasts[:] = z
-            if self.kalman is not None and not np.all(np.isfinite(self.kalman.state)):
-                self.kalman.reset(np.zeros_like(self.kalman.state))
-        self.smith.reset(u)
-        self.state = clear_reset(self.state)
 
     @property
     def fault(self) -> int:
@@ -469,15 +535,10 @@ class AHCController:
 
     def inject_fault(self) -> None:
         """Corrupt the state (PID integral NaN): the next period declares a state fault."""
-        self.state = self.state._replace(integral=math.nan)
-
-    def _forecast(self, t: float) -> tuple[float, float]:
-        """The predictor's reference (z, dz/dt) at t + tau; (0, 0) without one."""
-        if self.ar is not None and isinstance(self.config.reference, ARReference):
-            return self.ar.predict(t, self.forecast_horizon)
-        if isinstance(self.config.reference, KalmanReference):
-            return self.kalman.predict(self.forecast_horizon)
-        return 0.0, 0.0
+        if self.period_state is None:
+            raise RuntimeError("inject_fault() needs an engaged controller")
+        st = self.period_state
+        self.period_state = st._replace(law=st.law._replace(integral=math.nan))
 
     @property
     def limited(self) -> bool:

@@ -1,45 +1,36 @@
 """The AHC controller compiled: one numba call per period, for simulation and real time.
 
 :class:`CompiledController` is :class:`heavecomp.control.ahc.AHCController` with its
-state kept in float arrays (:class:`ControllerArrays`) instead of Python objects, and
-its period split into two compiled functions:
+state kept in float arrays (:class:`ControllerArrays`) instead of Python objects. Its
+period is :func:`heavecomp.control.period.period`, the one kernel every controller of
+heavecomp runs (the readable controller in Python, the simulation engine inside its
+compiled loop): this module only stores the period's bundles in arrays and calls it.
 
-* :func:`measure` (every MRU sample, engaged or not): the speed estimate
-  (:func:`heavecomp.control.reference.differentiate`), the steady-state Kalman
-  filter (:func:`heavecomp.predict._kernels.kalman_step`), the AR data acquisition
-  (:func:`~heavecomp.control.reference.block_mean_step`) with its recursive
-  least-squares update (eq. 24-25) and forecast (eq. 28);
-* :func:`command` (every period while engaged): the reference
-  (:func:`~heavecomp.control.reference.ar_reference`, the Kalman preview or a
-  handed-in preview), the law (:func:`heavecomp.control.law.law`: gain estimate,
-  Smith correction, PID, feedforward, speed and stroke guard) and the Smith model's
-  update (:func:`heavecomp.control.smith.smith_update`).
+* :func:`step` -- one period at sample ``k``: the bundles loaded from the arrays
+  (:func:`load_params`, :func:`load_smith`, :func:`load_state`, :func:`predictor_arrays`),
+  :func:`~heavecomp.control.period.period`, the state stored back (:func:`store_state`);
+* :func:`replay` -- the measurement of the samples before engaging (the differentiator,
+  the MRU gate's state and counts, the AR's block in progress).
 
-Every one of those is the kernel the readable classes call: the twins differ only in
-where the state is kept. The parameters are typed NamedTuples
-(:class:`~heavecomp.control.law.LawParams`, :class:`MeasureParams`) and the state's
-array layout is that of :class:`MeasureState` and
-:class:`~heavecomp.control.law.LawState`, read and written whole
-(:func:`load_state`, :func:`store_state`): no slot is numbered by hand.
+The parameters are typed NamedTuples (:class:`~heavecomp.control.law.LawParams`,
+:class:`~heavecomp.control.period.MeasureParams`,
+:class:`~heavecomp.control.period.SmithModel`) stored as float arrays in their field
+order, and the state's array layout is that of
+:class:`~heavecomp.control.period.PeriodState` (:data:`STATE_FIELDS`), read and written
+whole: no slot is numbered by hand.
 
-Rule for the compiled loops: an array handed to an inlined numba function costs two
-atomic reference-count operations per period (40 % of the loop's time before the
-split), so the kernels without arrays (``differentiate_``, ``law``,
-``smith_update``) are inlined, and the ones that need arrays (``acquire_``,
-``forecast_``) are called only by controllers with a predictor; ``delay_push`` and
-``kalman_step`` are not inlined.
-
-The simulation engine (:mod:`heavecomp.simulation.kernel`) calls the same functions
-inside its compiled loop, so the controller that is simulated is the controller that
-runs a winch; a test checks both against the readable :class:`AHCController` sample
-by sample. Training (AIC order selection, the Kalman model fit) happens once, in
-Python, at :meth:`CompiledController.engage`.
+Training (AIC order selection, the Kalman model fit) happens once, in Python, at
+:meth:`CompiledController.engage`, through the readable controller's training.
 
 The arrays are owned by the controller; the compiled functions do no input
 checking. :meth:`CompiledController.step` never returns NaN or a command outside
 the drive's command limits: a non-finite MRU sample is replaced by the last good
-one, and non-finite encoder readings make the controller send the holding spool
-for that period (its PID and estimates are left untouched).
+one, and non-finite encoder readings make the controller hold its last command
+(a fault after the self-check's ``stale_time``).
+
+:meth:`CompiledController.step` calls the compiled machine code of :func:`step` for
+the controller's argument types directly (:func:`machine_code`): the dispatcher's
+typing of the tuple of arrays on every call cost 3 of the 7 us of a period.
 """
 
 from __future__ import annotations
@@ -52,174 +43,85 @@ import numpy as np
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from heavecomp.control.ahc import AHCController, ControllerConfig
-from heavecomp.control.gate import GateParams, GateState, gate, gate_series, stale_time
+from heavecomp.control.gate import gate_series
 from heavecomp.control.kernels import fade_weight
-from heavecomp.control.law import (
-    LawParams,
-    LawState,
-    clear_reset,
-    law,
-    select_reference,
+from heavecomp.control.law import LawParams, LawState
+from heavecomp.control.period import (  # noqa: F401  (re-exported)
+    Inputs,
+    MeasureParams,
+    MeasureState,
+    PeriodState,
+    PredictorArrays,
+    SmithModel,
+    block_means,
+    measurement,
+    period,
 )
 from heavecomp.control.pid import PIDGains
-from heavecomp.control.reference import ar_reference, block_mean_step, differentiate
-from heavecomp.control.smith import smith_outputs, smith_tuple, smith_update
-from heavecomp.controllers import REF_AR, REF_KALMAN
+from heavecomp.control.smith import SM_CVEL
 from heavecomp.plant import DiscreteDrive
-from heavecomp.predict._kernels import ar_forecast, kalman_step, rls_update
 
 __all__ = [
-    "ControllerArrays", "CompiledController", "MeasureParams", "MeasureState", "measure",
-    "command", "differentiate_", "acquire_", "forecast_", "delay_push", "reengage_", "step",
-    "STATE_FIELDS", "load_state", "store_state", "load_params",
+    "ControllerArrays", "CompiledController", "MeasureParams", "MeasureState", "step",
+    "replay", "STATE_FIELDS", "SMITH_FIELDS", "load_state", "store_state", "load_params",
+    "load_smith", "predictor_arrays", "pack", "machine_code",
 ]
 
-
-class MeasureParams(NamedTuple):
-    """What :func:`measure` reads: the differentiator, the predictors' data acquisition.
-
-    Attributes
-    ----------
-    dt : float
-        MRU sample period [s].
-    b0, b1, b2, a1, a2 : float
-        The differentiator's biquad (:func:`heavecomp.control.reference.differentiate`).
-    use_kf : bool
-        Run the steady-state Kalman filter (from sample ``k_on``).
-    prefilter : bool
-        The AR takes the Kalman-filtered motion instead of the MRU samples.
-    k_on : int
-        Sample of engagement [-].
-    k_blk0 : int
-        First sample the compiled AR acquisition takes [-].
-    dec : int
-        MRU samples per AR sample [-].
-    lam : float
-        RLS forgetting factor [-].
-    horizon : float
-        How far ahead of the latest MRU sample the reference is forecast: the model's
-        dead time plus the MRU's latency [s].
-    ref : int
-        Reference source's code (``code`` of a :mod:`heavecomp.controllers` source).
-    z_max, jump_max, jump_rate, resync, frozen_n, lvl_alpha, lvl_n, lvl_min, lvl_sign
-        The MRU plausibility gate's :class:`heavecomp.control.gate.GateParams`, in its
-        field order.
-    """
-
-    dt: float
-    b0: float
-    b1: float
-    b2: float
-    a1: float
-    a2: float
-    use_kf: bool
-    prefilter: bool
-    k_on: int
-    k_blk0: int
-    dec: int
-    lam: float
-    horizon: float
-    ref: int
-    z_max: float
-    jump_max: float
-    jump_rate: float
-    resync: float
-    frozen_n: float
-    lvl_alpha: float
-    lvl_n: float
-    lvl_min: float
-    lvl_sign: float
-
-
-class MeasureState(NamedTuple):
-    """What :func:`measure` remembers: the MRU gate's state
-    (:class:`heavecomp.control.gate.GateState`, its fields first and in its order: the
-    last good sample ``z_last`` ...), the gate's counts (samples lost, refused as
-    implausible or frozen, taken while the MRU carries an offset), the differentiator's
-    inputs and outputs, the AR block in progress and the last AR sample's time."""
-
-    z_last: float
-    have: float
-    n_jump: float
-    z_raw: float
-    n_same: float
-    n_bad: float
-    run_ok: float
-    off: float
-    z_jump0: float
-    lvl: float
-    lvl2: float
-    lvl_s: float
-    n_lvl: float
-    seg_s: float
-    seg_n: float
-    sus: float
-    biased: float
-    lost: float
-    implausible: float
-    biased_n: float
-    x1: float
-    x2: float
-    y1: float
-    y2: float
-    acc: float
-    t_last: float
-
-
 #: the parameter arrays' layouts: the fields of LawParams and MeasureParams (stored as
-#: float arrays, one pointer to unbox per call instead of 46 floats: step() 10 -> 6 us)
+#: float arrays, one pointer to unbox per call instead of 61 floats: step() 10 -> 6 us)
 _NLP = len(LawParams._fields)
 _NMP = len(MeasureParams._fields)
 _LAW_INDEX = {name: i for i, name in enumerate(LawParams._fields)}
 
-#: the state array's layout: MeasureState, LawState, then the Smith delay line's index
-STATE_FIELDS = (*MeasureState._fields, *LawState._fields, "ring_index")
+#: the Smith model's array layout: SmithModel's fields, the model tuple's floats first
+#: (one array instead of a tuple of 74 floats to unbox on every call)
+_NSM = SM_CVEL + 1
+SMITH_FIELDS = (*(f"m{i}" for i in range(_NSM)), "hold0", "hold1", "hold2", "hold3", "split")
+
+#: the state array's layout: PeriodState's fields (MeasureState, LawState, the Smith
+#: delay line's position, the Smith model copies' states)
+STATE_FIELDS = (*MeasureState._fields, *LawState._fields, "pos",
+                "xf0", "xf1", "xf2", "xf3", "xs0", "xs1", "xs2", "xs3")
 _NM = len(MeasureState._fields)
 _NL = len(LawState._fields)
 _NS = len(STATE_FIELDS)
+_IL = _NM + _NL  # the delay line's position, then xf and xs
 _INDEX = {name: i for i, name in enumerate(STATE_FIELDS)}
 
 
 class ControllerArrays(NamedTuple):
-    """Everything :func:`measure` and :func:`command` read and write.
+    """Everything :func:`step` reads and writes.
 
     ``law`` and ``meas`` are the parameters (:class:`~heavecomp.control.law.LawParams` and
-    :class:`MeasureParams` as float arrays in their field order, read whole by
-    :func:`load_params`), ``s`` the scalar state (layout
-    :data:`STATE_FIELDS`), ``smith`` the Smith model as a tuple of floats
-    (:func:`heavecomp.control.smith.smith_tuple`; ``split``: its dead time is not a
-    whole number of periods), ``xh`` its holding equilibrium (a 4-tuple; a
-    re-engagement after a fault starts there), ``xf``/``xs`` its two copies' states (the compiled
-    functions carry them as tuples, in registers) and ``ring`` the model's dead-time
-    delay line; ``a, P, hist, fc`` the AR model (size 0: none) and its forecasts,
-    ``a0, P0`` its coefficients and covariance as trained (restored after a state
-    fault);
-    ``kf_*`` the steady-state Kalman filter (size 1, unused, when the controller has
-    none).
+    :class:`~heavecomp.control.period.MeasureParams` as float arrays in their field order,
+    read whole by :func:`load_params`), ``smith`` the Smith model
+    (:class:`~heavecomp.control.period.SmithModel`, layout :data:`SMITH_FIELDS`), ``s`` the
+    scalar state (:class:`~heavecomp.control.period.PeriodState`, layout
+    :data:`STATE_FIELDS`), ``line`` the Smith model's dead-time delay line, and ``ar, fc,
+    kf`` the period's :class:`~heavecomp.control.period.PredictorArrays` (the AR model of
+    order p, size 0 without one, and its forecasts; the steady-state Kalman filter,
+    size 1, unused, without one; their row layouts there). Eight arrays: each costs
+    its unboxing in every :meth:`CompiledController.step`.
     """
 
     law: np.ndarray
     meas: np.ndarray
+    smith: np.ndarray
     s: np.ndarray
-    smith: tuple
-    split: bool
-    xh: tuple
-    xf: np.ndarray
-    xs: np.ndarray
-    ring: np.ndarray
-    a: np.ndarray
-    P: np.ndarray
-    hist: np.ndarray
+    line: np.ndarray
+    ar: np.ndarray
     fc: np.ndarray
-    a0: np.ndarray
-    P0: np.ndarray
-    kf_phi: np.ndarray
-    kf_gain: np.ndarray
-    kf_c: np.ndarray
-    kf_x: np.ndarray
-    kf_rowp: np.ndarray
-    kf_rowv: np.ndarray
-    kf_tmp: np.ndarray
+    kf: np.ndarray
+
+    @property
+    def a(self) -> np.ndarray:
+        """The AR coefficients (a view; size 0: no AR) [-]."""
+        return PredictorArrays(self.ar, self.fc, self.kf).a
+
+    @property
+    def kf_x(self) -> np.ndarray:
+        """The Kalman filter's state (a view) [m, m/s]."""
+        return PredictorArrays(self.ar, self.fc, self.kf).kf_x
 
 
 @numba.njit(cache=True, inline="always")
@@ -231,341 +133,110 @@ def load_params(c):
 
 
 @numba.njit(cache=True, inline="always")
+def load_smith(sm):
+    """The Smith model array as a :class:`~heavecomp.control.period.SmithModel` of tuples
+    (kept in registers by the compiled loops)."""
+    return SmithModel(to_fixed_tuple(sm[:_NSM], _NSM), to_fixed_tuple(sm[_NSM:_NSM + 4], 4),
+                      sm[_NSM + 4] != 0.0)
+
+
+@numba.njit(cache=True, inline="always")
 def load_state(s):
-    """The state array as locals: ``(MeasureState, LawState, ring index)``.
+    """The state array as a :class:`~heavecomp.control.period.PeriodState` of locals.
 
     The compiled loops carry the state in these tuples, i.e. in registers: a state
     kept in an array element must be re-read after every store to any array (they
     may alias), which made the loop about 1.7 times slower.
     """
-    return (MeasureState(*to_fixed_tuple(s[:_NM], _NM)),
-            LawState(*to_fixed_tuple(s[_NM:_NM + _NL], _NL)), int(s[_NS - 1]))
+    return PeriodState(MeasureState(*to_fixed_tuple(s[:_NM], _NM)),
+                       LawState(*to_fixed_tuple(s[_NM:_IL], _NL)), int(s[_IL]),
+                       (s[_IL + 1], s[_IL + 2], s[_IL + 3], s[_IL + 4]),
+                       (s[_IL + 5], s[_IL + 6], s[_IL + 7], s[_IL + 8]))
 
 
 @numba.njit(cache=True, inline="always")
-def store_state(s, m, c, im):
-    """Write the locals of :func:`load_state` back into the state array ``s``."""
+def store_state(s, st):
+    """Write the :class:`~heavecomp.control.period.PeriodState` ``st`` into the state
+    array ``s`` (:func:`load_state`'s inverse)."""
+    m, c = st.meas, st.law
     for i in range(_NM):
         s[i] = m[i]
     for i in range(_NL):
         s[_NM + i] = c[i]
-    s[_NS - 1] = float(im)
+    s[_IL] = float(st.pos)
+    s[_IL + 1], s[_IL + 2], s[_IL + 3], s[_IL + 4] = st.xf
+    s[_IL + 5], s[_IL + 6], s[_IL + 7], s[_IL + 8] = st.xs
 
 
 @numba.njit(cache=True, inline="always")
-def load_smith(xf, xs):
-    """The Smith model copies' states as two 4-tuples (see :func:`load_state`)."""
-    return (xf[0], xf[1], xf[2], xf[3]), (xs[0], xs[1], xs[2], xs[3])
-
-
-@numba.njit(cache=True, inline="always")
-def store_smith(xf_arr, xs_arr, xf, xs):
-    """Write the tuples of :func:`load_smith` back."""
-    xf_arr[0], xf_arr[1], xf_arr[2], xf_arr[3] = xf
-    xs_arr[0], xs_arr[1], xs_arr[2], xs_arr[3] = xs
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def differentiate_(mp, m, zk):
-    """The MRU sample's part of a period without arrays: the filtered differentiator.
-
-    Returns ``(v_est, zk, m)``: the speed estimate [m/s], the sample used [m] (the
-    last good one if ``zk`` is not finite) and the new :class:`MeasureState`.
-    """
-    # a lost, out-of-range, jumping or frozen sample: hold the last good one (count it)
-    g, code = gate(_gate_params(mp), _gate_state(m), zk)
-    zk = g.z_last
-    v_est, x1, x2, y1, y2 = differentiate(mp.b0, mp.b1, mp.b2, mp.a1, mp.a2, m.x1, m.x2,
-                                          m.y1, m.y2, zk)
-    return v_est, zk, MeasureState(
-        g.z_last, g.have, g.n_jump, g.z_raw, g.n_same, g.n_bad, g.run_ok, g.off, g.z_jump0,
-        g.lvl, g.lvl2, g.lvl_s, g.n_lvl, g.seg_s, g.seg_n, g.sus, g.biased, m.lost + (code == 1),
-        m.implausible + (code == 2 or code == 3), m.biased_n + (code == 4), x1, x2, y1, y2,
-        m.acc, m.t_last)
-
-
-@numba.njit(cache=True, inline="always")
-def _gate_params(mp):
-    """The MRU gate's :class:`~heavecomp.control.gate.GateParams` of ``mp``."""
-    return GateParams(mp.z_max, mp.jump_max, mp.jump_rate, mp.resync, mp.frozen_n,
-                      mp.lvl_alpha, mp.lvl_n, mp.lvl_min, mp.lvl_sign)
-
-
-@numba.njit(cache=True, inline="always")
-def _gate_state(m):
-    """The MRU gate's :class:`~heavecomp.control.gate.GateState` of ``m``."""
-    return GateState(m.z_last, m.have, m.n_jump, m.z_raw, m.n_same, m.n_bad, m.run_ok,
-                     m.off, m.z_jump0, m.lvl, m.lvl2, m.lvl_s, m.n_lvl, m.seg_s, m.seg_n,
-                     m.sus, m.biased)
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def acquire_(mp, m, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk):
-    """The predictors' part of a period: the steady-state Kalman filter and the AR data
-    acquisition (block means, RLS update eq. 24-25, forecast eq. 28); returns ``m``."""
-    acc, t_last = m.acc, m.t_last
-    if mp.use_kf and k >= mp.k_on:  # steady-state Kalman filter
-        kalman_step(kf_phi, kf_gain, kf_c, kf_x, kf_tmp, zk)
-    if a.shape[0] > 0 and k >= mp.k_blk0:  # AR data acquisition: block means
-        x = zk
-        if mp.prefilter:  # the AR sees the Kalman-filtered motion
-            x = 0.0
-            for i in range(kf_x.shape[0]):
-                x += kf_c[i] * kf_x[i]
-        elif m.n_bad > 0.0 and k >= mp.k_on:  # no fresh sample: the AR's own forecast
-            x = ar_reference(fc, k * mp.dt, 0.0, t_last, mp.dt * mp.dec)[0]
-        done, value, acc, t = block_mean_step(acc, k, mp.dec, mp.dt, x)
-        if done:
-            t_last = t
-            rls_update(a, P, hist, value, mp.lam)  # eq. (24)-(25)
-            fc[0] = value
-            ar_forecast(a, hist, fc.shape[0] - 1, fc[1:])  # eq. (28)
-    return MeasureState(m.z_last, m.have, m.n_jump, m.z_raw, m.n_same, m.n_bad, m.run_ok,
-                        m.off, m.z_jump0, m.lvl, m.lvl2, m.lvl_s, m.n_lvl, m.seg_s, m.seg_n,
-                        m.sus, m.biased, m.lost,
-                        m.implausible, m.biased_n, m.x1, m.x2, m.y1, m.y2, acc, t_last)
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def measure_(mp, m, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk):
-    """:func:`differentiate_` then :func:`acquire_`: ``(v_est, zk, m)``. (The engine's
-    loop calls the two parts itself, the second only for controllers with a predictor.)
-    """
-    v_est, zk, m = differentiate_(mp, m, zk)
-    return v_est, zk, acquire_(mp, m, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp,
-                               k, zk)
-
-
-@numba.njit(cache=True)
-def measure(c, k, zk):
-    """Take MRU sample ``zk`` [m] at sample index ``k``; returns the speed estimate [m/s]."""
-    m, cs, im = load_state(c.s)
-    _, mp = load_params(c)
-    v_est, _, m = measure_(mp, m, c.a, c.P, c.hist, c.fc, c.kf_phi, c.kf_gain, c.kf_c,
-                           c.kf_x, c.kf_tmp, k, zk)
-    store_state(c.s, m, cs, im)
-    return v_est
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def forecast_(mp, m, fc, kf_x, kf_rowp, kf_rowv, k):
-    """The predictor's reference (z, dz/dt) at t + tau: the AR forecast (eq. 28,
-    interpolated between block means) or the Kalman preview; (0, 0) for the others."""
-    if mp.ref == REF_AR:
-        return ar_reference(fc, k * mp.dt, mp.horizon, m.t_last, mp.dt * mp.dec)
-    if mp.ref == REF_KALMAN:
-        r_pos = 0.0
-        r_vel = 0.0
-        for i in range(kf_x.shape[0]):
-            r_pos += kf_rowp[i] * kf_x[i]
-            r_vel += kf_rowv[i] * kf_x[i]
-        return r_pos, r_vel
-    return 0.0, 0.0
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def law_(lp, mp, m, cs, sm, xf, xs, k, zk, v_est, y, v, op_y, op_v, fc_ref, pz, pv):
-    """:func:`heavecomp.control.law.law` at sample ``k`` with the reference of source
-    ``mp.ref``, the Smith model's outputs and the MRU's freshness
-    (:func:`heavecomp.control.gate.stale_time`): ``(u, cs)``, no arrays."""
-    r_pos, r_vel = select_reference(mp.ref, zk, v_est, fc_ref, pz, pv)
-    corr_pos, corr_vel, v_model = smith_outputs(sm, xf, xs)
-    return law(lp, cs, k * lp.dt, r_pos, r_vel, zk, y, v, op_y, op_v, corr_pos, corr_vel,
-               v_model, stale_time(_gate_state(m), mp.dt))
-
-
-@numba.njit(cache=True)
-def reset_line(ring, u):
-    """Fill the Smith model's dead-time line with ``u`` (a re-engagement); returns the
-    index 0. (Not inlined, as :func:`delay_push`.)"""
-    ring[:] = u
-    return 0
-
-
-@numba.njit(cache=True)
-def reset_predictors(a, P, hist, fc, a0, P0, kf_x, zk):
-    """After a state fault, a predictor whose state is not finite is restarted: the AR
-    model at its trained coefficients and covariance with its regressors and
-    forecasts at the last good sample ``zk``, the Kalman filter's state at zero. A
-    finite predictor is left alone (it never saw a refused sample). (Not inlined,
-    as :func:`delay_push`.)"""
-    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(P)) and np.all(np.isfinite(hist))
-            and np.all(np.isfinite(fc))):
-        a[:] = a0
-        P[:, :] = P0
-        hist[:] = zk
-        fc[:] = zk
-    if not np.all(np.isfinite(kf_x)):
-        kf_x[:] = 0.0
-
-
-@numba.njit(cache=True)
-def delay_push(ring, im, u):
-    """Push ``u`` into the Smith model's dead-time line: ``(u1, u2, im)``.
-
-    ``ring`` holds u[k-m-1] .. u[k-1] with ``im`` at the oldest: u1 = u[k-m-1] acts
-    for the dead time's fraction of the period, u2 = u[k-m] for the rest. (Not
-    inlined: an array handed to an inlined function costs reference counting in
-    every period of the loop around it.)
-    """
-    u1 = ring[im]
-    ring[im] = u
-    im += 1
-    if im == ring.shape[0]:
-        im = 0
-    return u1, ring[im], im
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def command_(lp, mp, m, cs, im, sm, xh, xf, xs, ring, a, P, hist, fc, a0, P0, kf_x, kf_rowp,
-             kf_rowv, k, zk, v_est, y, v, op_y, op_v, pz, pv, split):
-    """:func:`command` on unpacked arrays and the state tuples: the reference
-    (:func:`forecast_`), the law (:func:`law_`), the delay line and the Smith model
-    copies (:func:`heavecomp.control.smith.smith_update`). Returns ``(u, cs, im, xf, xs)``."""
-    fc_ref = forecast_(mp, m, fc, kf_x, kf_rowp, kf_rowv, k)
-    u, cs = law_(lp, mp, m, cs, sm, xf, xs, k, zk, v_est, y, v, op_y, op_v, fc_ref, pz, pv)
-    if cs.reset != 0.0:  # a re-engagement after a fault (rare: not in the common path)
-        im, xf, xs, cs = reengage_(cs, xh, ring, a, P, hist, fc, a0, P0, kf_x, zk, u)
-    u1, u2, im = delay_push(ring, im, u)
-    xf, xs = smith_update(sm, xf, xs, u, u1, u2, split)
-    return u, cs, im, xf, xs
+def predictor_arrays(c):
+    """The period's :class:`~heavecomp.control.period.PredictorArrays` of ``c``."""
+    return PredictorArrays(c.ar, c.fc, c.kf)
 
 
 @numba.njit(cache=True, error_model="numpy")
-def reengage_(cs, xh, ring, a, P, hist, fc, a0, P0, kf_x, zk, u):
-    """The arrays' part of a re-engagement (``cs.reset``): the Smith model at its
-    holding equilibrium with command ``u`` in its line, and after a state fault
-    (reset 2) :func:`reset_predictors`. Returns ``(im, xf, xs, cs)``. (Not inlined:
-    it takes arrays, and runs only in the period of a re-engagement.)"""
-    if cs.reset == 2.0:
-        reset_predictors(a, P, hist, fc, a0, P0, kf_x, zk)
-    return reset_line(ring, u), xh, xh, clear_reset(cs)
+def step(c, k, zk, y, v, op_y, op_v, pz, pv):
+    """One period at sample ``k``: the spool command [-] (also the state's last_u).
 
-
-@numba.njit(cache=True)
-def command(c, k, zk, v_est, y, v, op_y, op_v, pz, pv):
-    """One engaged period at sample ``k``: the spool command [-] (also the state's last_u).
-
-    ``zk`` and ``v_est`` come from :func:`measure` of the same sample; ``y, v`` are
-    the winch displacement [m] and speed [m/s]; ``op_y, op_v`` the operator's
-    hoisting travel [m] and speed [m/s]; ``pz, pv`` the preview (z, dz/dt) at
-    t + tau for the oracle/wiener references [m, m/s] (ignored otherwise).
+    ``zk`` is the MRU sample [m]; ``y, v`` the winch displacement [m] and speed [m/s];
+    ``op_y, op_v`` the operator's hoisting travel [m] and speed [m/s]; ``pz, pv`` the
+    preview (z, dz/dt) at t + tau for the oracle/wiener references [m, m/s] (ignored
+    otherwise).
     """
-    m, cs, im = load_state(c.s)
-    zk = m.z_last  # the sample measure() took (or held) for this period
-    xf, xs = load_smith(c.xf, c.xs)
     lp, mp = load_params(c)
-    u, cs, im, xf, xs = command_(lp, mp, m, cs, im, c.smith, c.xh, xf, xs, c.ring, c.a,
-                                 c.P, c.hist, c.fc, c.a0, c.P0, c.kf_x, c.kf_rowp, c.kf_rowv,
-                                 k, zk, v_est, y, v, op_y, op_v, pz, pv, c.split)
-    store_state(c.s, m, cs, im)
-    store_smith(c.xf, c.xs, xf, xs)
-    return u
-
-
-@numba.njit(cache=True)
-def step(c, k, zk, y, v, op_y, op_v):
-    """:func:`measure` then :func:`command` for one period without preview."""
-    lp, mp = load_params(c)
-    m, cs, im = load_state(c.s)
-    v_est, zk, m = measure_(mp, m, c.a, c.P, c.hist, c.fc, c.kf_phi, c.kf_gain, c.kf_c,
-                            c.kf_x, c.kf_tmp, k, zk)
-    xf, xs = load_smith(c.xf, c.xs)
-    u, cs, im, xf, xs = command_(lp, mp, m, cs, im, c.smith, c.xh, xf, xs, c.ring, c.a,
-                                 c.P, c.hist, c.fc, c.a0, c.P0, c.kf_x, c.kf_rowp, c.kf_rowv,
-                                 k, zk, v_est, y, v, op_y, op_v, 0.0, 0.0, c.split)
-    store_state(c.s, m, cs, im)
-    store_smith(c.xf, c.xs, xf, xs)
+    u, st = period(lp, mp, load_smith(c.smith), load_state(c.s), c.line, predictor_arrays(c),
+                   Inputs(k, zk, y, v, op_y, op_v, pz, pv), True)
+    store_state(c.s, st)
     return u
 
 
 @numba.njit(cache=True)
 def replay(c, z):
-    """:func:`measure` for samples ``z`` at k = 0, 1, ... (the data before engaging)."""
+    """The measurement of samples ``z`` at k = 0, 1, ... (the data before engaging)."""
     _, mp = load_params(c)
-    a, P, hist, fc = c.a, c.P, c.hist, c.fc
-    kf_phi, kf_gain, kf_c, kf_x, kf_tmp = c.kf_phi, c.kf_gain, c.kf_c, c.kf_x, c.kf_tmp
-    m, cs, im = load_state(c.s)
+    pa = predictor_arrays(c)
+    st = load_state(c.s)
+    m = st.meas
     for k in range(z.shape[0]):
-        _, _, m = measure_(mp, m, a, P, hist, fc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, z[k])
-    store_state(c.s, m, cs, im)
+        _, _, m = measurement(mp, m, pa, k, z[k])
+    store_state(c.s, PeriodState(m, st.law, st.pos, st.xf, st.xs))
 
 
-@numba.njit(cache=True)
-def block_means(z, d):
-    """Means of consecutive blocks of ``d`` samples, summed in order from 0 as
-    :meth:`heavecomp.control.reference.ARHeavePredictor.collect` does (same bits)."""
-    n = z.shape[0] // d
-    out = np.empty(n)
-    for b in range(n):
-        acc = 0.0
-        for i in range(d):
-            acc += z[b * d + i]
-        out[b] = acc / d
-    return out
+def machine_code(dispatcher, *args):
+    """The compiled entry point of numba ``dispatcher`` for the types of ``args``.
+
+    Called with arguments of those types, it runs the machine code without the
+    dispatcher's typing of the arguments on every call (for :func:`step`'s tuple of
+    arrays: 3 us of a 7 us period). The compiled code is loaded from numba's cache
+    (or compiled) here, once.
+    """
+    sig = tuple(numba.typeof(a) for a in args)
+    dispatcher.compile(sig)
+    return dispatcher.overloads[sig].entry_point
 
 
-def pack(
-    ctrl: AHCController, k_on: int, t_on: float, u_now: float, k_blk0: int
-) -> ControllerArrays:
+def pack(ctrl: AHCController, k_on: int, k_blk0: int) -> ControllerArrays:
     """Flatten an engaged :class:`AHCController` (trained predictors) into arrays.
 
     Parameters
     ----------
     ctrl : AHCController
-        Engaged at sample ``k_on`` (time ``t_on``): AR trained, Kalman model fitted.
+        Engaged: its period's bundles (:attr:`AHCController.period_state` ...) are
+        stored, the arrays copied.
     k_on : int
         Sample index of engagement [-].
-    t_on : float
-        Time of engagement [s] (the fade-in starts there).
-    u_now : float
-        Spool command in the valve at engagement (PID and Smith delay line start there) [-].
     k_blk0 : int
-        First sample index the compiled AR acquisition takes [-].
+        First sample index the compiled AR acquisition takes [-] (the samples from
+        there to the engagement are replayed, :func:`replay`).
     """
-    cfg, model = ctrl.config, ctrl.model
-    dt = model.dt
-    a = np.zeros(0)
-    P = np.zeros((0, 0))
-    hist = np.zeros(0)
-    lam, dec, t_last, acc = 1.0, 1, 0.0, 0.0
-    fc = np.zeros(2)
-    if ctrl.ar is not None:
-        arp = ctrl.ar
-        rar = arp.model
-        a, P, hist = (np.array(v, dtype=float) for v in (rar.coefficients, rar.covariance,
-                                                          rar.history))
-        lam, dec, t_last = arp.forgetting, arp.decimation, arp.t_last
-        acc = arp.block_sum  # the partial block before k_blk0 (0 unless collected in Python)
-        fc = arp.forecasts.copy()
-    one = np.zeros(1)
-    kf = (np.zeros((1, 1)), one, one, one, one, one)
-    if ctrl.uses_kalman:
-        kal = ctrl.kalman
-        row_p, row_v = kal.predictor.preview_rows(ctrl.forecast_horizon)
-        pr = kal.predictor
-        kf = (pr.phi, pr.gain, pr.c, kal.state, row_p, row_v)
-    kf = tuple(np.array(v, dtype=float, order="C") for v in kf)
-    b0, b1, b2, a1, a2 = ctrl.differentiator.coefficients
-    meas = MeasureParams(
-        dt=float(dt), b0=b0, b1=b1, b2=b2, a1=a1, a2=a2, use_kf=bool(ctrl.uses_kalman),
-        prefilter=bool(ctrl.prefilter), k_on=int(k_on), k_blk0=int(k_blk0), dec=int(dec),
-        lam=float(lam), horizon=float(ctrl.forecast_horizon), ref=cfg.reference.code,
-        **ctrl.gate_params._asdict())
-    state = np.zeros(_NS)
-    state[_NM:_NM + _NL] = ctrl.state  # the law's state at engagement (bumpless)
-    state[_INDEX["acc"]] = acc
-    state[_INDEX["t_last"]] = t_last
-    for name, value in GateState.fresh()._asdict().items():  # the MRU gate before a sample
-        state[_INDEX[name]] = value
+    mp = ctrl.measure_params._replace(k_on=int(k_on), k_blk0=int(k_blk0))
+    sm, st = ctrl.smith_model, ctrl.period_state
+    state = np.array([*st.meas, *st.law, float(st.pos), *st.xf, *st.xs], dtype=float)
+    smith = np.array([*sm.m, *sm.hold, float(sm.split)], dtype=float)
     return ControllerArrays(
-        np.array([float(v) for v in ctrl.params]), np.array([float(v) for v in meas]), state,
-        smith_tuple(model),
-        model.dead_time.fraction > 0.0, tuple(float(v) for v in model.x_hold),
-        model.x_hold.astype(float), model.x_hold.astype(float),
-        np.full(model.dead_time.whole + 1, float(u_now)), a, P, hist, fc, a.copy(), P.copy(),
-        *kf, np.zeros(kf[3].shape[0]),
-    )
+        np.array([float(v) for v in ctrl.params]), np.array([float(v) for v in mp]), smith,
+        state, ctrl.line.copy(),
+        *(np.array(a, dtype=float, order="C") for a in ctrl.predictor_arrays))
 
 
 class CompiledController:
@@ -617,6 +288,7 @@ class CompiledController:
         self.u_min, self.u_max = self._py.u_min, self._py.u_max
         self._samples: list[float] = []
         self.arrays: ControllerArrays | None = None
+        self._step = step  # the compiled period (its machine code once engaged)
         self.k = 0
         self.engaged = False
 
@@ -748,9 +420,10 @@ class CompiledController:
             py.engage(t_on, u_now)  # trains the AR (or falls back, AHCController.engage)
         else:
             py.engage(t_on, u_now)
-        self.arrays = pack(py, k_on, t_on, u_now, k_blk0)
+        self.arrays = pack(py, k_on, k_blk0)
         if raw.size:  # differentiator, gate state and counts (and the AR's partial block)
             replay(self.arrays, raw)
+        self._step = machine_code(step, self.arrays, k_on, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         self._samples = []
         self.engaged = True
 
@@ -796,11 +469,10 @@ class CompiledController:
         """
         if not self.engaged:
             self.engage()
-        if preview is None:
-            u = step(self.arrays, self.k, z_meas, y, v, operator_y, operator_v)
-        else:
-            v_est = measure(self.arrays, self.k, z_meas)
-            u = command(self.arrays, self.k, z_meas, v_est, y, v, operator_y, operator_v,
-                        preview[0], preview[1])
+        pz, pv = (0.0, 0.0) if preview is None else preview
+        try:
+            u = self._step(self.arrays, self.k, z_meas, y, v, operator_y, operator_v, pz, pv)
+        except TypeError:  # an argument of another type: the dispatcher types it (or says why)
+            u = step(self.arrays, self.k, z_meas, y, v, operator_y, operator_v, pz, pv)
         self.k += 1
         return u

@@ -12,8 +12,9 @@
    vessel's roll and pitch, in the heavecomp or TSS1 format, through the fault
    injector (:class:`FaultConfig`);
 3. sends the winch feedback (y, v at t_k);
-4. steps the drive exactly as :func:`heavecomp.simulation.reference.run_reference`
-   does: command through the dead time, load m (g + a_P), relief valves, end stop.
+4. steps the drive as the offline engines do, through the same kernel
+   (:func:`heavecomp.plant.drive_period`): command through the dead time, load
+   m (g + a_P), relief valves, end stop.
 
 The loop dead time: the command computed from sample k reaches the simulator one
 period later (the controller runs half a period after the simulator, see
@@ -412,12 +413,13 @@ class Simulator:
         sy = sc.system
         self.plant = Plant(sy.winch, DeadTime(config.drive_delay, sy.dt), kind=sy.plant_kind,
                            max_step=sy.plant_step, end_stop=sy.end_stop)
-        from heavecomp.hydraulics import GRAVITY
-        from heavecomp.plant import plant_step
+        from heavecomp.plant import DriveLoop, drive_period
 
-        # compile (or load) the plant step now, not in the first real-time period
-        plant_step(self.plant.params(), self.plant.linear_stack, self.plant.x_hold,
-                   sc.system.winch.hold_spool, sc.system.winch.hold_spool, GRAVITY, 0.0, 0.0)
+        # compile (or load) the drive's period now, not in the first real-time period
+        hold = sc.system.winch.hold_spool
+        drive_period(self.plant.params(), self.plant.linear_stack, self.plant.x_hold,
+                     np.full(2, hold), 0, DriveLoop(sy.dt, config.drive_delay, 0.0, 0.0), 0.0,
+                     hold, 0.0, 0.0)
         self.u_min, self.u_max = sc.system.winch.command_limits()
         self.u_hold = sc.system.winch.hold_spool
         self.sea = _Sea(sc) if config.record is None else _Record(config.record)
@@ -444,217 +446,65 @@ class Simulator:
 
     def run(self, t0: float, stop: Callable[[], bool] | None = None) -> dict:
         """Run from ``t0`` (:func:`time.perf_counter` clock) until ``stop()`` or ``duration``."""
-        from heavecomp.delay import DelayLine
-        from heavecomp.hydraulics import GRAVITY
-        from heavecomp.plant import plant_step
+        from heavecomp.plant import DriveLoop, drive_period
 
         cfg, sc, plant = self.cfg, self.cfg.scenario, self.plant
         dt = sc.system.dt
-        faults, rng = cfg.faults, self.fault_rng
         n_max = None if cfg.duration is None else int(round(cfg.duration / dt))
         r_eff = plant.winch.effective_radius
         pp, lin = plant.params(), plant.linear_stack
         x = plant.x_hold
-        line = DelayLine(plant.dead_time, initial=self.u_hold)
+        ring, ip = np.full(plant.dead_time.whole + 1, self.u_hold), 0  # the drive's dead time
+        loop = DriveLoop(dt, plant.dead_time.delay, 0.0, 0.0)  # (no operator travel)
         tracker = StreamTracker(dt, late_after=10.0)
         sched = DeadlineSchedule(dt, t0, cfg.spin)
         jitter = RingStats(360_000)
-        latency = RingStats(360_000)
-        buf = bytearray(MAX_DATAGRAM)
-        injected = dict.fromkeys(
-            ("sent", "dropped", "malformed", "late", "reordered", "duplicated", "bad_status",
-             "outage", "spike", "seq_restart", "seq_jump", "future_stamp"), 0)
-        winch_injected = dict.fromkeys(WINCH_FAULTS, 0)  # periods of each
-        mru_timed = dict.fromkeys(MRU_FAULTS, 0)  # periods of each timed MRU fault
-        mru_frozen: float | None = None
-        k_restart = (None if faults.seq_restart is None
-                     else int(round(faults.seq_restart / dt)))
-        t_restart = 0.0  # the rebooted MRU's clock starts here
-        # one-shot events fire in the first period at or after their time (a period the
-        # schedule skipped does not lose them)
-        k_jump = None if faults.seq_jump is None else int(round(faults.seq_jump[0] / dt))
-        k_future = (None if faults.future_stamp is None
-                    else int(round(faults.future_stamp[0] / dt)))
-        spikes = faults.all_spikes(dt)
-        frozen: tuple[float, float] | None = None
-        cmd_stats = {"malformed": 0, "out_of_limit": 0, "final_received": False,
-                     "watchdog_periods": 0}
-        u_cmd, t_cmd = self.u_hold, t0
-        engaged_k: int | None = None
-        engaged_last = -1  # last period an ENGAGED command arrived
-        pending: list[tuple[int, bytes]] = []
-        rec: dict[str, list[np.ndarray]] = {key: [] for key in ("k", "y", "v", "u", "z", "vz")}
-        cur: dict[str, np.ndarray] = {}
-        nxt: dict[str, np.ndarray] | None = None  # the next chunk, made ahead of time
-        nxt_k0 = -1
-        k0 = -CHUNK
-        late_periods = max(int(round(faults.late_delay / dt)), 1)
-        outage = faults.outage
-        edges = np.cumsum([faults.drop, faults.malformed, faults.late, faults.reorder,
-                           faults.duplicate])
+        commands = _Commands(self, tracker, t0)
+        mru = _MRUInjector(cfg.faults, dt, cfg.fmt, self.fault_rng,
+                           lambda data: self._send(data, self.mru_addr))
+        winch = _WinchInjector(cfg.faults)
+        chunks = _Chunks(self.sea)
         u_lo, u_hi = math.inf, -math.inf
-
-        def keep_chunk() -> None:  # the chunk's records (NaN where a period was skipped)
-            for key in ("z", "vz"):
-                rec[key].append(cur[key][:CHUNK])
-            for key in ("k", "y", "v", "u"):
-                rec[key].append(cur[key])
-
-        k = -1
         while True:
             k, target, now = sched.next()
             if n_max is not None and k >= n_max:
                 break
             jitter.add(abs(now - target))
-            if k >= k0 + CHUNK:  # next chunk of the sea (after skipped periods: a jump)
-                if cur:
-                    keep_chunk()
-                k0 = k - (k % CHUNK)
-                cur = nxt if nxt is not None and nxt_k0 == k0 else self.sea.chunk(k0, CHUNK)
-                nxt = None
-                cur["k"] = np.arange(k0, k0 + CHUNK)
-                for key in ("y", "v", "u"):
-                    cur[key] = np.full(CHUNK, np.nan)
-            j = k - k0
+            j = chunks.at(k)  # (after skipped periods: a jump to another chunk)
+            cur = chunks.cur
             # 1. commands
-            for _ in range(64):
-                try:
-                    nb = self.sock.recv_into(buf)
-                except (BlockingIOError, OSError):
-                    break
-                msg = decode_command(bytes(buf[:nb]))
-                if isinstance(msg, Malformed):
-                    cmd_stats["malformed"] += 1
-                    continue
-                if tracker.offer(msg.seq, msg.timestamp, now) != Verdict.NEW:
-                    continue
-                u = msg.u
-                if not self.u_min <= u <= self.u_max:
-                    cmd_stats["out_of_limit"] += 1
-                    u = min(max(u, self.u_min), self.u_max)
-                u_cmd, t_cmd = u, now
-                if msg.flags & CommandFlag.ENGAGED:
-                    engaged_last = k
-                    if engaged_k is None:
-                        engaged_k = k
-                if msg.flags & CommandFlag.FINAL:
-                    cmd_stats["final_received"] = True
-                if msg.mru_seq != NO_SEQ and msg.flags & CommandFlag.ENGAGED:
-                    latency.add((k - msg.mru_seq) * dt)
-            age = now - t_cmd
-            u_app = failsafe_command(u_cmd, self.u_hold, age, cfg.watchdog, cfg.watchdog_ramp)
+            commands.drain(k, now)
+            age = now - commands.t
+            u_app = failsafe_command(commands.u, self.u_hold, age, cfg.watchdog,
+                                     cfg.watchdog_ramp)
             watchdog = age > cfg.watchdog
-            cmd_stats["watchdog_periods"] += watchdog
+            commands.stats["watchdog_periods"] += watchdog
             u_lo, u_hi = min(u_lo, u_app), max(u_hi, u_app)
             # 2. MRU sample k, through the fault injector
             y, v = r_eff * x[2], r_eff * x[3]
-            cur["y"][j], cur["v"][j], cur["u"][j] = y, v, u_app
+            chunks.record(j, y, v, u_app)
             t_k = k * dt
-            mf = next((f for f in faults.mru or () if f[1] <= t_k < f[1] + f[2]), None)
-            z_sent = float(cur["z_meas"][j])
-            if mf is None:
-                mru_frozen = None
-            else:
-                mru_timed[mf[0]] += 1
-                if mf[0] == "spike":
-                    z_sent = float(mf[3])
-                elif mf[0] == "bias":
-                    z_sent += float(mf[3])
-                elif mf[0] == "frozen":  # the heave at the start, repeated
-                    mru_frozen = z_sent if mru_frozen is None else mru_frozen
-                    z_sent = mru_frozen
-            if outage is not None and outage[0] <= t_k < outage[0] + outage[1]:
-                injected["outage"] += 1
-            elif mf is not None and mf[0] == "dropout":
-                pass
-            else:
-                valid = not (faults.bad_status and rng.random() < faults.bad_status)
-                injected["bad_status"] += not valid
-                if spikes and k >= spikes[0][0]:
-                    z_sent = spikes.pop(0)[1]
-                    injected["spike"] += 1
-                seq, stamp = k, now
-                if k_restart is not None and k >= k_restart:  # rebooted: from 0, both
-                    if not injected["seq_restart"]:
-                        k_restart, t_restart = k, now
-                        injected["seq_restart"] += 1
-                    seq, stamp = k - k_restart, now - t_restart
-                if k_jump is not None and k >= k_jump:
-                    seq = (seq + faults.seq_jump[1]) % 2**32
-                    injected["seq_jump"] = 1
-                if k_future is not None and k >= k_future and not injected["future_stamp"]:
-                    stamp += faults.future_stamp[1]
-                    injected["future_stamp"] += 1
-                if cfg.fmt == "tss1":
-                    data = encode_tss1(z_sent, float(cur["roll"][j]),
-                                       float(cur["pitch"][j]), "F" if valid else "f",
-                                       float(cur["az"][j]))
-                else:
-                    data = encode_mru(MRUSample(seq, stamp, z_sent,
-                                                float(cur["roll"][j]), float(cur["pitch"][j]),
-                                                valid))
-                r = rng.random()
-                if r < edges[0]:
-                    injected["dropped"] += 1
-                    data = b""
-                elif r < edges[1]:
-                    injected["malformed"] += 1
-                    data = _corrupt(data, cfg.fmt, rng)
-                elif r < edges[2]:
-                    injected["late"] += 1
-                    pending.append((k + late_periods, data))
-                    data = b""
-                elif r < edges[3]:
-                    injected["reordered"] += 1
-                    pending.append((k + 1, data))
-                    data = b""
-                elif r < edges[4]:
-                    injected["duplicated"] += 1
-                    self._send(data, self.mru_addr)
-                if data:
-                    injected["sent"] += self._send(data, self.mru_addr)
-            if pending:
-                due = [d for kk, d in pending if kk <= k]
-                pending = [(kk, d) for kk, d in pending if kk > k]
-                for d in due:
-                    injected["sent"] += self._send(d, self.mru_addr)
+            mru.send(k, now, t_k, float(cur["z_meas"][j]), float(cur["roll"][j]),
+                     float(cur["pitch"][j]), float(cur["az"][j]))
             # 3. winch feedback, through its fault injector
             flags = WinchFlag.VALID | (WinchFlag.WATCHDOG if watchdog else WinchFlag(0))
-            y_sent, v_sent, send = y, v, True
-            wf = next((f for f in faults.winch or () if f[1] <= t_k < f[1] + f[2]), None)
-            if wf is None:
-                frozen = None
-            else:
-                winch_injected[wf[0]] += 1
-                if wf[0] == "dropout":
-                    send = False
-                elif wf[0] == "spike":
-                    y_sent = wf[3]
-                elif wf[0] == "bias":
-                    y_sent = y + wf[3]
-                else:  # frozen at the last sample before the start
-                    frozen = (y, v) if frozen is None else frozen
-                    y_sent, v_sent = frozen
+            y_sent, v_sent, send = winch.feedback(t_k, y, v)
             if send:
                 self._send(encode_winch(WinchFeedback(k, now, y_sent, v_sent, flags)),
                            self.winch_addr)
             # 4. the drive, as in run_reference (no operator travel)
-            first, second = line.push(u_app)
-            accel = GRAVITY + 0.5 * (cur["az"][j] + cur["az"][j + 1])
-            plant_step(pp, lin, x, first, second, accel, 0.0, 0.0)
+            _, ip = drive_period(pp, lin, x, ring, ip, loop, t_k, u_app, cur["az"][j],
+                                 cur["az"][j + 1])
             sched.finish()
-            if nxt is None and j >= CHUNK // 2:  # synthesise the next chunk in the slack
-                nxt_k0 = k0 + CHUNK
-                nxt = self.sea.chunk(nxt_k0, CHUNK)
+            chunks.ahead(j)  # synthesise the next chunk in the slack
             if stop is not None and stop():
                 break
-        if cur:
-            keep_chunk()
-        arrays = {key: np.concatenate(v) if v else np.zeros(0) for key, v in rec.items()}
-        self._report = self._summarise(arrays, (engaged_k, engaged_last), sched, jitter,
-                                       latency, injected, tracker, cmd_stats, (u_lo, u_hi))
-        self._report["winch_injected"] = winch_injected
-        self._report["mru_fault_periods"] = mru_timed
+        self._report = self._summarise(chunks.records(),
+                                       (commands.engaged_k, commands.engaged_last), sched,
+                                       jitter, commands.latency, mru.injected, tracker,
+                                       commands.stats, (u_lo, u_hi))
+        self._report["winch_injected"] = winch.injected
+        self._report["mru_fault_periods"] = mru.timed
         return self.report()
 
     def _send(self, data: bytes, addr: tuple[str, int]) -> int:
@@ -706,6 +556,246 @@ class Simulator:
         out["metric_window_s"] = [k_a * dt, (engaged_last + 1) * dt]
         out["accuracy_name"] = "Hc (eq. 29)" if sc.speed_mode else "Pc (eq. 30)"
         return out
+
+
+class _Chunks:
+    """The sea in chunks of :data:`CHUNK` periods (the next one made half a chunk ahead,
+    in a period's slack), and the records of the periods that ran (NaN where one was
+    skipped)."""
+
+    def __init__(self, sea: _Sea | _Record) -> None:
+        self.sea = sea
+        self.rec: dict[str, list[np.ndarray]] = {key: [] for key in
+                                                 ("k", "y", "v", "u", "z", "vz")}
+        self.cur: dict[str, np.ndarray] = {}
+        self.nxt: dict[str, np.ndarray] | None = None  # the next chunk, made ahead of time
+        self.nxt_k0 = -1
+        self.k0 = -CHUNK
+
+    def at(self, k: int) -> int:
+        """Period ``k``'s index in the current chunk (switching chunks where it is past)."""
+        if k >= self.k0 + CHUNK:
+            self._keep()
+            self.k0 = k0 = k - (k % CHUNK)
+            cur = self.nxt if self.nxt is not None and self.nxt_k0 == k0 else \
+                self.sea.chunk(k0, CHUNK)
+            self.nxt = None
+            cur["k"] = np.arange(k0, k0 + CHUNK)
+            for key in ("y", "v", "u"):
+                cur[key] = np.full(CHUNK, np.nan)
+            self.cur = cur
+        return k - self.k0
+
+    def record(self, j: int, y: float, v: float, u: float) -> None:
+        """The winch's (y [m], v [m/s]) and the command applied [-] at index ``j``."""
+        self.cur["y"][j], self.cur["v"][j], self.cur["u"][j] = y, v, u
+
+    def ahead(self, j: int) -> None:
+        """Past the middle of the chunk: make the next one now (once)."""
+        if self.nxt is None and j >= CHUNK // 2:
+            self.nxt_k0 = self.k0 + CHUNK
+            self.nxt = self.sea.chunk(self.nxt_k0, CHUNK)
+
+    def _keep(self) -> None:
+        """The current chunk's records (the sea's true heave and speed with them)."""
+        if self.cur:
+            for key in ("z", "vz"):
+                self.rec[key].append(self.cur[key][:CHUNK])
+            for key in ("k", "y", "v", "u"):
+                self.rec[key].append(self.cur[key])
+
+    def records(self) -> dict[str, np.ndarray]:
+        """Every record so far, one array each."""
+        self._keep()
+        self.cur = {}
+        return {key: np.concatenate(v) if v else np.zeros(0) for key, v in self.rec.items()}
+
+
+class _Commands:
+    """The command socket's side: the newest valid command (zero-order hold), its time,
+    the controller's ENGAGED periods, the loop latency and the command counts."""
+
+    def __init__(self, sim: Simulator, tracker: StreamTracker, t0: float) -> None:
+        self.sim, self.tracker = sim, tracker
+        self.dt = sim.cfg.scenario.system.dt
+        self.buf = bytearray(MAX_DATAGRAM)
+        self.u, self.t = sim.u_hold, t0
+        self.engaged_k: int | None = None
+        self.engaged_last = -1  # last period an ENGAGED command arrived
+        self.latency = RingStats(360_000)
+        self.stats = {"malformed": 0, "out_of_limit": 0, "final_received": False,
+                      "watchdog_periods": 0}
+
+    def drain(self, k: int, now: float) -> None:
+        """Read what arrived (64 datagrams at most) in period ``k`` at ``now``."""
+        sim, stats = self.sim, self.stats
+        for _ in range(64):
+            try:
+                nb = sim.sock.recv_into(self.buf)
+            except (BlockingIOError, OSError):
+                break
+            msg = decode_command(bytes(self.buf[:nb]))
+            if isinstance(msg, Malformed):
+                stats["malformed"] += 1
+                continue
+            if self.tracker.offer(msg.seq, msg.timestamp, now) != Verdict.NEW:
+                continue
+            u = msg.u
+            if not sim.u_min <= u <= sim.u_max:
+                stats["out_of_limit"] += 1
+                u = min(max(u, sim.u_min), sim.u_max)
+            self.u, self.t = u, now
+            if msg.flags & CommandFlag.ENGAGED:
+                self.engaged_last = k
+                if self.engaged_k is None:
+                    self.engaged_k = k
+            if msg.flags & CommandFlag.FINAL:
+                stats["final_received"] = True
+            if msg.mru_seq != NO_SEQ and msg.flags & CommandFlag.ENGAGED:
+                self.latency.add((k - msg.mru_seq) * self.dt)
+
+
+class _MRUInjector:
+    """The MRU stream through :class:`FaultConfig`: the timed faults of the heave, an
+    outage, spikes, the MRU's numbering and clock (restart, jump, a future stamp), then
+    the datagram's faults (drop, malformed, late, reorder, duplicate, bad status), with
+    their counts (``injected``; ``timed``: periods of each timed fault)."""
+
+    def __init__(self, faults: FaultConfig, dt: float, fmt: str, rng: np.random.Generator,
+                 send: Callable[[bytes], int]) -> None:
+        self.faults, self.fmt, self.rng, self._send = faults, fmt, rng, send
+        self.injected = dict.fromkeys(
+            ("sent", "dropped", "malformed", "late", "reordered", "duplicated", "bad_status",
+             "outage", "spike", "seq_restart", "seq_jump", "future_stamp"), 0)
+        self.timed = dict.fromkeys(MRU_FAULTS, 0)
+        self.frozen: float | None = None
+        self.k_restart = (None if faults.seq_restart is None
+                          else int(round(faults.seq_restart / dt)))
+        self.t_restart = 0.0  # the rebooted MRU's clock starts here
+        # one-shot events fire in the first period at or after their time (a period the
+        # schedule skipped does not lose them)
+        self.k_jump = None if faults.seq_jump is None else int(round(faults.seq_jump[0] / dt))
+        self.k_future = (None if faults.future_stamp is None
+                         else int(round(faults.future_stamp[0] / dt)))
+        self.spikes = faults.all_spikes(dt)
+        self.pending: list[tuple[int, bytes]] = []
+        self.late_periods = max(int(round(faults.late_delay / dt)), 1)
+        self.edges = np.cumsum([faults.drop, faults.malformed, faults.late, faults.reorder,
+                                faults.duplicate])
+
+    def send(self, k: int, now: float, t_k: float, z: float, roll: float, pitch: float,
+             az: float) -> None:
+        """Sample ``k`` (heave ``z`` [m], attitude [rad], vertical acceleration [m/s^2])
+        through the faults, then what is due of the held-back datagrams."""
+        z_sent = self._heave(t_k, z)
+        outage = self.faults.outage
+        if outage is not None and outage[0] <= t_k < outage[0] + outage[1]:
+            self.injected["outage"] += 1
+        elif not self._dropout(t_k):
+            self._datagram(k, now, z_sent, roll, pitch, az)
+        if self.pending:
+            due = [d for kk, d in self.pending if kk <= k]
+            self.pending = [(kk, d) for kk, d in self.pending if kk > k]
+            for d in due:
+                self.injected["sent"] += self._send(d)
+
+    def _timed(self, t_k: float) -> tuple | None:
+        """The timed MRU fault acting at ``t_k`` (None: none)."""
+        return next((f for f in self.faults.mru or () if f[1] <= t_k < f[1] + f[2]), None)
+
+    def _heave(self, t_k: float, z: float) -> float:
+        """The heave as the MRU sends it at ``t_k`` under a timed fault [m]."""
+        mf = self._timed(t_k)
+        if mf is None:
+            self.frozen = None
+            return z
+        self.timed[mf[0]] += 1
+        if mf[0] == "spike":
+            return float(mf[3])
+        if mf[0] == "bias":
+            return z + float(mf[3])
+        if mf[0] == "frozen":  # the heave at the start, repeated
+            self.frozen = z if self.frozen is None else self.frozen
+            return self.frozen
+        return z
+
+    def _dropout(self, t_k: float) -> bool:
+        """Whether a timed dropout keeps the datagram back at ``t_k``."""
+        mf = self._timed(t_k)
+        return mf is not None and mf[0] == "dropout"
+
+    def _datagram(self, k: int, now: float, z: float, roll: float, pitch: float,
+                  az: float) -> None:
+        """Sample ``k``'s datagram: spikes, numbering and clock, format, datagram faults."""
+        faults, rng, injected = self.faults, self.rng, self.injected
+        valid = not (faults.bad_status and rng.random() < faults.bad_status)
+        injected["bad_status"] += not valid
+        if self.spikes and k >= self.spikes[0][0]:
+            z = self.spikes.pop(0)[1]
+            injected["spike"] += 1
+        seq, stamp = k, now
+        if self.k_restart is not None and k >= self.k_restart:  # rebooted: from 0, both
+            if not injected["seq_restart"]:
+                self.k_restart, self.t_restart = k, now
+                injected["seq_restart"] += 1
+            seq, stamp = k - self.k_restart, now - self.t_restart
+        if self.k_jump is not None and k >= self.k_jump:
+            seq = (seq + faults.seq_jump[1]) % 2**32
+            injected["seq_jump"] = 1
+        if self.k_future is not None and k >= self.k_future and not injected["future_stamp"]:
+            stamp += faults.future_stamp[1]
+            injected["future_stamp"] += 1
+        if self.fmt == "tss1":
+            data = encode_tss1(z, roll, pitch, "F" if valid else "f", az)
+        else:
+            data = encode_mru(MRUSample(seq, stamp, z, roll, pitch, valid))
+        r = rng.random()
+        edges = self.edges
+        if r < edges[0]:
+            injected["dropped"] += 1
+            data = b""
+        elif r < edges[1]:
+            injected["malformed"] += 1
+            data = _corrupt(data, self.fmt, rng)
+        elif r < edges[2]:
+            injected["late"] += 1
+            self.pending.append((k + self.late_periods, data))
+            data = b""
+        elif r < edges[3]:
+            injected["reordered"] += 1
+            self.pending.append((k + 1, data))
+            data = b""
+        elif r < edges[4]:
+            injected["duplicated"] += 1
+            self._send(data)
+        if data:
+            injected["sent"] += self._send(data)
+
+
+class _WinchInjector:
+    """The winch feedback through :attr:`FaultConfig.winch` (``injected``: periods of each
+    fault)."""
+
+    def __init__(self, faults: FaultConfig) -> None:
+        self.faults = faults
+        self.frozen: tuple[float, float] | None = None
+        self.injected = dict.fromkeys(WINCH_FAULTS, 0)
+
+    def feedback(self, t_k: float, y: float, v: float) -> tuple[float, float, bool]:
+        """``(y, v, send)`` as the winch sends them at ``t_k`` [m, m/s]."""
+        wf = next((f for f in self.faults.winch or () if f[1] <= t_k < f[1] + f[2]), None)
+        if wf is None:
+            self.frozen = None
+            return y, v, True
+        self.injected[wf[0]] += 1
+        if wf[0] == "dropout":
+            return y, v, False
+        if wf[0] == "spike":
+            return wf[3], v, True
+        if wf[0] == "bias":
+            return y + wf[3], v, True
+        self.frozen = (y, v) if self.frozen is None else self.frozen  # at the start
+        return (*self.frozen, True)
 
 
 def simulator_process(

@@ -1,16 +1,14 @@
 """The compiled engine: the loop of :mod:`heavecomp.simulation.reference` in numba.
 
-The controller's period is that of :func:`heavecomp.control.compiled.measure` and
-:func:`~heavecomp.control.compiled.command`, which
-:class:`~heavecomp.control.compiled.CompiledController` runs on a real winch, called
-here in their parts (the same kernels: ``differentiate_``, ``acquire_``,
-``forecast_``, ``law_``, ``delay_push``, ``smith_update``) so that the parts that
-take arrays run only for controllers with a predictor: an array handed to an
-inlined numba function costs reference counting (atomic operations) in every period;
-the plant is :func:`heavecomp.plant.plant_step` (orifice or linear drive in
-sub-steps of <= 1 ms, relief valves, end stop, spool saturation) behind the
-loop's dead time, its arrays in :class:`PlantArrays`. A test checks the engine
-against the readable reference sample by sample.
+Each period is the controller's :func:`heavecomp.control.period.period`, the kernel
+:class:`~heavecomp.control.compiled.CompiledController` runs on a real winch (on the
+same arrays), compiled twice: with its predictors' part for controllers that have a
+predictor and without it for the others (the part that takes arrays costs reference
+counting in every period), then the true drive's :func:`heavecomp.plant.drive_period`
+(the command through the loop's dead time, orifice or linear drive in sub-steps of
+<= 1 ms, relief valves, end stop, spool saturation), its arrays in
+:class:`PlantArrays`. The twin checks of the tests run the real-time object in the
+readable loop against this engine, sample by sample.
 
 The loop runs over chunks of samples, its whole state kept in the arrays, so
 that a long run can synthesise the crane-tip motion and reduce the traces to
@@ -28,21 +26,14 @@ import numpy as np
 from heavecomp.control.compiled import (
     CompiledController,
     ControllerArrays,
-    acquire_,
-    delay_push,
-    differentiate_,
-    forecast_,
-    law_,
     load_params,
     load_smith,
     load_state,
-    reengage_,
-    smith_update,
-    store_smith,
+    predictor_arrays,
     store_state,
 )
-from heavecomp.hydraulics import GRAVITY
-from heavecomp.plant import PlantParams, plant_step
+from heavecomp.control.period import Inputs, period
+from heavecomp.plant import DriveLoop, PlantParams, drive_period
 from heavecomp.simulation.setup import FAULT, OPERATOR_LIMITED, RunSetup, Traces
 
 __all__ = ["PlantArrays", "plant_arrays", "run_chunk", "run_fast", "Engine"]
@@ -88,38 +79,33 @@ def run_chunk(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out
     # the loop is compiled twice: without the Kalman filter and AR acquisition when the
     # controller has neither (their mere presence in the loop costs about 1.5x)
     _, mp = load_params(c)
-    if mp.use_kf == 0.0 and c.a.shape[0] == 0:
+    if mp.use_kf == 0.0 and c.ar.shape[1] == 0:
         _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out, pk_out,
-             vk_out, False)
+             vk_out, None, False)
     else:
         _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out, pk_out,
-             vk_out, True)
+             vk_out, predictor_arrays(c), True)
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out, pk_out, vk_out,
-         acquire):
+         pa, predictors):
     q = pl.q
-    x = pl.x
-    pp = pl.pp
-    lin = pl.lin
+    x, pp, lin, ring = pl.x, pl.pp, pl.lin, pl.ring
     dt = q[Q_DT]
     op_speed = q[Q_OP_SPEED]
     op_flag = OPERATOR_LIMITED if q[Q_OP_LIMITED] != 0.0 else 0
     t_on = q[Q_T_ON]
-    tau = q[Q_TAU]
+    loop = DriveLoop(dt, q[Q_TAU], t_on, op_speed)
     r_eff = pp.effective_radius
-    ring = pl.ring
-    # the controller's arrays, unpacked once (member access inside the loop costs refcounts)
-    lp, mp = load_params(c)
-    ca, cP, chist, cfc = c.a, c.P, c.hist, c.fc
-    m, cst, im = load_state(c.s)  # the state as locals for the whole chunk (see load_state)
     ip = int(q[Q_IP])
-    kf_phi, kf_gain, kf_c, kf_x, kf_tmp = c.kf_phi, c.kf_gain, c.kf_c, c.kf_x, c.kf_tmp
-    sm, cring, xh, ca0, cP0 = c.smith, c.ring, c.xh, c.a0, c.P0
-    xf, xs = load_smith(c.xf, c.xs)
-    kf_rowp, kf_rowv = c.kf_rowp, c.kf_rowv
-    split = c.split
+    # the controller's bundles, loaded once: its state as locals for the whole chunk
+    # (see compiled.load_state), its arrays unpacked (member access in the loop costs
+    # reference counting; ``pa``: its predictors' arrays, None without a predictor)
+    lp, mp = load_params(c)
+    sm = load_smith(c.smith)
+    st = load_state(c.s)
+    line = c.line
     for j in range(zm.shape[0]):
         k = k0 + j
         t = k * dt
@@ -128,46 +114,25 @@ def _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out, pk_
         y_out[j] = y
         v_out[j] = v
         p_out[j] = x[1]
-        zk = zm[j]
-        # the period of compiled.measure_ and command_, in their parts: the parts that
-        # take arrays only where the controller has a predictor (``acquire``)
-        v_est, zk, m = differentiate_(mp, m, zk)
-        fc_ref = (0.0, 0.0)
-        if acquire:
-            m = acquire_(mp, m, ca, cP, chist, cfc, kf_phi, kf_gain, kf_c, kf_x, kf_tmp, k, zk)
-            fc_ref = forecast_(mp, m, cfc, kf_x, kf_rowp, kf_rowv, k)
+        # the controller's period (the operator's commanded travel: from t_on on)
         op_y = op_speed * (t - t_on) if op_speed != 0.0 else 0.0
-        u, cst = law_(lp, mp, m, cst, sm, xf, xs, k, zk, v_est, y, v, op_y, op_speed, fc_ref,
-                      pz[j], pv[j])
-        if cst.reset != 0.0:  # re-engaging after a fault (controller.health)
-            im, xf, xs, cst = reengage_(cst, xh, cring, ca, cP, chist, cfc, ca0, cP0, kf_x, zk,
-                                        u)
-        u1c, u2c, im = delay_push(cring, im, u)
-        xf, xs = smith_update(sm, xf, xs, u, u1c, u2c, split)
+        u, st = period(lp, mp, sm, st, line, pa,
+                       Inputs(k, zm[j], y, v, op_y, op_speed, pz[j], pv[j]), predictors)
         u_out[j] = u
         # the controller's speed limit (8), stroke guard (16), fail-safe after a fault (32)
-        ctrl_flags = (int(cst.limited) << 3) | (FAULT if cst.fault != 0.0 else 0) | op_flag
+        cs = st.law
+        ctrl_flags = (int(cs.limited) << 3) | (FAULT if cs.fault != 0.0 else 0) | op_flag
         if k == n - 1:
             flag_out[j] = ctrl_flags
             pk_out[j] = abs(x[1])
             vk_out[j] = abs(v)
             break
-        # plant with the loop dead time
-        u1 = ring[ip]
-        ring[ip] = u
-        ip += 1
-        if ip == ring.shape[0]:
-            ip = 0
-        # the operator's travel as delivered: his command reaches the winch tau later
-        op0 = op_speed * max(t - t_on - tau, 0.0) if op_speed != 0.0 else 0.0
-        op1 = op_speed * max(t + dt - t_on - tau, 0.0) if op_speed != 0.0 else 0.0
-        f = plant_step(pp, lin, x, u1, ring[ip], GRAVITY + 0.5 * (az[j] + az[j + 1]), op0,
-                       op1)
+        # the true drive behind the loop's dead time
+        f, ip = drive_period(pp, lin, x, ring, ip, loop, t, u, az[j], az[j + 1])
         flag_out[j] = f | ctrl_flags
         pk_out[j] = max(x[5], abs(p_out[j]))
         vk_out[j] = max(r_eff * x[6], abs(v))
-    store_state(c.s, m, cst, im)
-    store_smith(c.xf, c.xs, xf, xs)
+    store_state(c.s, st)
     q[Q_IP] = ip
 
 
