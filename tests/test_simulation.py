@@ -18,6 +18,7 @@ from heavecomp._validation import HeavecompInputError
 from heavecomp.hydraulics import HydraulicWinch
 from heavecomp.scenarios import AHC_BENCH, CONTROLLER_NAMES, MODES, Scenario, bench_scenario
 from heavecomp.simulation import simulate
+from heavecomp.simulation.run import REFERENCE
 from heavecomp.simulation.setup import prepare
 from heavecomp.vessel import CraneVessel
 
@@ -41,7 +42,7 @@ def short_runs(tip_vessel):
             for op in (0.0, OP_SPEED):
                 sc = _short(tip_vessel, mode, operator_speed=op)
                 fast = simulate(sc, ctrl, keep_traces=True)
-                ref = simulate(sc, ctrl, engine="reference", keep_traces=True)
+                ref = simulate(sc, ctrl, engine=REFERENCE, keep_traces=True)
                 out[(mode, ctrl, op)] = (fast, ref)
     return out
 
@@ -95,7 +96,7 @@ def test_compiled_engine_equals_reference_at_the_limits(
 ) -> None:
     sc = bench_scenario(S6, mode, 0, **SHORT, operator_speed=op, vessel=tip_vessel)
     a = simulate(sc, ctrl, keep_traces=True).traces
-    b = simulate(sc, ctrl, engine="reference", keep_traces=True).traces
+    b = simulate(sc, ctrl, engine=REFERENCE, keep_traces=True).traces
     assert a.limited.sum() >= 10  # the limits are really exercised
     np.testing.assert_array_equal(a.limited, b.limited)
     np.testing.assert_allclose(a.y, b.y, rtol=0, atol=1e-9)
@@ -113,7 +114,7 @@ def test_compiled_engine_equals_reference_with_model_mismatch(tip_vessel) -> Non
                                 DeadTime(0.45, AHC_BENCH.system.dt))  # fmt: skip
     sc = _short(tip_vessel, "displacement")
     a = simulate(sc, "pid-smith", model=model, keep_traces=True).traces
-    b = simulate(sc, "pid-smith", model=model, engine="reference", keep_traces=True).traces
+    b = simulate(sc, "pid-smith", model=model, engine=REFERENCE, keep_traces=True).traces
     np.testing.assert_allclose(a.y, b.y, rtol=0, atol=1e-9)
     np.testing.assert_allclose(a.u, b.u, rtol=0, atol=1e-9)
 
@@ -233,13 +234,21 @@ def test_simulate_rejects_unknown_engine_and_controller(tip_vessel) -> None:
         simulate(sc, "foo")
 
 
+def test_the_former_engine_names_still_run_with_a_deprecation(tip_vessel) -> None:
+    sc = _short(tip_vessel, "displacement")
+    with pytest.warns(DeprecationWarning, match="REFERENCE"):
+        old = simulate(sc, "pid", engine="reference", keep_traces=True).traces
+    new = simulate(sc, "pid", engine=REFERENCE, keep_traces=True).traces
+    np.testing.assert_array_equal(old.u, new.u)  # the same engine (a twin check)
+
+
 @pytest.mark.parametrize("mode", MODES)
 def test_switching_off_is_bumpless_and_both_engines_agree(tip_vessel, mode: str) -> None:
     # compensation on at 30 s, off at 60 s (faded out over the 10 s ramp), run to 100 s
     sc = bench_scenario(S2, mode, 0, t_on=30.0, t_metric=40.0, t_off=60.0, t_end=100.0,
                         vessel=tip_vessel)
     fast = simulate(sc, "pid-smith-ar", keep_traces=True).traces
-    ref = simulate(sc, "pid-smith-ar", engine="reference", keep_traces=True).traces
+    ref = simulate(sc, "pid-smith-ar", engine=REFERENCE, keep_traces=True).traces
     np.testing.assert_allclose(fast.y, ref.y, rtol=0, atol=1e-9)
     k_off = int(round(60.0 / sc.system.dt))
     # no bump: the hook speed changes by no more than it does while compensating
@@ -258,7 +267,7 @@ def test_beyond_paper_controllers_engines_agree(tip_vessel, mode: str, ctrl: str
     # the Kalman filter, the prefiltered AR and the robust gains run in both engines alike
     sc = bench_scenario(S2, mode, 0, t_on=30.0, t_metric=40.0, t_end=50.0, vessel=tip_vessel)
     fast = simulate(sc, ctrl, keep_traces=True).traces
-    ref = simulate(sc, ctrl, engine="reference", keep_traces=True).traces
+    ref = simulate(sc, ctrl, engine=REFERENCE, keep_traces=True).traces
     np.testing.assert_allclose(fast.y, ref.y, rtol=0, atol=1e-9)
     np.testing.assert_allclose(fast.u, ref.u, rtol=0, atol=1e-9)
     lo, hi = WINCH.command_limits()

@@ -341,16 +341,18 @@ def _rk4_pieces(pp, x0, x1, x2, x3, ucmd, accel, h, lam_h):
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _zoh(m, i, x0, x1, x2, x3, u, accel, dq):
-    """Exact sub-step of the linear model: phi = m[i], gam = m[i + 1] (u, g + a_P, dQ)."""
-    p, g = m[i], m[i + 1]
-    return (p[0, 0] * x0 + p[0, 1] * x1 + p[0, 2] * x2 + p[0, 3] * x3
-            + g[0, 0] * u + g[0, 1] * accel + g[0, 2] * dq,
-            p[1, 0] * x0 + p[1, 1] * x1 + p[1, 2] * x2 + p[1, 3] * x3
-            + g[1, 0] * u + g[1, 1] * accel + g[1, 2] * dq,
-            p[2, 0] * x0 + p[2, 1] * x1 + p[2, 2] * x2 + p[2, 3] * x3
-            + g[2, 0] * u + g[2, 1] * accel + g[2, 2] * dq,
-            p[3, 0] * x0 + p[3, 1] * x1 + p[3, 2] * x2 + p[3, 3] * x3
-            + g[3, 0] * u + g[3, 1] * accel + g[3, 2] * dq)
+    """Exact sub-step of the linear model: phi = m[i], gam = m[i + 1] (u, g + a_P, dQ).
+
+    (Indexed in place, not through views of m: a view costs reference counting.)"""
+    j = i + 1
+    return (m[i, 0, 0] * x0 + m[i, 0, 1] * x1 + m[i, 0, 2] * x2 + m[i, 0, 3] * x3
+            + m[j, 0, 0] * u + m[j, 0, 1] * accel + m[j, 0, 2] * dq,
+            m[i, 1, 0] * x0 + m[i, 1, 1] * x1 + m[i, 1, 2] * x2 + m[i, 1, 3] * x3
+            + m[j, 1, 0] * u + m[j, 1, 1] * accel + m[j, 1, 2] * dq,
+            m[i, 2, 0] * x0 + m[i, 2, 1] * x1 + m[i, 2, 2] * x2 + m[i, 2, 3] * x3
+            + m[j, 2, 0] * u + m[j, 2, 1] * accel + m[j, 2, 2] * dq,
+            m[i, 3, 0] * x0 + m[i, 3, 1] * x1 + m[i, 3, 2] * x2 + m[i, 3, 3] * x3
+            + m[j, 3, 0] * u + m[j, 3, 1] * accel + m[j, 3, 2] * dq)
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -397,16 +399,16 @@ def _segment(pp, lin, i_phi, n, h, x0, x1, x2, x3, dq_prev, u, accel, op, d_op, 
     Returns the state, dQ, the relief (1) and end stop (2) flags, the operator's
     travel reached and the peaks of |p_L| and |omega|.
     """
-    phi, gam = lin[i_phi], lin[i_phi + 1]
-    c0 = gam[0, 0] * u
-    c1 = gam[1, 0] * u + gam[1, 1] * accel
-    c2 = gam[2, 0] * u + gam[2, 1] * accel
-    c3 = gam[3, 0] * u + gam[3, 1] * accel
-    p00 = phi[0, 0]
-    p10, p11, p13 = phi[1, 0], phi[1, 1], phi[1, 3]
-    p20, p21, p23 = phi[2, 0], phi[2, 1], phi[2, 3]
-    p30, p31, p33 = phi[3, 0], phi[3, 1], phi[3, 3]
-    g12, g22, g32 = gam[1, 2], gam[2, 2], gam[3, 2]
+    i, j = i_phi, i_phi + 1  # phi = lin[i], gam = lin[j] (indexed in place: no views)
+    c0 = lin[j, 0, 0] * u
+    c1 = lin[j, 1, 0] * u + lin[j, 1, 1] * accel
+    c2 = lin[j, 2, 0] * u + lin[j, 2, 1] * accel
+    c3 = lin[j, 3, 0] * u + lin[j, 3, 1] * accel
+    p00 = lin[i, 0, 0]
+    p10, p11, p13 = lin[i, 1, 0], lin[i, 1, 1], lin[i, 1, 3]
+    p20, p21, p23 = lin[i, 2, 0], lin[i, 2, 1], lin[i, 2, 3]
+    p30, p31, p33 = lin[i, 3, 0], lin[i, 3, 1], lin[i, 3, 3]
+    g12, g22, g32 = lin[j, 1, 2], lin[j, 2, 2], lin[j, 3, 2]
     p_r = pp.relief_pressure
     orifice = pp.orifice != 0.0
     p_load = pp.p_load_per_accel * accel
@@ -489,6 +491,13 @@ def plant_step(pp, lin, x, u1, u2, accel, op0, op1):
         The limits that acted (bits :data:`RELIEF`, :data:`END_STOP`,
         :data:`SPOOL_SATURATION`).
     """
+    return _plant_step(pp, lin, x, u1, u2, accel, op0, op1)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _plant_step(pp, lin, x, u1, u2, accel, op0, op1):
+    """:func:`plant_step`'s body, inlined into :func:`drive_period` (so that a period of
+    the loop is one call)."""
     flags = 0
     x0, x1, x2, x3, dq = x[0], x[1], x[2], x[3], x[4]
     n_a = int(pp.n_a)
@@ -603,8 +612,8 @@ def drive_period(pp, lin, x, ring, ip, loop, t, u, az0, az1):
     ip += 1
     if ip == ring.shape[0]:
         ip = 0
-    flags = plant_step(pp, lin, x, u1, ring[ip], GRAVITY + 0.5 * (az0 + az1),
-                       delivered_travel(loop, t), delivered_travel(loop, t + loop.dt))
+    flags = _plant_step(pp, lin, x, u1, ring[ip], GRAVITY + 0.5 * (az0 + az1),
+                        delivered_travel(loop, t), delivered_travel(loop, t + loop.dt))
     return flags, ip
 
 

@@ -40,7 +40,6 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
-from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from heavecomp.control.ahc import AHCController, ControllerConfig
 from heavecomp.control.gate import gate_series
@@ -89,6 +88,26 @@ _IL = _NM + _NL  # the delay line's position, then xf and xs
 _INDEX = {name: i for i, name in enumerate(STATE_FIELDS)}
 
 
+def _reader(n: int):
+    """A compiled, inlined ``read(a, o) -> (a[o], ..., a[o + n - 1])``: ``n`` floats of
+    array ``a`` from offset ``o`` as a tuple, written out element by element.
+
+    (numba's ``to_fixed_tuple`` builds its tuple one ``tuple_setitem`` at a time, in
+    time quadratic in ``n``: loading the 74-float Smith model took 3.5 us of every
+    ``step()``, the parameters 1.1 us; read element by element they take nanoseconds.)
+    """
+    src = ("def read(a, o):\n    return ("
+           + "".join(f"a[o + {i}], " for i in range(n)) + ")\n")
+    scope: dict = {}
+    exec(compile(src, f"<heavecomp.control.compiled read {n}>", "exec"), scope)  # noqa: S102
+    return numba.njit(inline="always")(scope["read"])
+
+
+_read_law, _read_meas = _reader(_NLP), _reader(_NMP)
+_read_smith, _read_hold = _reader(_NSM), _reader(4)
+_read_mstate, _read_lstate = _reader(_NM), _reader(_NL)
+
+
 class ControllerArrays(NamedTuple):
     """Everything :func:`step` reads and writes.
 
@@ -128,16 +147,14 @@ class ControllerArrays(NamedTuple):
 def load_params(c):
     """The parameter arrays of ``c`` as ``(LawParams, MeasureParams)`` (of floats: a flag
     is 0.0/1.0, a count a whole number)."""
-    return (LawParams(*to_fixed_tuple(c.law, _NLP)),
-            MeasureParams(*to_fixed_tuple(c.meas, _NMP)))
+    return LawParams(*_read_law(c.law, 0)), MeasureParams(*_read_meas(c.meas, 0))
 
 
 @numba.njit(cache=True, inline="always")
 def load_smith(sm):
     """The Smith model array as a :class:`~heavecomp.control.period.SmithModel` of tuples
     (kept in registers by the compiled loops)."""
-    return SmithModel(to_fixed_tuple(sm[:_NSM], _NSM), to_fixed_tuple(sm[_NSM:_NSM + 4], 4),
-                      sm[_NSM + 4] != 0.0)
+    return SmithModel(_read_smith(sm, 0), _read_hold(sm, _NSM), sm[_NSM + 4] != 0.0)
 
 
 @numba.njit(cache=True, inline="always")
@@ -148,8 +165,8 @@ def load_state(s):
     kept in an array element must be re-read after every store to any array (they
     may alias), which made the loop about 1.7 times slower.
     """
-    return PeriodState(MeasureState(*to_fixed_tuple(s[:_NM], _NM)),
-                       LawState(*to_fixed_tuple(s[_NM:_IL], _NL)), int(s[_IL]),
+    return PeriodState(MeasureState(*_read_mstate(s, 0)),
+                       LawState(*_read_lstate(s, _NM)), int(s[_IL]),
                        (s[_IL + 1], s[_IL + 2], s[_IL + 3], s[_IL + 4]),
                        (s[_IL + 5], s[_IL + 6], s[_IL + 7], s[_IL + 8]))
 
@@ -286,9 +303,10 @@ class CompiledController:
         self.dt = model.dt
         self.u_hold = self._py.u_hold
         self.u_min, self.u_max = self._py.u_min, self._py.u_max
-        self._samples: list[float] = []
+        self._samples: list[float] = []  # the training samples of observe() ...
+        self._blocks: list[np.ndarray] = []  # ... and of observe_many(), in order
         self.arrays: ControllerArrays | None = None
-        self._step = step  # the compiled period (its machine code once engaged)
+        self._step = step  # the compiled period (its machine code from the first step)
         self.k = 0
         self.engaged = False
 
@@ -368,7 +386,14 @@ class CompiledController:
     @property
     def observed(self) -> np.ndarray:
         """The MRU samples observed before engaging (the training window) [m]."""
-        return np.array(self._samples, dtype=float)
+        self._flush()
+        return np.concatenate(self._blocks) if self._blocks else np.zeros(0)
+
+    def _flush(self) -> None:
+        """The samples of observe() as a block (after the earlier blocks)."""
+        if self._samples:
+            self._blocks.append(np.array(self._samples, dtype=float))
+            self._samples = []
 
     def observe(self, z_meas: float) -> None:
         """Take one MRU sample [m] while compensation is off (training data)."""
@@ -381,7 +406,8 @@ class CompiledController:
         """:meth:`observe` for each sample of ``z_meas`` [m]."""
         if self.engaged:
             raise RuntimeError("observe() is for the samples before engage(); use step()")
-        self._samples.extend(np.asarray(z_meas, dtype=float).tolist())
+        self._flush()
+        self._blocks.append(np.array(z_meas, dtype=float).reshape(-1))
         self.k += len(z_meas)
 
     def engage(self, t: float | None = None, u_now: float | None = None) -> None:
@@ -400,7 +426,7 @@ class CompiledController:
         k_on = self.k
         t_on = k_on * self.dt if t is None else float(t)
         u_now = self.u_hold if u_now is None else float(u_now)
-        raw = np.array(self._samples, dtype=float)
+        raw = self.observed
         # the samples as the plausibility gate takes them (lost and implausible ones held,
         # 0 before the first good one), as measure() and AHCController do
         z = gate_series(raw, py.gate_params)[0]
@@ -423,9 +449,15 @@ class CompiledController:
         self.arrays = pack(py, k_on, k_blk0)
         if raw.size:  # differentiator, gate state and counts (and the AR's partial block)
             replay(self.arrays, raw)
-        self._step = machine_code(step, self.arrays, k_on, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        self._samples = []
+        self._step = self._first_step
+        self._samples, self._blocks = [], []
         self.engaged = True
+
+    def _first_step(self, *args) -> float:
+        """The first period: :func:`step` through its machine code (:func:`machine_code`,
+        for the arguments' types of :meth:`step`), which the later periods call."""
+        self._step = machine_code(step, self.arrays, self.k, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        return self._step(*args)
 
     def disengage(self, t: float | None = None) -> None:
         """Start fading compensation out now (the winch follows the fade to rest)."""

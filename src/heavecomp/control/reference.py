@@ -275,9 +275,10 @@ class ARHeavePredictor:
         # (a short training, an order near N/2) makes forecasts that explode within the
         # horizon (10^5 m after 2 s of training, seen live): step the order down until the
         # model is stable, as fit_selected does for a singular one
-        while _ar_root_modulus(model.coefficients) > AR_MAX_ROOT and model.order > 1:
-            model = RecursiveAR.from_batch(data, model.order - 1, forgetting=self.forgetting)
         root = _ar_root_modulus(model.coefficients)
+        while root > AR_MAX_ROOT and model.order > 1:
+            model = RecursiveAR.from_batch(data, model.order - 1, forgetting=self.forgetting)
+            root = _ar_root_modulus(model.coefficients)
         if root > AR_MAX_ROOT:
             raise HeavecompInputError(
                 f"the AR model fitted to {len(data)} training samples is unstable (a root of"

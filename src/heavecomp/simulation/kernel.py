@@ -136,6 +136,21 @@ def _run(c, pl, zm, az, pz, pv, k0, n, y_out, v_out, u_out, p_out, flag_out, pk_
     q[Q_IP] = ip
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """A read-only view of the input ``a`` (C-contiguous float64).
+
+    numba compiles a function once per argument type, and an array's type includes
+    whether it is writeable: a synthetic sea's samples are read-only, a faulted or
+    streamed chunk's are not. Each variant of :func:`run_chunk` costs ~75 s to compile
+    from a cold cache, so its inputs always come as the one variant.
+    """
+    a = np.ascontiguousarray(a, dtype=float)
+    if a.flags.writeable:
+        a = a.view()
+        a.flags.writeable = False
+    return a
+
+
 class Engine:
     """One run on the compiled engine, fed chunk by chunk.
 
@@ -192,8 +207,9 @@ class Engine:
                 self.ctrl.engage(self.setup.scenario.t_on, self.plant.q[Q_U_PLANT])
                 if self.k_off < self.n:
                     self.ctrl.schedule_off(self.k_off)
-            run_chunk(self.ctrl.arrays, self.plant, zm[j_on:], az[j_on:], pz[j_on:],
-                      pv[j_on:], k0 + j_on, self.n, out.y[j_on:], out.v[j_on:], out.u[j_on:],
+            run_chunk(self.ctrl.arrays, self.plant, _read_only(zm[j_on:]),
+                      _read_only(az[j_on:]), _read_only(pz[j_on:]), _read_only(pv[j_on:]),
+                      k0 + j_on, self.n, out.y[j_on:], out.v[j_on:], out.u[j_on:],
                       out.p[j_on:], out.flags[j_on:], out.p_peak[j_on:], out.v_peak[j_on:])
         self.k = k0 + L
         self.ctrl.k = self.k
