@@ -39,7 +39,7 @@ LAYERS = {
     "_staging": BASE, "_threads": BASE, "_toml": BASE, "caches": BASE, "io": BASE,
     "sea": PHYSICS, "vessel": PHYSICS, "hydraulics": PHYSICS, "valve": PHYSICS,
     "plant": PHYSICS, "delay": PHYSICS, "hydro": PHYSICS, "metrics": PHYSICS,
-    "motion": PHYSICS, "system": PHYSICS,
+    "motion": PHYSICS, "system": PHYSICS, "mru": PHYSICS,
     "predict": PREDICT,
     "control": CONTROL, "controllers": CONTROL,
     "simulation": SIMULATION, "scenarios": SIMULATION, "rig": SIMULATION,
