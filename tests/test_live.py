@@ -19,6 +19,7 @@ import zlib
 
 import numpy as np
 import pytest
+from _forked import Forked
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -415,8 +416,7 @@ def _check_commands(res) -> None:
     assert len(tr.u) == s.periods
 
 
-@pytest.fixture(scope="module")
-def fault_session():
+def _fault_job():
     """4.5 s of pid-smith on S4 with drops, duplicates, corruption, reordering, lateness
     and a 1 s MRU outage at 2 s."""
     cfg = LiveConfig(train=1.0, duration=4.5, hold_time=0.2, ramp_time=0.5, retrain=0.5,
@@ -425,6 +425,27 @@ def fault_session():
                          outage=(2.0, 1.0))
     return run_session("pid-smith", cfg, SimConfig(S4, faults=faults), mru_port=0,
                        winch_port=0, command_port=0), cfg
+
+
+@pytest.fixture(scope="module")
+def sessions(tmp_path_factory):
+    """The loopback sessions of this file, started together, three at a time, each in a
+    child forked from the test process (a session waits on the clock, using about a
+    third of a core); each test takes its own session's result (:class:`Forked`)."""
+    from heavecomp.live.runtime import make_controller, warm_up
+
+    for name in ("pid-smith", "pid-smith-ar"):  # compiled once here, not in each child
+        warm_up(make_controller(name, "displacement"), seconds=3.0)
+    path = tmp_path_factory.mktemp("replay") / "rec.csv"
+    return Forked({"faults": (_fault_job, (), {}), "replay": (_replay_job, (path,), {}),
+                   "tss1": (_tss1_job, (), {}), "mru_faults": (_mru_faults_job, (), {}),
+                   "training_gap": (_training_gap_job, (), {}),
+                   "winch": (_winch_job, (), {})}, width=3)
+
+
+@pytest.fixture(scope="module")
+def fault_session(sessions):
+    return sessions.get("faults")
 
 
 def test_faults_are_counted(fault_session) -> None:
@@ -505,11 +526,15 @@ def test_outage_holds_ramps_to_u_hold_retrains_and_resumes(fault_session) -> Non
     assert abs(tr.u[i] - u_hold) < 0.01 * (s.commands["u_max"] - s.commands["u_min"])
 
 
-def test_tss1_session_with_bad_status() -> None:
+def _tss1_job():
     cfg = LiveConfig(fmt="tss1", train=2.0, duration=3.0, stop_ramp=0.2)
     faults = FaultConfig(drop=0.02, malformed=0.03, bad_status=0.05)
-    res = run_session("pid-smith-ar", cfg, SimConfig(S4, fmt="tss1", faults=faults),
-                      mru_port=0, winch_port=0, command_port=0)
+    return run_session("pid-smith-ar", cfg, SimConfig(S4, fmt="tss1", faults=faults),
+                       mru_port=0, winch_port=0, command_port=0)
+
+
+def test_tss1_session_with_bad_status(sessions) -> None:
+    res = sessions.get("tss1")
     s, inj = res.live.summary, res.simulator["mru_injected"]
     _check_commands(res.live)
     assert s.engaged_at_s is not None and s.safety["controller_faults"] == 0
@@ -751,7 +776,7 @@ def test_live_config_validation() -> None:
         FaultConfig(drop=0.6, malformed=0.6)
 
 
-def test_live_replays_a_measured_record(tmp_path) -> None:
+def _replay_job(path):
     # `live --simulate --motion FILE`: the simulator sends the record (resampled to 100 Hz)
     # as the MRU's heave; 16 s of a synthetic S4 record at 2.5 Hz, 4 s of training, the
     # accuracy taken after a 2 s fade-in (the CLI measured Pc 95.9 % on 40 s; with a cold
@@ -760,7 +785,6 @@ def test_live_replays_a_measured_record(tmp_path) -> None:
     from heavecomp.simulation.signals import tip_motion
 
     m = tip_motion(S4.sea, 0, 0.01, 1601, 0.0, 0.5, None)
-    path = tmp_path / "rec.csv"
     np.savetxt(path, np.column_stack([np.arange(0, 1601, 40) * 0.01, m.z[::40]]),
                delimiter=",", header="time,heave", comments="")
     from heavecomp.io import read_record
@@ -773,10 +797,14 @@ def test_live_replays_a_measured_record(tmp_path) -> None:
     cfg = LiveConfig(train=4.0, duration=14.5, stop_ramp=0.3)
     sim = SimConfig(S4, record=record, metric_after=3.0, min_window=3.0)
     spec = controller_config("pid-smith-ar").with_(ramp=2.0)
-    res = run_session(spec, cfg, sim, mru_port=0, winch_port=0, command_port=0)
+    return run_session(spec, cfg, sim, mru_port=0, winch_port=0, command_port=0), str(path)
+
+
+def test_live_replays_a_measured_record(sessions) -> None:
+    res, path = sessions.get("replay")
     _check_commands(res.live)
     out = res.simulator
-    assert out["motion_file"] == str(path) and "hs_m" not in out
+    assert out["motion_file"] == path and "hs_m" not in out
     assert out["accuracy_pct"] > 80.0, out["accuracy_pct"]  # it compensates the record
 
 
@@ -810,8 +838,7 @@ def _counters_nonnegative(res) -> None:
     assert min(v for v in s.safety.values() if isinstance(v, int)) >= 0
 
 
-@pytest.fixture(scope="module")
-def mru_faults_session():
+def _mru_faults_job():
     """pid-smith-ar on S4 with an MRU that reboots (numbers and clock back to 0) at
     2.6 s, jumps its numbering by +5000 at 3.0 s, sends one time stamp 1e6 s ahead at
     5.0 s, and one datagram each of heave 1e3, 1e6 and 1e300 m at 3.5, 4.0 and 4.5 s
@@ -819,6 +846,11 @@ def mru_faults_session():
     faults = FaultConfig(seq_restart=2.6, seq_jump=(3.0, 5000), future_stamp=(5.0, 1e6),
                          spikes=((3.5, 1e3), (4.0, 1e6), (4.5, 1e300)))
     return _session(faults)
+
+
+@pytest.fixture(scope="module")
+def mru_faults_session(sessions):
+    return sessions.get("mru_faults")
 
 
 def test_mru_restart_jump_and_future_stamp_resynchronise(mru_faults_session) -> None:
@@ -876,10 +908,14 @@ def test_absurd_heave_datagrams_do_not_turn_compensation_off(mru_faults_session)
     assert np.std(u) > 1e-4 and np.all((u > s.commands["u_min"]) & (u < s.commands["u_max"]))
 
 
-def test_training_gap_restarts_the_training() -> None:
+def _training_gap_job():
+    return _session(FaultConfig(outage=(0.5, 1.0)))
+
+
+def test_training_gap_restarts_the_training(sessions) -> None:
     # issue 11: an MRU outage during training was spliced into the training data (full-
     # limit commands 2-4 s after engaging); now training restarts after the gap
-    res = _session(FaultConfig(outage=(0.5, 1.0)))
+    res = sessions.get("training_gap")
     s = res.live.summary
     _check_commands(res.live)
     assert s.safety["training_restarts"] == 1
@@ -921,14 +957,24 @@ def test_datagrams_from_foreign_senders_are_dropped() -> None:
     assert rep["commands"]["final_received"]
 
 
-def test_winch_feedback_faults_hold_and_recover() -> None:
+#: the winch-feedback session's settings
+WINCH_CFG = LiveConfig(train=0.5, duration=6.2, hold_time=0.2, ramp_time=0.3, retrain=0.3,
+                       stop_ramp=0.2)
+
+
+WINCH_FAULTS = FaultConfig(winch=(("dropout", 1.0, 0.5, 0.0), ("spike", 2.5, 0.3, 1e3),
+                                  ("frozen", 3.7, 0.5, 0.0), ("bias", 5.0, 0.5, 0.3)))
+
+
+def _winch_job():
+    return _session(WINCH_FAULTS, WINCH_CFG, controller="pid-smith")
+
+
+def test_winch_feedback_faults_hold_and_recover(sessions) -> None:
     # each winch-encoder fault ends with compensation back (hold -> [ramp -> retrain] ->
     # engaged), with the implausible samples refused and counted
-    cfg = LiveConfig(train=0.5, duration=6.2, hold_time=0.2, ramp_time=0.3, retrain=0.3,
-                     stop_ramp=0.2)
-    faults = FaultConfig(winch=(("dropout", 1.0, 0.5, 0.0), ("spike", 2.5, 0.3, 1e3),
-                                ("frozen", 3.7, 0.5, 0.0), ("bias", 5.0, 0.5, 0.3)))
-    res = _session(faults, cfg, controller="pid-smith")
+    cfg, faults = WINCH_CFG, WINCH_FAULTS
+    res = sessions.get("winch")
     s, tr, sim = res.live.summary, res.live.trace, res.simulator
     _check_commands(res.live)
     _counters_nonnegative(res)

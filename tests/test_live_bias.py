@@ -19,6 +19,7 @@ in the issue.
 from __future__ import annotations
 
 import pytest
+from _forked import Forked
 
 from heavecomp.controllers import controller_config
 from heavecomp.live.runtime import LiveConfig
@@ -38,7 +39,10 @@ def _session(faults: FaultConfig):
 
 @pytest.fixture(scope="module")
 def clean_and_biased():
-    return _session(FaultConfig()), _session(FaultConfig(mru=("bias", 4.0, 3.5, 2.0)))
+    # the two sessions side by side (each in a forked child: a third of a core each)
+    jobs = Forked({"clean": (_session, (FaultConfig(),), {}),
+                   "biased": (_session, (FaultConfig(mru=("bias", 4.0, 3.5, 2.0)),), {})})
+    return jobs.get("clean"), jobs.get("biased")
 
 
 def test_a_biased_mru_is_refused_and_the_retrain_starts_on_clean_data(clean_and_biased):
