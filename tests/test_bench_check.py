@@ -22,7 +22,8 @@ def _passing() -> dict[str, Any]:
     out: dict[str, Any] = {"quick": False, "bench_runs": 300, "cpu": "Test CPU 9000, 2 cores",
                            "details": {"campaign": {"runs": 40, "measured_runs": 2000}}}
     for key, op, target, _unit, _what in TARGETS:
-        out[key] = {"<": lambda t: t / 2, ">=": lambda t: t * 2, "==": lambda t: t}[op](target)
+        out[key] = {"<": lambda t: t / 2, "<=": lambda t: t, ">=": lambda t: t * 2,
+                    "==": lambda t: t}[op](target)
     return out
 
 
@@ -38,7 +39,8 @@ def test_every_target_met() -> None:
 @pytest.mark.parametrize(("key", "value"), [
     ("bench_wall_s", 5.0),  # the bound itself fails a strict "<"
     ("bench_wall_s", 6.3),
-    ("ratio_vs_python_control", 99.9),
+    ("ratio_vs_python_control", 149.9),
+    ("step_median_us", 5.001),  # "<=": the bound itself passes (test_every_target_met)
     ("same_order_as_statsmodels", False),
     ("campaign_overhead_pct", None),  # not measured (NaN in bench.json is null)
     ("step_p99_us", "fast"),  # a hand-edited file

@@ -27,13 +27,13 @@ from typing import Any
 
 __all__ = ["TARGETS", "run_suite", "evaluate_targets", "failed_targets", "headline", "cpu_model"]
 
-#: (key, comparison, target, unit, what): the targets of issues 4, 8 and 10.
+#: (key, comparison, target, unit, what): the targets of issues 4, 8, 10 and 18.
 TARGETS = (
     ("bench_wall_s", "<", 5.0, "s", "AHC-Bench ({runs} runs), wall time"),
-    ("ratio_vs_python_control", ">=", 100.0, "x", "faster than python-control, same loop"),
+    ("ratio_vs_python_control", ">=", 150.0, "x", "faster than python-control, same loop"),
     ("ratio_vs_statsmodels", ">=", 10.0, "x", "faster than statsmodels, AIC order selection"),
     ("same_order_as_statsmodels", "==", True, "", "same AR order as statsmodels"),
-    ("step_median_us", "<", 20.0, "us", "controller step(), median"),
+    ("step_median_us", "<=", 5.0, "us", "controller step(), median"),
     ("step_p99_us", "<", 100.0, "us", "controller step(), 99th percentile"),
     ("peak_memory_mb_24h", "<", 500.0, "MB", "24 h simulated run, peak memory"),
     ("spectral_study_s", "<", 1.0, "s",
@@ -48,7 +48,8 @@ TARGETS = (
 def _met(value: Any, op: str, target: Any) -> bool:
     if value is None:
         return False
-    return {"<": value < target, ">=": value >= target, "==": value == target}[op]
+    return {"<": value < target, "<=": value <= target, ">=": value >= target,
+            "==": value == target}[op]
 
 
 def run_suite(
