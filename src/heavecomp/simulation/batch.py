@@ -64,6 +64,7 @@ def run_bench(
     modes = tuple(modes)
     seeds = tuple(seeds)
     # one task per (case, seed): both modes share its sea synthesis and the Wiener design
+    cases = tuple(cases)
     groups = [(c, modes, s) for c in cases for s in seeds]
     total = len(groups) * len(modes) * len(controllers)
     n_workers = (os.cpu_count() or 1) if workers is None else int(workers)
@@ -77,10 +78,11 @@ def run_bench(
                 progress(len(rows), total,
                          f"{row.case.case} {row.mode} {row.controller} seed {row.seed}")
 
+    order = ([c.case for c in cases], seeds)
     if n_workers == 1:
         for case, group_modes, seed in groups:
             collect(_bench_group(case, group_modes, seed, controllers, system))
-        return _in_order(rows, modes)
+        return _in_order(rows, modes, order)
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
@@ -95,24 +97,28 @@ def run_bench(
                              initargs=(os.getpid(),))
     futures = []
     try:
+        # the heavier seas first (more limits act, more sub-steps): the last tasks are
+        # the short ones, so that neither worker waits long for the other at the end
         futures = [ex.submit(_bench_group, c, m, s, controllers, system)
-                   for c, m, s in groups]
+                   for c, m, s in reversed(groups)]
         for fut in futures:  # in submission order: deterministic row order
             collect(fut.result())
     except BaseException:  # Ctrl-C, SIGTERM, a failed run: end the workers, wait on nothing
         stop_pool(ex, futures)
         raise
     ex.shutdown(wait=True)
-    return _in_order(rows, modes)
+    return _in_order(rows, modes, order)
 
 
-def _in_order(rows: list[BenchRow], modes: tuple[str, ...]) -> list[BenchRow]:
-    """Rows ordered case, mode, seed, controller (the order of the tables and CSVs)."""
+def _in_order(rows: list[BenchRow], modes: tuple[str, ...],
+              order: tuple[list[str], tuple[int, ...]]) -> list[BenchRow]:
+    """Rows ordered case, mode, seed (each as given), controller (the order of the
+    tables and CSVs), whatever order the groups ran in."""
     rank = {m: i for i, m in enumerate(modes)}
-    cases = {}
-    for r in rows:
-        cases.setdefault(r.case.case, len(cases))
-    return sorted(rows, key=lambda r: (cases[r.case.case], rank[r.mode]))  # stable: seeds
+    case_rank = {c: i for i, c in enumerate(order[0])}
+    seed_rank = {s: i for i, s in enumerate(order[1])}
+    return sorted(rows, key=lambda r: (case_rank[r.case.case], rank[r.mode],
+                                       seed_rank[r.seed]))  # stable: controllers
 
 
 def _worker_init(parent_pid: int) -> None:
