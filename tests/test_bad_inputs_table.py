@@ -205,7 +205,7 @@ case("simulate", "motion-scale-nan", f"{SIM} --motion {{in}}/m.csv --motion-scal
 case("simulate", "motion-scale-zero", f"{SIM} --motion {{in}}/m.csv --motion-scale 0",
      "--motion-scale", files={"m.csv": _csv()})
 case("simulate", "motion-column", f"{SIM} --motion {{in}}/m.csv --motion-column z",
-     "m.csv", "'z'", files={"m.csv": _csv()})
+     "m.csv", "'z'", "--motion-time-column/--motion-column", files={"m.csv": _csv()})
 case("simulate", "motion-short", f"{SIM} --motion {{in}}/m.csv", "m.csv", "record",
      files={"m.csv": _csv(rows=400)})
 case("simulate", "rig-missing", f"{SIM} --hs 2 --rig {{in}}/nope.toml", "nope.toml")
@@ -410,6 +410,20 @@ case("csv", "huge-file", CSVIN, "--input", "m.csv", "memory", "split",
 case("csv", "huge-file-motion", f"{SIM} --motion {{in}}/m.csv", "--motion", "m.csv",
      "memory", files={"m.csv": _sparse_csv(17 << 30)})
 
+# issue 19.7: a record in another unit (every sample plausible to the gate, but the whole
+# too large for a sea: a 20 s swell of 21 m amplitude), and a CSV hint naming simulate's own
+# options
+_T20 = np.arange(0, 400, 0.5)
+_CM = _rows(_T20, 21.0 * np.sin(2 * np.pi * _T20 / 20.0))
+case("csv", "range-motion", f"{SIM} --motion {{in}}/m.csv", "--motion", "m.csv", "range 42 m",
+     "--motion-scale 0.001", files={"m.csv": _CM})
+case("csv", "range-input", CSVIN, "--input", "m.csv", "std 14.85 m", "--motion-scale 0.001",
+     files={"m.csv": _CM})
+case("csv", "mm-input-scale-nan", f"{CSVIN} --motion-scale nan", "--motion-scale",
+     files={"m.csv": _csv()})
+case("csv", "semicolon-missing-column", CSVIN, "m.csv", "no column 'heave'", "'z'",
+     files={"m.csv": "time;z\n" + "".join(f"{k},5;0,{k % 7}\n" for k in range(50))})
+
 # CDIP netCDF
 NC = "predict --input {in}/x.nc"
 case("cdip", "bad-month", NC, "x.nc", "XYZ/t", files={
@@ -515,6 +529,39 @@ case("rig", "heave-period-tiny", RIG, "r.toml", "vessel.heave_period", "1e-09", 
                            ("vessel.heave_period", "heave_period = 1e-9"))})
 case("rig", "live-period", "live --simulate --duration 1 --rig {in}/r.toml", "loop.period",
      files={"r.toml": _rig(("loop.period", "period = 0.02"), ("mru.rate", "rate = 50.0"))})
+
+# issue 19.7: units in the rig, and plain numbers in a unit slip
+case("rig", "supply-350", RIG, "r.toml", "winch.supply_pressure", "did you mean \"350 bar\"",
+     "3.5e7 Pa", files={"r.toml": _rig(("winch.supply_pressure", "supply_pressure = 350"))})
+case("rig", "both-in-bar", RIG, "r.toml", "winch.supply_pressure", "did you mean \"350 bar\"",
+     files={"r.toml": _rig(("winch.supply_pressure", "supply_pressure = 350"),
+                           ("winch.relief_pressure", "relief_pressure = 380"))})
+case("rig", "load-100", RIG, "r.toml", "winch.load_mass", "did you mean \"100 t\"", files={
+    "r.toml": _rig(("winch.load_mass", "load_mass = 100"))})
+case("rig", "speed-m-per-min", RIG, "r.toml", "winch.max_speed", "\"62.5 m/min\"", files={
+    "r.toml": _rig(("winch.max_speed", "max_speed = 62.5"))})
+case("rig", "displacement-ml", RIG, "r.toml", "winch.motor_displacement", "\"355 ml/rev\"",
+     files={"r.toml": _rig(("winch.motor_displacement", "motor_displacement = 355"))})
+case("rig", "motor-rpm", RIG, "r.toml", "winch.max_motor_speed", "\"2000 rpm\"", files={
+    "r.toml": _rig(("winch.max_motor_speed", "max_motor_speed = 2000"))})
+case("rig", "pressure-in-m", RIG, "r.toml", "winch.supply_pressure", "'350 m'", "Pa",
+     "\"350 bar\"", files={"r.toml": _rig(("winch.supply_pressure",
+                                             'supply_pressure = "350 m"'))})
+case("rig", "unknown-unit", RIG, "r.toml", "winch.supply_pressure", "'350 barr'", "Pa",
+     files={"r.toml": _rig(("winch.supply_pressure", 'supply_pressure = "350 barr"'))})
+case("rig", "displacement-no-angle", RIG, "r.toml", "winch.motor_displacement", "'355 ml'",
+     "m^3/rad", files={"r.toml": _rig(("winch.motor_displacement",
+                                        'motor_displacement = "355 ml"'))})
+case("rig", "unit-out-of-range", RIG, "r.toml", "winch.supply_pressure", "'2000 bar'",
+     "(2e8 Pa)", files={"r.toml": _rig(("winch.supply_pressure",
+                                         'supply_pressure = "2000 bar"'))})
+
+# issue 19.7: a sea steeper than DNV-RP-C205 sec. 3.5.5 allows
+case("simulate", "steep-default-tp", f"{SIM} --hs 25", "--hs", "Tp 9 s", "1/15.9",
+     "Tp >= 20.1 s")
+case("simulate", "steep", f"{SIM} --hs 20 --tp 5", "--hs/--tp", "1/15 ", "Tp >= 17.9 s")
+case("predict", "steep", "predict --hs 10 --tp 4", "--hs/--tp", "Tp >= 10.7 s")
+case("live", "steep", f"{LIVE} --hs 10 --tp 4", "--hs/--tp", "Tp >= 10.7 s")
 
 # criteria TOML (operability --criteria)
 CRI = "operability --criteria {in}/c.toml"

@@ -36,7 +36,7 @@ CLI_MODULES = {"heavecomp.cli", "heavecomp.__main__", "heavecomp._entry", "heave
 LAYERS = {
     "heavecomp": BASE, "_validation": BASE, "_budget": BASE, "_cache": BASE,
     "_console": BASE, "_diskcache": BASE, "_files": BASE, "_interrupt": BASE,
-    "_staging": BASE, "_threads": BASE, "_toml": BASE, "caches": BASE, "io": BASE,
+    "_staging": BASE, "_threads": BASE, "_toml": BASE, "_units": BASE, "caches": BASE, "io": BASE,
     "sea": PHYSICS, "vessel": PHYSICS, "hydraulics": PHYSICS, "valve": PHYSICS,
     "plant": PHYSICS, "delay": PHYSICS, "hydro": PHYSICS, "metrics": PHYSICS,
     "motion": PHYSICS, "system": PHYSICS, "mru": PHYSICS,

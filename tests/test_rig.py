@@ -90,8 +90,28 @@ BAD_RIGS = [
     ("[winch]\nn_motrs = 8\n", "winch.n_motrs: unknown key; did you mean 'n_motors'?"),
     ("[wench]\nn_motors = 8\n", "unknown section [wench]; did you mean 'winch'?"),
     ("[winch]\nload_mass = -5.0\n", "winch.load_mass: must be in [1, 5e+07] kg, got -5.0"),
-    ('[winch]\nsupply_pressure = "350 bar"\n', "winch.supply_pressure: must be a finite number"
-     " in Pa"),
+    ('[winch]\nsupply_pressure = "350 m"\n', "winch.supply_pressure: '350 m' is not a"
+     ' pressure; expected a pressure: a number in Pa or a string such as "350 bar"'),
+    ('[winch]\nsupply_pressure = "350 bra"\n', "winch.supply_pressure: unknown unit in"),
+    ('[winch]\nsupply_pressure = "2000 bar"\n', "winch.supply_pressure: must be in [100000,"
+     " 1e+08] Pa, got '2000 bar' (2e8 Pa)"),
+    # issue 19.7: a plain number in a unit slip, for the key the user wrote
+    ("[winch]\nsupply_pressure = 350\n", 'winch.supply_pressure: 350 Pa is under 1 bar,'
+     ' implausible (a plain number is in Pa): did you mean "350 bar" (3.5e7 Pa)?'),
+    ("[winch]\nsupply_pressure = 350\nrelief_pressure = 380\n", 'winch.supply_pressure: 350'
+     ' Pa is under 1 bar, implausible (a plain number is in Pa): did you mean "350 bar"'),
+    ("[winch]\nrelief_pressure = 380\n", 'did you mean "380 bar" (3.8e7 Pa)?'),
+    ("[winch]\nload_mass = 100\n", 'winch.load_mass: 100 kg is under 1 t, implausible (a plain'
+     ' number is in kg): did you mean "100 t" (1e5 kg)?'),
+    ("[winch]\nrated_load = 200\n", 'winch.rated_load: 200 kg is under 1 t'),
+    ("[winch]\nmax_speed = 62.5\n", 'winch.max_speed: 62.5 m/s is over 10 m/s, implausible (a'
+     ' plain number is in m/s): did you mean "62.5 m/min" (1.042 m/s)?'),
+    ("[winch]\nmotor_displacement = 355\n", 'did you mean "355 ml/rev" (5.65e-5 m^3/rad)?'),
+    ("[winch]\nmax_motor_speed = 2000\n", 'did you mean "2000 rpm" (209.4 rad/s)?'),
+    ("[winch]\nchamber_volume = 4\n", 'did you mean "4 l" (0.004 m^3)?'),
+    ('[winch]\nmotor_displacement = "355 ml"\n', "winch.motor_displacement: '355 ml' names no"
+     ' angle; expected m^3/rad: give it per revolution or radian, e.g. "355 ml/rev"'),
+    ('[winch]\nload_mass = "heavy"\n', "winch.load_mass: unknown unit in 'heavy'"),
     ("[winch]\nrelief_pressure = 3.0e7\n", "winch.relief_pressure: must be in"),
     ("[winch]\nload_mass = 1.9e6\n", "winch: load_mass 1.9e+06 kg needs 2066 bar to hoist"),
     ("[vessel]\ntip_position = [1.0, 2.0]\n", "vessel.tip_position: must be [x, y, z] in m"),

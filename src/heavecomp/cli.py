@@ -171,6 +171,8 @@ def _build_parser() -> argparse.ArgumentParser:
                    " netCDF (.nc); or a Sofar Spotter FLT CSV")
     q.add_argument("--time-column", default="time")
     q.add_argument("--heave-column", default="heave")
+    q.add_argument("--motion-scale", type=float, default=1.0,
+                   help="factor on the --input record's heave (e.g. 0.001 for mm; default 1)")
     q.add_argument("--train", type=float, default=100.0, help="training length [s]")
     q.add_argument("--horizon", type=float,
                    help="forecast length [s] (default 15 s; with --rolling 1 s ahead)")
@@ -218,8 +220,13 @@ def _rig(args: argparse.Namespace):
 
     if getattr(args, "rig", None) is None:
         return Rig.default()
-    return load_rig(require_input_path("--rig", args.rig, example="rig.toml",
-                                       hint=f"write one with `heavecomp init {args.rig}`"))
+    rig = load_rig(require_input_path("--rig", args.rig, example="rig.toml",
+                                      hint=f"write one with `heavecomp init {args.rig}`"))
+    if not getattr(args, "_rig_warned", False):  # once per command, on stderr
+        for w in rig.warnings():
+            print(f"heavecomp: warning: --rig {args.rig}: {w}", file=sys.stderr)
+        args._rig_warned = True
+    return rig
 
 
 def _init(args: argparse.Namespace) -> int:
@@ -257,6 +264,7 @@ def _simulate(args: argparse.Namespace) -> int:
     hs = _check_range("--hs", args.hs, HS_MIN, HS_MAX, "m", lo_open=False)
     tp = bench_tp(hs) if args.tp is None else _check_range("--tp", args.tp, *TP_RANGE, "s",
                                                             lo_open=False)
+    _require_steepness(hs, tp, args.tp is None)
     heading = AHC_BENCH.heading if args.heading is None else math.radians(
         require_finite("--heading [deg]", args.heading))
     if args.spectrum == "pm" and args.gamma is not None:
@@ -310,6 +318,14 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.out is not None:
         _write_outputs(args, out, res, res.motion, sc)
     return rc
+
+
+def _require_steepness(hs: float, tp: float, default_tp: bool) -> None:
+    """A sea steeper than DNV-RP-C205 sec. 3.5.5 allows: one line naming the options."""
+    from heavecomp.sea import require_steepness
+
+    require_steepness(hs, tp, "--hs (with AHC-Bench's Tp for it; give --tp)" if default_tp
+                      else "--hs/--tp")
 
 
 def _fault(args: argparse.Namespace):
@@ -425,6 +441,11 @@ def _run_summary(sc, res, rig, hs: float, tp: float, benchmark: str | None,
     """The JSON object of one run (``simulate --json``): what ran, every figure, the rig."""
     vessel = sc.system.vessel
     g = res.gains
+    exceeded = sc.system.winch.exceeded(res.metrics.max_pressure, res.metrics.max_speed)
+    for w in exceeded:  # the run's own: said now, after it (the others were, before it)
+        print(f"heavecomp: warning: {w}", file=sys.stderr)
+    record = [f"--motion: {w}" for w in extra.get("motion_warnings", ())]
+    rig_warnings = [f"--rig: {w}" for w in rig.warnings()]
     return {
         "mode": sc.mode, "hs_m": hs, "tp_s": tp, "delay_s": sc.system.delay, **extra,
         "mru_noise_m": sc.system.mru.noise_std, "mru_latency_s": sc.system.mru.latency,
@@ -433,6 +454,7 @@ def _run_summary(sc, res, rig, hs: float, tp: float, benchmark: str | None,
         "ar_order": res.ar_order, "kp": g.kp, "ti_s": g.ti if math.isfinite(g.ti) else None,
         "td_s": g.td, "vessel": "default" if vessel is None else vessel.name,
         "benchmark": benchmark, "heavecomp_version": res.version, "rig": rig.summary(),
+        "warnings": [*rig_warnings, *record, *exceeded],
     }
 
 
@@ -498,6 +520,8 @@ def _print_run(args: argparse.Namespace, out: dict, heading: str, ar_order: int)
         print(f"  fallback: {out['fallback']}")
     for note in out.get("motion_notes", ()):
         print(f"  record: {note}")
+    for w in out.get("warnings", ()):
+        print(f"  warning: {w}")
     return 0
 
 
@@ -510,10 +534,9 @@ def _simulate_record(args: argparse.Namespace, rig, controller: Any) -> int:
     from heavecomp.simulation.measured import record_motion
 
     system = _run_system(args, rig)
-    scale = require_finite("--motion-scale", args.motion_scale)
-    if scale == 0.0:
-        raise HeavecompInputError("--motion-scale must not be 0")
-    record = _read_record("--motion", args.motion, args.motion_time_column, args.motion_column)
+    scale = _motion_scale(args)
+    record = _read_record("--motion", args.motion, args.motion_time_column, args.motion_column,
+                          "--motion-time-column/--motion-column")
     record, warnings = _screen_record("--motion", record, scale=scale,
                                       column_option="--motion-column",
                                       scale_option="--motion-scale")
@@ -573,15 +596,36 @@ def _require_samples(train: float, horizon: float, period: float, what: str) -> 
                                   f" ({period:g} s), got {horizon:g} s")
 
 
-def _read_record(option: str, path: Path, time_column: str, heave_column: str):
-    """``read_record``, its one-line error prefixed with the option that named the file."""
+def _read_record(option: str, path: Path, time_column: str, heave_column: str,
+                 column_options: str = "--time-column/--heave-column"):
+    """``read_record``, its one-line error prefixed with the option that named the file
+    (``column_options``: the command's options that name a CSV's columns)."""
     from heavecomp.io import read_record
 
     path = require_input_path(option, path, hint="give the path of a heave record")
     try:
-        return read_record(path, time_column, heave_column)
+        return read_record(path, time_column, heave_column, column_options=column_options)
     except HeavecompInputError as exc:
         raise HeavecompInputError(f"{option}: {exc}") from None
+
+
+def _scaled(record, scale: float):
+    """``predict --input``'s record times ``--motion-scale`` (itself when it is 1)."""
+    if scale == 1.0:
+        return record
+    from heavecomp.io import HeaveRecord
+
+    return HeaveRecord(record.t, record.z * scale, record.dt, record.source,
+                       (*record.notes, f"heave scaled by --motion-scale {scale:g}"),
+                       n_infinite=record.n_infinite)
+
+
+def _motion_scale(args: argparse.Namespace) -> float:
+    """``--motion-scale``, finite and not 0."""
+    scale = require_finite("--motion-scale", args.motion_scale)
+    if scale == 0.0:
+        raise HeavecompInputError("--motion-scale must not be 0")
+    return scale
 
 
 def _screen_record(option: str, record, **kw: Any):
@@ -629,7 +673,9 @@ def _predict(args: argparse.Namespace) -> int:
         if args.hs is not None or args.tp is not None:
             raise HeavecompInputError("give either --input FILE or --hs/--tp, not both")
         rec = _read_record("--input", args.input, args.time_column, args.heave_column)
-        rec, warnings = _screen_record("--input", rec, column_option="--heave-column")
+        rec, warnings = _screen_record("--input", _scaled(rec, _motion_scale(args)),
+                                       column_option="--heave-column",
+                                       scale_option="--motion-scale")
         segs = rec.segments(train + horizon)
         if not segs:
             raise HeavecompInputError(
@@ -655,6 +701,7 @@ def _predict(args: argparse.Namespace) -> int:
 
         hs = args.hs
         tp = bench_tp(hs) if args.tp is None else args.tp
+        _require_steepness(hs, tp, args.tp is None)
         sea = SeaState(hs=hs, tp=tp, heading=AHC_BENCH.heading)
         rig_dt = float(_rig(args).system().dt)
         _require_samples(train, horizon, 10 * rig_dt, "of the 10-sample block means")
@@ -712,7 +759,8 @@ def _predict_rolling(args: argparse.Namespace) -> int:
     train, refit = args.train, args.refit
     make_predictor(name)  # fails early, with one line, if it is not available
     rec = _read_record("--input", args.input, args.time_column, args.heave_column)
-    rec, warnings = _screen_record("--input", rec, column_option="--heave-column")
+    rec, warnings = _screen_record("--input", _scaled(rec, _motion_scale(args)),
+                                   column_option="--heave-column", scale_option="--motion-scale")
     if horizon < 0.5 * rec.dt:
         raise HeavecompInputError(f"--horizon must be at least half a sample period of --input"
                                   f" ({0.5 * rec.dt:g} s), got {horizon:g} s")

@@ -43,6 +43,7 @@ __all__ = [
     "WinchSpec",
     "HydraulicWinch",
     "DriveArithmetic",
+    "LIMIT_MARGIN",
     "hydraulic_natural_frequency",
     "hydraulic_damping_ratio",
     "motor_transfer_function",
@@ -54,6 +55,11 @@ __all__ = [
 
 GRAVITY = 9.81  # [m/s^2]
 _RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
+#: How far a run's peak pressure may rise above the relief setting, and its peak speed
+#: above the drive's top speed, before the run is said to exceed them [-]: a relief valve's
+#: pressure override at its rated flow is a few per cent of its setting, and the speed
+#: guard lets the hook overshoot the top speed by about as much.
+LIMIT_MARGIN = 0.05
 
 
 @dataclass(frozen=True)
@@ -205,6 +211,41 @@ class HydraulicWinch:
                 f" to hoist at top speed, not below the supply pressure"
                 f" {self.supply_pressure / 1e5:.0f} bar; add motors or lower the load"
             )
+
+    def exceeded(self, max_pressure: float, max_speed: float) -> tuple[str, ...]:
+        """What a run's peaks exceed of this drive's limits, one line each (empty: none).
+
+        Parameters
+        ----------
+        max_pressure : float
+            Largest |load pressure| of the run [Pa].
+        max_speed : float
+            Largest |hook speed| of the run [m/s].
+
+        Notes
+        -----
+        A relief valve passes :attr:`relief_coefficient` (|p_L| - p_relief), so the
+        pressure rises above its cracking pressure while it passes flow, as a real
+        valve's pressure override does; beyond :data:`LIMIT_MARGIN` above it (and above
+        the top speed) the run left the range the drive is built for, and a figure
+        there is not a real drive's.
+        """
+        out = []
+        bar = 1e5
+        over = max_pressure / self.relief_pressure - 1.0
+        if over > LIMIT_MARGIN:
+            out.append(f"max_pressure_bar {max_pressure / bar:.0f} bar exceeds the relief"
+                       f" valves' setting, {self.relief_pressure / bar:.0f} bar"
+                       f" (winch.relief_pressure), by {100 * over:.0f} %:"
+                       " the drive cannot hold that pressure; the run's figures are not a"
+                       " real drive's")
+        top = self.spec.max_speed
+        if max_speed > (1.0 + LIMIT_MARGIN) * top:
+            out.append(f"max_speed_m_per_min {60 * max_speed:.1f} m/min exceeds the drive's"
+                       f" top speed, {60 * top:.1f} m/min (winch.max_speed), by"
+                       f" {100 * (max_speed / top - 1):.0f} %: the motors cannot turn that"
+                       " fast; the run's figures are not a real drive's")
+        return tuple(out)
 
     # --- derived quantities ------------------------------------------------
     @property

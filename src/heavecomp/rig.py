@@ -513,6 +513,17 @@ class Rig:
             delay=self.loop.dead_time, dt=self.loop.period, plant_kind=self.loop.plant,
             plant_step=self.loop.plant_step, end_stop=self.loop.end_stop)
 
+    def warnings(self) -> tuple[str, ...]:
+        """What in this rig runs, but outside what it is rated for (one line each, for
+        stderr and a run's JSON ``warnings``): a load above the rated one."""
+        w = self.winch
+        out = []
+        if w.load_mass > w.rated_load:
+            out.append(f"winch.load_mass: the load, {w.load_mass / 1e3:.4g} t, is above the"
+                       f" rig's rated load, {w.rated_load / 1e3:.4g} t (winch.rated_load): the"
+                       " run is outside what the drive is designed for")
+        return tuple(out)
+
     def summary(self) -> dict[str, Any]:
         """The rig's values as plain data (for a run's JSON)."""
         out: dict[str, Any] = {"source": self.source or "built-in"}
@@ -528,6 +539,9 @@ class Rig:
         lines = [
             "# heavecomp rig: one description of the system (heavecomp init writes this).",
             "# All values in SI units, as commented. Read by `heavecomp ... --rig FILE`.",
+            "# A number may also be a string with its unit (converted once, with pint):",
+            '# "350 bar", "200 t", "62.5 m/min", "355 ml/rev", "2000 rpm", "45 m", "0.5 s".',
+            "# A plain number in a unit slip (supply_pressure = 350 meant as bar) is refused.",
             "# Each comment ends with the key's physical range; a value outside it is refused.",
             "",
         ]
@@ -538,7 +552,8 @@ class Rig:
                 md = f.metadata
                 allowed = _allowed(md)
                 lines.append(f"{f.name} = {_toml_value(getattr(obj, f.name))}"
-                             f"  # [{md['unit']}] {md['doc']}"
+                             f"  # [{md['unit']}]{_unit_string(f.name, getattr(obj, f.name))}"
+                             f" {md['doc']}"
                              + (f"; {allowed}" if allowed else ""))
             if sec == "winch":
                 w = self.winch.hydraulic_winch()
@@ -587,6 +602,27 @@ def _is_number(x: Any) -> bool:
         isinstance(x, float) and math.isfinite(x))
 
 
+def _unit_string(name: str, value: Any) -> str:
+    """`` (or "350 bar")``: the key's value in its everyday unit, for ``init``'s comments
+    ("" for a key without one, :data:`heavecomp._units.SLIPS`)."""
+    from heavecomp._units import SLIPS, short
+
+    slip = SLIPS.get(name)
+    if slip is None or not _is_number(value):
+        return ""
+    return f' (or "{short(value / slip.factor)} {slip.unit}")'
+
+
+def _si_text(value: Any) -> str:
+    """A converted value for a message: 3.5e7, or [x, y, z]."""
+    from heavecomp._units import short
+
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(short(float(x)) if _is_number(x) else repr(x)
+                               for x in value) + "]"
+    return short(float(value))
+
+
 def _hint(key: str, options: list[str]) -> str:
     close = difflib.get_close_matches(key, options, n=1, cutoff=0.6)
     return f"; did you mean {close[0]!r}?" if close else f"; known keys: {', '.join(options)}"
@@ -597,10 +633,13 @@ def _check(path: str, value: Any, md: dict[str, Any]) -> Any:
     unit = "" if md["unit"] in ("-", "") else f" {md['unit']}"
     check = md["check"]
 
+    raw = value  # as written (a string with a unit is converted below)
+
     def bad(what: str) -> HeavecompInputError:
         from heavecomp._validation import quote
 
-        return HeavecompInputError(f"{path}: must be {what}, got {quote(value)}")
+        si = "" if raw is value else f" ({_si_text(value)}{unit})"
+        return HeavecompInputError(f"{path}: must be {what}, got {quote(raw)}{si}")
 
     if check in ("text", "plant", "controller"):
         if not isinstance(value, str) or not value:
@@ -623,6 +662,23 @@ def _check(path: str, value: Any, md: dict[str, Any]) -> Any:
             raise bad(f"a whole number {_allowed(md)}")
         return value
     # numbers are compared before float() (a TOML integer may have any number of digits)
+    if isinstance(value, str) and check == "range" and md["unit"] not in ("-", ""):
+        from heavecomp._units import to_si
+
+        value = to_si(path, value, md["unit"])  # "350 bar": SI, then checked as a number
+    elif check == "point" and isinstance(value, list) and any(isinstance(x, str)
+                                                               for x in value):
+        from heavecomp._units import to_si
+
+        value = [to_si(f"{path}[{i}]", x, md["unit"]) if isinstance(x, str) else x
+                 for i, x in enumerate(value)]
+    elif check == "range" and _is_number(value) and abs(value) < 1e300:  # (a float)
+        from heavecomp._units import unit_slip
+
+        slip = unit_slip(path, path.rpartition(".")[2], float(value), md["unit"], md["lo"],
+                         md["hi"])
+        if slip is not None:
+            raise slip
     if check == "point":
         if (not isinstance(value, list) or len(value) != 3
                 or not all(_is_number(x) for x in value)):

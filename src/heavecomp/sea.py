@@ -37,6 +37,9 @@ __all__ = [
     "spectral_stats",
     "synthesize",
     "wave_components",
+    "steepness_limit",
+    "min_tp",
+    "require_steepness",
 ]
 
 SPECTRA = ("jonswap", "pm")
@@ -44,6 +47,52 @@ _X_CUTOFF = 0.1  # x = omega/omega_p; below it exp(-1.25 x^-4) <= exp(-12500) ==
 _NORM_STEP = 1.0 / 2000.0  # step in x of the JONSWAP normalisation grid, x in (0, 40]
 _NORM_XMAX = 40.0
 _MEMORY_BUDGET = 64 * 2**20  # [bytes] intermediates per group of blocks in synthesize
+
+
+#: DNV-RP-C205 sec. 3.5.5 (limiting steepness of a sea state): the average steepness
+#: S_p = Hs / (g Tp^2 / (2 pi)) (Hs over the deep-water length of a wave of period Tp)
+#: stays within 1/15 for Tp <= 8 s and 1/25 for Tp >= 15 s, linear in Tp between.
+STEEPNESS_POINTS = ((8.0, 1.0 / 15.0), (15.0, 1.0 / 25.0))  # ([s], [-])
+_G = 9.81  # [m/s^2]
+
+
+def steepness_limit(tp: float) -> float:
+    """Largest average steepness Hs / (g Tp^2 / 2 pi) of a sea of peak period ``tp`` [s]
+    (DNV-RP-C205 sec. 3.5.5: 1/15 up to 8 s, 1/25 from 15 s, linear between) [-]."""
+    (t0, s0), (t1, s1) = STEEPNESS_POINTS
+    return float(np.interp(tp, (t0, t1), (s0, s1)))
+
+
+def min_tp(hs: float) -> float:
+    """Shortest peak period [s] a sea of ``hs`` [m] can have (DNV-RP-C205 sec. 3.5.5).
+
+    Hs = S(Tp) g Tp^2 / (2 pi) is solved for Tp: in closed form on each constant part of
+    S, by bisection on the linear part (where S(Tp) Tp^2 increases with Tp).
+    """
+    (t0, s0), (t1, s1) = STEEPNESS_POINTS
+    need = 2.0 * math.pi * hs / _G  # = S(Tp) Tp^2
+    if need <= s0 * t0 * t0:
+        return math.sqrt(need / s0)
+    if need >= s1 * t1 * t1:
+        return math.sqrt(need / s1)
+    lo, hi = t0, t1
+    for _ in range(60):  # 2^-60 of 7 s
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if steepness_limit(mid) * mid * mid < need else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def require_steepness(hs: float, tp: float, what: str = "--hs/--tp") -> None:
+    """One line (exit 2) unless a sea of ``hs`` [m] and ``tp`` [s] can exist: its average
+    steepness within DNV-RP-C205 sec. 3.5.5's limit (:func:`steepness_limit`)."""
+    steep = 2.0 * math.pi * hs / (_G * tp * tp)
+    limit = steepness_limit(tp)
+    if steep > limit * (1.0 + 1e-12):
+        raise HeavecompInputError(
+            f"{what}: Hs {hs:g} m with Tp {tp:g} s is steeper than a sea can be: its"
+            f" steepness Hs / (g Tp^2 / 2 pi) = 1/{1 / steep:.3g} exceeds DNV-RP-C205"
+            f" sec. 3.5.5's limit 1/{1 / limit:.3g} at Tp {tp:g} s; for Hs {hs:g} m give"
+            f" Tp >= {math.ceil(10 * min_tp(hs)) / 10:g} s")
 
 
 def _require_int(name: str, value: object, low: int) -> int:

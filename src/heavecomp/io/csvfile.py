@@ -82,11 +82,36 @@ def _require_size(path: Path) -> None:
         "split the record into shorter files")
 
 
-def _rows(reader: Iterator[list[str]], path: Path) -> Iterator[tuple[int, list[str]]]:
+def _delimiter(path: Path) -> str:
+    """The CSV's separator, told from its header line (its first non-blank line): ``;``
+    (common where the decimal mark is a comma) or a tab where the header has one and no
+    comma, else ``,``."""
+    try:
+        with path.open(encoding="utf-8-sig", errors="replace") as fh:
+            for text in fh:
+                if text.strip():
+                    break
+            else:
+                return ","
+    except OSError as exc:
+        raise HeavecompInputError(f"{path}: cannot read ({exc.strerror})") from None
+    if "," in text:
+        return ","
+    return ";" if ";" in text else "\t" if "\t" in text else ","
+
+
+def _decimal_point(row: list[str]) -> list[str]:
+    """A row of a ``;``-separated CSV with its decimal commas as points ("1,25" -> "1.25")."""
+    return [c.replace(",", ".") if c.count(",") == 1 and "." not in c else c for c in row]
+
+
+def _rows(reader: Iterator[list[str]], path: Path,
+          decimal_comma: bool = False) -> Iterator[tuple[int, list[str]]]:
     """``(line, row)`` of each remaining row (``line``: the file's line number)."""
     try:
         for row in reader:
-            yield reader.line_num, row  # type: ignore[attr-defined]
+            yield reader.line_num, (_decimal_point(row) if decimal_comma  # type: ignore[attr-defined]
+                                    else row)
     except OSError as exc:
         raise HeavecompInputError(f"{path}: cannot read ({exc.strerror})") from None
     except csv.Error as exc:
@@ -98,15 +123,18 @@ def _csv_file(path: Path) -> Iterator[tuple[list[str], Iterator[tuple[int, list[
     """``(header, rows)`` of a CSV file, the rows streamed as ``(line, cells)``.
 
     The size is checked first (:func:`_require_size`); a UTF-8 byte-order mark is
-    skipped; blank lines before the header are skipped.
+    skipped; blank lines before the header are skipped. The separator is told from the
+    header line (:func:`_delimiter`); in a ``;``-separated file a cell with one comma and
+    no point is a decimal comma ("1,25" is 1.25).
     """
     _require_size(path)
+    sep = _delimiter(path)
     try:
         fh = path.open(newline="", encoding="utf-8-sig", errors="replace")
     except OSError as exc:
         raise HeavecompInputError(f"{path}: cannot read ({exc.strerror})") from None
     with fh:
-        rows = _rows(csv.reader(fh), path)
+        rows = _rows(csv.reader(fh, delimiter=sep), path, decimal_comma=sep == ";")
         for _, first in rows:
             if any(c.strip() for c in first):
                 yield [c.strip() for c in first], rows
@@ -114,19 +142,25 @@ def _csv_file(path: Path) -> Iterator[tuple[list[str], Iterator[tuple[int, list[
         raise HeavecompInputError(f"{path}: empty file; expected a header row and data rows")
 
 
+#: The options that name a generic CSV's columns, for a "no column" message (the
+#: caller's command line passes its own: ``simulate --motion`` has other names).
+COLUMN_OPTIONS = "--time-column/--heave-column"
+
+
 def _read_generic_csv(path: Path, time_column: str, heave_column: str,
-                      strict: bool = False) -> HeaveRecord:
+                      strict: bool = False, column_options: str = COLUMN_OPTIONS) -> HeaveRecord:
     """A CSV with a header and columns time [s] and heave [m]; NaN/empty heave is missing.
 
     ``strict``: a NaN or empty heave, or a row without a time, is an error instead (one
-    line naming the file's line).
+    line naming the file's line). ``column_options``: the options named in a "no column"
+    message ("time/heave options", as "--time-column/--heave-column").
     """
     with _csv_file(path) as (header, rows):
         for c in (time_column, heave_column):
             if c not in header:
                 raise HeavecompInputError(
                     f"{path}: no column {quote(c)} (columns: {_columns(header)}); name the"
-                    " columns with --time-column/--heave-column"
+                    f" columns with {column_options}"
                 )
         it, iz = header.index(time_column), header.index(heave_column)
         t_arr, z_arr, lines = array("d"), array("d"), array("q")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from heavecomp._validation import HeavecompInputError, require_path
 from heavecomp.io.cdip import read_cdip_nc
-from heavecomp.io.csvfile import _read_generic_csv
+from heavecomp.io.csvfile import COLUMN_OPTIONS, _read_generic_csv
 from heavecomp.io.record import HeaveRecord
 from heavecomp.io.spotter import read_spotter_csv
 
@@ -22,7 +22,8 @@ _NETCDF3_MAGIC = b"CDF"
 
 
 def read_record(
-    path: Path | str, time_column: str = "time", heave_column: str = "heave"
+    path: Path | str, time_column: str = "time", heave_column: str = "heave",
+    column_options: str = COLUMN_OPTIONS,
 ) -> HeaveRecord:
     """Read a heave record of any supported format.
 
@@ -36,6 +37,8 @@ def read_record(
           samples (NaN, counted as gaps), rows without a time are dropped.
     time_column, heave_column : str
         Column names for the generic CSV (ignored for the instrument formats).
+    column_options : str
+        The options that name them, for a "no column" message (the command's own).
 
     Returns
     -------
@@ -66,4 +69,4 @@ def read_record(
     first = head.decode("utf-8", errors="replace").splitlines()
     if first and "outz(mm)" in first[0]:
         return read_spotter_csv(path)
-    return _read_generic_csv(path, time_column, heave_column)
+    return _read_generic_csv(path, time_column, heave_column, column_options=column_options)

@@ -151,7 +151,7 @@ def _scenario(args: argparse.Namespace):
     from heavecomp._validation import HeavecompInputError, require_input_path
     from heavecomp.rig import Rig, load_rig
     from heavecomp.scenarios import AHC_BENCH, Scenario, bench_scenario, bench_tp
-    from heavecomp.sea import SeaState
+    from heavecomp.sea import SeaState, require_steepness
 
     if args.seed < 0:
         raise HeavecompInputError(f"--seed must be >= 0, got {args.seed}")
@@ -167,6 +167,8 @@ def _scenario(args: argparse.Namespace):
     if args.hs is not None:
         hs = _in_range("--hs", args.hs, 0.01, 30.0, "m")
         tp = bench_tp(hs) if args.tp is None else _in_range("--tp", args.tp, 1.0, 40.0, "s")
+        require_steepness(hs, tp, "--hs (with AHC-Bench's Tp for it; give --tp)"
+                          if args.tp is None else "--hs/--tp")
         sea = SeaState(hs=hs, tp=tp, heading=AHC_BENCH.heading)
         return Scenario(sea=sea, mode=args.mode, seed=args.seed, system=system)
     cases = {c.case: c for c in AHC_BENCH.cases}

@@ -17,6 +17,9 @@ files; what is plausible motion is decided here, above it):
   Samples it classes *biased* (the record carries an offset) are kept, with a
   warning of how long; *frozen* ones (bit-identical for 1 s) are kept and counted
   in the notes (a record quantised to 1 cm repeats at a slow crest);
+* a record whose plausible samples have a std above :data:`STD_MAX` (10 m) or a range
+  above :data:`RANGE_MAX` (40 m) is refused, with the option that scales it (a record
+  in mm or cm read as metres); one whose Hs (4 std) is under 1 cm gets a warning;
 * infinite values (already missing samples, :attr:`HeaveRecord.n_infinite`) are
   warned of;
 * a record sampled below :data:`MIN_RATE_HZ`, or whose spectrum is still high at its
@@ -68,7 +71,7 @@ from heavecomp.simulation.signals import TipMotion, streams
 
 __all__ = ["MeasuredMotion", "ScreenedRecord", "record_motion", "screen_record",
            "MOTION_KINDS", "MAX_BRIDGE", "IMPLAUSIBLE_MAX", "MIN_RATE_HZ", "ALIAS_BAND",
-           "ALIAS_SHARE", "ALIASED_BELOW_HZ"]
+           "ALIAS_SHARE", "ALIASED_BELOW_HZ", "STD_MAX", "RANGE_MAX"]
 
 MOTION_KINDS = ("tip", "vessel")
 
@@ -150,7 +153,16 @@ ALIAS_SHARE = 0.05
 """A mean spectral density in :data:`ALIAS_BAND` above this share of the spectrum's
 peak means the waves reach beyond the Nyquist frequency: aliased [-]."""
 
-_HS_TINY = 0.01  # [m] a record whose Hs (4 std) is below this gets a warning
+STD_MAX = 10.0
+"""Largest heave std of a record [m]: 4 std is Hs, and an Hs of 40 m is above any sea (the
+largest measured are about 20 m); a record beyond it is in another unit (mm, cm)."""
+
+RANGE_MAX = 40.0
+"""Largest heave range (max - min) of a record [m]: the largest individual waves measured,
+crest to trough, are about 30 m (the Draupner wave: 25.6 m); beyond it, another unit."""
+
+_HS_TINY = 0.01  # [m] a record whose Hs (4 std, std 2.5 mm) is below this gets a warning
+#                  (it covers issue 19's "std < 1 mm": that is Hs < 4 mm)
 _SPECTRUM_MIN = 64  # samples of the longest clean run needed to judge the spectrum
 _SHOWN = 3  # places named in a warning at most
 
@@ -394,12 +406,19 @@ def screen_record(record: HeaveRecord, *, scale: float = 1.0, column_option: str
     n_bad = int(np.count_nonzero(implausible))
     rule = (f"beyond +-{MRU_MAX_HEAVE:g} m, or a jump beyond {MRU_MAX_RATE:g} m/s x dt +"
             f" {MRU_JUMP_NOISE:g} m from the last good sample")
+    convert = f" ({scale_option} 0.001 converts mm)" if scale_option else ""
     if n_bad > IMPLAUSIBLE_MAX * n:
-        convert = f" ({scale_option} converts it: 0.001 for mm)" if scale_option else ""
         raise HeavecompInputError(
             f"{src}: {n_bad} of {n} heave samples ({100 * n_bad / n:.1f} %) are implausible"
             f" ({rule}), more than the {100 * IMPLAUSIBLE_MAX:g} % a sensor's spikes make:"
             f" a wrong unit, column or file; is the heave in metres{convert}?{column}")
+    kept = z[have & ~implausible]
+    std, span = float(np.std(kept)), float(np.ptp(kept))
+    if std > STD_MAX or span > RANGE_MAX:
+        raise HeavecompInputError(
+            f"{src}: heave std {std:.4g} m, range {span:.4g} m: implausible for a sea's motion"
+            f" in metres (std <= {STD_MAX:g} m, range <= {RANGE_MAX:g} m: an Hs of 40 m, above"
+            f" any sea); is the heave in mm or cm{convert}?{column}")
     t0 = float(record.t[0])
     warnings = []
     if record.n_infinite:
@@ -419,8 +438,8 @@ def screen_record(record: HeaveRecord, *, scale: float = 1.0, column_option: str
     z_clean[implausible] = np.nan
     hs = 4.0 * float(np.std(z[have & ~implausible]))
     if hs < _HS_TINY:
-        warnings.append(f"{src}: its Hs (4 std) is only {hs:.2g} m: barely any motion; is"
-                        " the heave in metres?")
+        warnings.append(f"{src}: its Hs (4 std) is only {hs:.2g} m (std {hs / 4:.2g} m):"
+                        " barely any motion; is the heave in metres?")
     notes = [f"plausibility gate (the live MRU's, heavecomp.control.gate):"
              f" {n_bad} implausible sample(s) set to NaN, {np.count_nonzero(biased)} biased"
              f" and {np.count_nonzero(codes == FROZEN)} frozen (repeating) kept as data"]
