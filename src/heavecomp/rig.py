@@ -18,7 +18,10 @@ Every value is checked when the file is read; a bad one gets one line naming its
 path, the value, the unit and its physical range (``winch.n_motors: must be a whole
 number 1..64, got 0``; the ranges, and why, are beside the fields below and in the
 comments of the file ``heavecomp init`` writes); an unknown key gets a "did you mean"
-hint.
+hint. A number may also be written as a string with its unit (``"350 bar"``, ``"200 t"``,
+``"62.5 m/min"``, ``"355 ml/rev"``; :func:`heavecomp._units.to_si`, converted once to the
+field's SI unit), and a plain number that looks like a unit slip (350 for a pressure in
+Pa) is refused with a "did you mean" (:data:`heavecomp._units.SLIPS`).
 """
 
 from __future__ import annotations

@@ -32,7 +32,8 @@ def read_record(
     path : Path or str
         * ``.nc`` or any HDF5 file: CDIP netCDF4 (:func:`read_cdip_nc`);
         * a CSV whose header has ``outz(mm)``: Sofar Spotter (:func:`read_spotter_csv`);
-        * any other CSV: generic, with a header row, ``time_column`` [s] and
+        * any other CSV (comma-, semicolon- or tab-separated, told from the header
+          line; a decimal comma with ';'): generic, with a header row, ``time_column`` [s] and
           ``heave_column`` [m]; any sample rate; empty or NaN heave cells are missing
           samples (NaN, counted as gaps), rows without a time are dropped.
     time_column, heave_column : str
