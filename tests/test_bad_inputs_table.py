@@ -180,6 +180,9 @@ case("simulate", "delay-nan", f"{SIM} --hs 2 --delay nan", "--delay", "nan")
 case("simulate", "mru-noise-negative", f"{SIM} --hs 2 --mru-noise -0.1", "--mru-noise")
 case("simulate", "mru-noise-huge", f"{SIM} --hs 2 --mru-noise 1e9", "--mru-noise")
 case("simulate", "mru-latency-big", f"{SIM} --hs 2 --mru-latency 5", "--mru-latency", "5")
+case("simulate", "mru-model-unknown", f"{SIM} --hs 2 --mru-model gyro", "--mru-model", "gyro")
+case("simulate", "mru-accuracy-unknown", f"{SIM} --hs 2 --mru-model inertial"
+     " --mru-accuracy 1cm", "--mru-accuracy", "1cm")
 case("simulate", "seed-negative", f"{SIM} --hs 2 --seed -1", "--seed", "-1")
 case("simulate", "operator-speed-huge", f"{SIM} --hs 2 --operator-speed 1e9",
      "--operator-speed")
@@ -495,6 +498,12 @@ case("rig", "plant-step-tiny", RIG, "r.toml", "loop.plant_step", files={
     "r.toml": _rig(("loop.plant_step", "plant_step = 1e-12"))})
 case("rig", "rate-mismatch", RIG, "r.toml", "mru.rate", files={
     "r.toml": _rig(("mru.rate", "rate = 50.0"))})
+case("rig", "mru-model-unknown", RIG, "r.toml", "mru.model", "gyro", files={
+    "r.toml": _rig(("mru.model", 'model = "gyro"'))})
+case("rig", "mru-model-number", RIG, "r.toml", "mru.model", files={
+    "r.toml": _rig(("mru.model", "model = 3"))})
+case("rig", "mru-accuracy-unknown", RIG, "r.toml", "mru.accuracy", "1cm-1pct", files={
+    "r.toml": _rig(("mru.accuracy", 'accuracy = "1cm-1pct"'))})
 case("rig", "raos-missing-file", RIG, "r.toml", "vessel.raos", files={
     "r.toml": _rig(("vessel.raos", 'raos = "nowhere.csv"'))})
 case("rig", "controller-unknown", RIG, "r.toml", "controller.name", files={

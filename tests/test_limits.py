@@ -119,3 +119,27 @@ def test_bounds_are_bounds_oracle_information_limit_every_causal_controller() ->
             assert mean("oracle") >= info, (case, mode)
             for name in causal:
                 assert mean(name) <= info + 0.1, (case, mode, name, mean(name), info)
+
+
+@pytest.mark.parametrize("mode", ["displacement", "speed"])
+def test_the_information_limit_bounds_every_causal_controller_with_an_inertial_mru(mode
+                                                                                   ) -> None:
+    # S4 seed 0, the 5cm-5pct inertial MRU: the limit is the optimal forecast from its
+    # heave output through its filter with its closed-form error spectrum
+    # (WienerPredictor.from_measurement); it stays above every causal controller
+    # (Monte-Carlo tolerance 0.1 points as above), `wiener` (the same forecast, tracked
+    # by the real winch) included. The oracle is above every causal controller too, but
+    # not above the limit: this MRU's error lies far below the wave band (periods of
+    # ~1000 s), so the limit loses only 0.1-0.3 points to it, less than the oracle loses
+    # to the plant (0.4-0.7 points); the two measure different losses and need no order.
+    from heavecomp.experiments import COMPARE_CONTROLLERS
+
+    sc = bench_scenario(S4, mode, 0, mru_model="inertial")
+    runs = {name: simulate(sc, name).metrics for name in COMPARE_CONTROLLERS}
+    info = 100 * runs["oracle"].information_limit
+    assert 99.0 < info < 100.0
+    for name, m in runs.items():
+        if name != "oracle":
+            assert 100 * m.accuracy <= info + 0.1, (mode, name, 100 * m.accuracy, info)
+            assert m.accuracy <= runs["oracle"].accuracy, (mode, name)
+            assert m.information_limit == runs["oracle"].information_limit

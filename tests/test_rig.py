@@ -162,7 +162,8 @@ def test_missing_rig_file_and_init_refusing_to_overwrite(
 def test_every_key_of_the_written_file_carries_its_unit(tmp_path: Path) -> None:
     text = Rig.default().to_toml()
     keys = [ln for ln in text.splitlines() if ln and not ln.startswith(("#", "["))]
-    assert len(keys) == 49  # [vessel] 18: raos, tip, 7 parametric and 9 capytaine keys
+    assert len(keys) == 51  # [vessel] 18: raos, tip, 7 parametric and 9 capytaine keys;
+    # [mru] 5: noise_std, rate, latency, model, accuracy
     assert all("  # [" in ln for ln in keys)
 
 
@@ -177,7 +178,7 @@ def test_every_number_has_a_physical_range_written_by_init(tmp_path: Path) -> No
         for f in fields(cls):
             md = f.metadata
             if md["check"] not in ("range", "count", "point"):
-                assert md["check"] in ("text", "plant", "controller", "bool"), f.name
+                assert md["check"] in ("text", "plant", "controller", "bool", "choice"), f.name
                 continue
             line = next(ln for ln in lines if ln.startswith(f"{f.name} = "))
             assert line.endswith(f"; {_allowed(md)}"), line  # the range in the comment

@@ -30,6 +30,10 @@ from heavecomp.operability import cli as operability_cli  # the same
 __all__ = ["main"]
 
 CONTROLLERS = names()  # the registry's names (heavecomp.controllers)
+#: the MRU models and inertial classes (heavecomp.system.MRU_MODELS, MRU_ACCURACIES; written
+#: here so that the parser needs no physics import, and tested equal)
+MRU_MODELS = ("white", "inertial", "ideal")
+MRU_ACCURACIES = ("5cm-5pct", "2cm-2pct")
 
 
 #: How a run's files replace the previous run's in --out (heavecomp._staging), for --help.
@@ -78,6 +82,13 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--mru-latency", type=float, metavar="S",
                    help="MRU output lag [s] (default: the rig's, 0); the predictors forecast"
                    " the dead time + this ahead")
+    s.add_argument("--mru-model", choices=MRU_MODELS,
+                   help="MRU model: white (AHC-Bench v2's noise, the default), inertial (built"
+                   " like the instrument) or ideal (no error); default: the rig's; one of "
+                   + ", ".join(MRU_MODELS))
+    s.add_argument("--mru-accuracy", choices=MRU_ACCURACIES,
+                   help="the inertial MRU's class (real-time heave error 5 cm or 5 %%, 2 cm or"
+                   " 2 %%); default: the rig's, 5cm-5pct; one of " + ", ".join(MRU_ACCURACIES))
     s.add_argument("--heading", type=float,
                    help="wave heading relative to the bow [deg] (180 head seas; default 150)")
     s.add_argument("--spectrum", choices=("jonswap", "pm"), default="jonswap",
@@ -428,6 +439,8 @@ def _run_summary(sc, res, rig, hs: float, tp: float, benchmark: str | None,
     return {
         "mode": sc.mode, "hs_m": hs, "tp_s": tp, "delay_s": sc.system.delay, **extra,
         "mru_noise_m": sc.system.mru.noise_std, "mru_latency_s": sc.system.mru.latency,
+        "mru": sc.system.mru.report(1.0 / sc.system.dt),
+        "mru_heave_error_m": res.metrics.mru_heave_error,
         "controller": res.controller, "fallback": res.fallback, "seed": sc.seed,
         "t_end_s": sc.t_end, "plant": sc.system.plant_kind, **res.metrics.report(),
         "ar_order": res.ar_order, "kp": g.kp, "ti_s": g.ti if math.isfinite(g.ti) else None,
@@ -460,6 +473,9 @@ def _run_system(args: argparse.Namespace, rig):
                                               lo_open=False)
     if args.plant is not None:
         changes["plant_kind"] = args.plant
+    for option, key in (("mru_model", "mru_model"), ("mru_accuracy", "mru_accuracy")):
+        if getattr(args, option, None) is not None:
+            changes[key] = getattr(args, option)
     max_speed = system.winch.spec.max_speed * 60.0
     if not abs(require_finite("--operator-speed", args.operator_speed)) <= max_speed:
         raise HeavecompInputError(
@@ -510,6 +526,10 @@ def _simulate_record(args: argparse.Namespace, rig, controller: Any) -> int:
     from heavecomp.simulation.measured import record_motion
 
     system = _run_system(args, rig)
+    if system.mru.model == "inertial":
+        raise HeavecompInputError(
+            "an inertial MRU needs the motion before a record to start its heave filter"
+            " (its warm-up): run a measured record with --mru-model white or ideal")
     scale = require_finite("--motion-scale", args.motion_scale)
     if scale == 0.0:
         raise HeavecompInputError("--motion-scale must not be 0")
@@ -521,7 +541,7 @@ def _simulate_record(args: argparse.Namespace, rig, controller: Any) -> int:
     require_memory(f"--motion {args.motion}", n * RUN_BYTES_PER_SAMPLE,
                    f"a run of up to {record.duration_s:g} s, {n:,} samples of traces",
                    "give a shorter record (split the file)")
-    mm = record_motion(record, system.dt, system.mru.noise_std, system.delay, args.seed,
+    mm = record_motion(record, system.dt, system.mru.white_noise, system.delay, args.seed,
                        kind=args.motion_kind, scale=scale, latency=system.mru.latency,
                        screen=False)
     t_on, t_metric = AHC_BENCH.t_on, AHC_BENCH.t_metric

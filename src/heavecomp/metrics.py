@@ -102,6 +102,11 @@ class RunMetrics:
         (:mod:`heavecomp.control.operator`).
     operator_speed : float
         The operator's hoisting speed as delivered [m/s].
+    mru_heave_error : float
+        RMS of the MRU's heave output less the true crane-tip motion over the metric
+        window [m]: the run's measured MRU heave error (a fault injected included).
+        NaN where it was not computed. In ``simulate --json`` (``mru_heave_error_m``),
+        not in :meth:`report`.
     """
 
     accuracy: float
@@ -123,6 +128,7 @@ class RunMetrics:
     faults: int = 0
     operator_limited_fraction: float = 0.0
     operator_speed: float = 0.0
+    mru_heave_error: float = float("nan")
 
     def as_dict(self) -> dict[str, float]:
         """The metrics as a plain dict (SI units)."""

@@ -3,7 +3,11 @@
 The crane tip P's vertical motion is the sea's wave components through the vessel's
 heave, roll and pitch RAOs at P's lever arms (:func:`sea_transfer`), synthesised with
 random phases and randomised frequencies (:mod:`heavecomp.sea`); the MRU's output adds
-its noise (and lag). Physics only: the simulation (:mod:`heavecomp.simulation`) and the
+its noise (and lag): white noise on each sample (AHC-Bench v2), or, with an
+:class:`heavecomp.mru.InertialMRU` (``instrument``), the instrument's heave, heave rate
+and acceleration outputs, its filter started :func:`heavecomp.mru.warmup` seconds before
+the record on the same sea (synthesised and discarded) so that the record starts
+stationary. Physics only: the simulation (:mod:`heavecomp.simulation`) and the
 live simulator (:mod:`heavecomp.live.simulator`) both take their motion from here.
 """
 
@@ -15,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from heavecomp.caches import CACHES
+from heavecomp.mru import InertialMRU, MRUState, mru_step, start_state, warmup
 from heavecomp.sea import (
     SeaState,
     spreading_weights,
@@ -26,7 +31,7 @@ from heavecomp.vessel import CraneVessel
 
 __all__ = [
     "TipMotion", "tip_motion", "synthesize_tip_motion", "tip_motion_chunks", "tip_components",
-    "streams", "tip_spectrum", "sea_transfer", "N_COMPONENTS",
+    "streams", "tip_spectrum", "sea_transfer", "warmed_up", "N_COMPONENTS",
 ]
 
 N_COMPONENTS = 300
@@ -49,13 +54,17 @@ class TipMotion:
     z, vz, az : np.ndarray
         True displacement [m], speed [m/s] and acceleration [m/s^2].
     z_meas : np.ndarray
-        MRU displacement: z plus white noise [m].
+        MRU displacement [m]: z plus white noise, or the inertial MRU's heave output.
     preview_z, preview_vz : np.ndarray
         True displacement [m] and speed [m/s] at t_k + preview (oracle).
     preview : float
         Preview time of the oracle arrays [s].
     latency : float
-        The MRU's lag: ``z_meas[k]`` measures z(t_k - latency) [s].
+        The MRU's lag: ``z_meas[k]`` measures z(t_k - latency) [s] (an inertial MRU:
+        its output latency, on top of its filter's phase).
+    mru_rate, mru_accel : np.ndarray or None
+        The inertial MRU's heave rate [m/s] and vertical acceleration [m/s^2] outputs;
+        None for a white-noise or ideal MRU.
     """
 
     dt: float
@@ -67,6 +76,8 @@ class TipMotion:
     preview_vz: np.ndarray
     preview: float
     latency: float = 0.0
+    mru_rate: np.ndarray | None = None
+    mru_accel: np.ndarray | None = None
 
 
 def tip_motion(
@@ -78,6 +89,7 @@ def tip_motion(
     preview: float,
     vessel: CraneVessel | None = None,
     latency: float = 0.0,
+    instrument: InertialMRU | None = None,
 ) -> TipMotion:
     """Synthesise the crane-tip motion for ``n`` samples (cached; arrays read-only).
 
@@ -103,9 +115,13 @@ def tip_motion(
         Vessel (default: :meth:`CraneVessel.default`).
     latency : float
         MRU lag [s]: ``z_meas`` measures the motion this much earlier.
+    instrument : InertialMRU or None
+        An inertial MRU (rate 1 / ``dt``): ``z_meas``, ``mru_rate`` and ``mru_accel`` are
+        its outputs, from the noise stream of :func:`streams`; ``noise_std`` and
+        ``latency`` are then unused (the unit has its own). None: white noise.
     """
     return _tip_motion(sea, seed, dt, n, noise_std, preview, _vessel_or_default(vessel),
-                       float(latency))
+                       float(latency), instrument)
 
 
 def synthesize_tip_motion(
@@ -117,15 +133,20 @@ def synthesize_tip_motion(
     preview: float,
     vessel: CraneVessel | None = None,
     latency: float = 0.0,
+    instrument: InertialMRU | None = None,
 ) -> TipMotion:
     """:func:`tip_motion` without the cache: synthesised anew on every call (arrays read-only).
 
     Parameters as :func:`tip_motion`.
     """
     omega, c, noise_rng = tip_components(sea, seed, vessel)
-    out = _motion(omega, c, noise_rng, 0, dt, n, noise_std, preview, latency=latency)
-    for a in (out.z, out.vz, out.az, out.z_meas, out.preview_z, out.preview_vz):
-        a.flags.writeable = False
+    state = None if instrument is None else warmed_up(instrument, omega, c, dt, noise_rng)
+    out, _ = _motion(omega, c, noise_rng, 0, dt, n, noise_std, preview, latency=latency,
+                     instrument=instrument, state=state)
+    for a in (out.z, out.vz, out.az, out.z_meas, out.preview_z, out.preview_vz,
+              out.mru_rate, out.mru_accel):
+        if a is not None:
+            a.flags.writeable = False
     return out
 
 
@@ -173,8 +194,44 @@ def sea_transfer(vessel: CraneVessel, omega: np.ndarray, sea: SeaState) -> np.nd
     return np.sqrt(power) * phase
 
 
+def warmed_up(instrument: InertialMRU, omega: np.ndarray, c: np.ndarray, dt: float,
+              noise_rng: np.random.Generator) -> MRUState:
+    """The inertial MRU's state at t = 0, its filter run from rest over the warm-up.
+
+    :func:`heavecomp.mru.warmup` seconds (rounded up to whole samples) of the same sea's
+    true acceleration before the record, fed through :func:`heavecomp.mru.mru_step` from
+    :func:`heavecomp.mru.start_state` (the bias drawn first), in pieces of 2^16 samples;
+    the outputs are dropped. ``noise_rng`` is advanced past the warm-up's draws.
+    """
+    _require_rate(instrument, dt)
+    k = int(np.ceil(warmup(instrument) / dt - 1e-9))
+    state = start_state(instrument, noise_rng)
+    for j0 in range(0, k, _WARM_PIECE):
+        m = min(_WARM_PIECE, k - j0)
+        az = synthesize(omega, c, (j0 - k) * dt, dt, m, derivative=2)
+        _, state = mru_step(instrument, state, az, noise_rng)
+    return state
+
+
+_WARM_PIECE = 1 << 16
+
+
+def _require_rate(instrument: InertialMRU, dt: float) -> None:
+    from heavecomp._validation import HeavecompInputError
+
+    if not isinstance(instrument, InertialMRU):
+        raise HeavecompInputError(
+            f"instrument must be a heavecomp.mru.InertialMRU or None, got"
+            f" {type(instrument).__name__}")
+    if abs(instrument.rate * dt - 1.0) > 1e-9:
+        raise HeavecompInputError(
+            f"the MRU's rate ({instrument.rate:g} Hz) must be 1 / dt ({1.0 / dt:g} Hz): the"
+            " controller takes every MRU sample")
+
+
 def _motion(omega, c, noise_rng, k0, dt, n, noise_std, preview, with_preview=True,
-            latency=0.0) -> TipMotion:
+            latency=0.0, instrument=None, state=None) -> tuple[TipMotion, MRUState | None]:
+    """Samples k0 .. k0 + n - 1, and the inertial MRU's state after them (or None)."""
     t0 = k0 * dt
     shift = preview / dt
     m = int(round(shift))
@@ -191,11 +248,15 @@ def _motion(omega, c, noise_rng, k0, dt, n, noise_std, preview, with_preview=Tru
                       synthesize_derivatives(omega, c, t0 + preview, dt, n, (0, 1)))
         else:
             pz = pv = np.zeros(n)
+    if instrument is not None:  # the instrument's outputs, its state carried on
+        out, state = mru_step(instrument, state, az, noise_rng)
+        return TipMotion(dt, z, vz, az, out.heave, pz, pv, preview, instrument.latency,
+                         out.heave_rate, out.accel), state
     measured = z
     if latency > 0.0:  # the MRU's output lags: it measures the motion latency earlier
         measured = synthesize_derivatives(omega, c, t0 - latency, dt, n, (0,))[0]
     z_meas = measured + noise_std * noise_rng.standard_normal(n)
-    return TipMotion(dt, z, vz, az, z_meas, pz, pv, preview, float(latency))
+    return TipMotion(dt, z, vz, az, z_meas, pz, pv, preview, float(latency)), None
 
 
 def tip_motion_chunks(
@@ -209,6 +270,7 @@ def tip_motion_chunks(
     chunk: int = 60000,
     with_preview: bool = True,
     latency: float = 0.0,
+    instrument: InertialMRU | None = None,
 ) -> Iterator[tuple[int, TipMotion, float]]:
     """:func:`tip_motion` in pieces of ``chunk`` samples, for runs too long to hold.
 
@@ -217,13 +279,16 @@ def tip_motion_chunks(
     rounding of the phases, about 1e-12 relative; the same noise exactly), and
     the true acceleration of the sample after the piece [m/s^2] (NaN after the
     last), which the plant step at the piece's end needs. ``with_preview=False``
-    leaves the oracle's preview arrays zero (saves two fifths of the synthesis).
+    leaves the oracle's preview arrays zero (saves two fifths of the synthesis). An
+    inertial ``instrument`` carries its state from piece to piece: its outputs are
+    those of one call to the rounding of the true acceleration.
     """
     omega, c, noise_rng = tip_components(sea, seed, vessel)
+    state = None if instrument is None else warmed_up(instrument, omega, c, dt, noise_rng)
     for k0 in range(0, n, chunk):
         m = min(chunk, n - k0)
-        piece = _motion(omega, c, noise_rng, k0, dt, m, noise_std, preview, with_preview,
-                        latency)
+        piece, state = _motion(omega, c, noise_rng, k0, dt, m, noise_std, preview,
+                               with_preview, latency, instrument, state)
         after = synthesize(omega, c, (k0 + m) * dt, dt, 1, derivative=2)[0] if k0 + m < n \
             else float("nan")
         yield k0, piece, float(after)

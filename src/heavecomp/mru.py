@@ -80,7 +80,8 @@ caller feeds :func:`warmup` seconds of acceleration before the record and drops 
 recursion b_k = phi b_{k-1} + sigma_b sqrt(1 - phi^2) w_k, phi = exp(-dt / tau_b), started
 from its stationary distribution.
 
-Physics only: not wired into :class:`heavecomp.system.MRU` or :mod:`heavecomp.motion` yet.
+Physics only. Wired in by :class:`heavecomp.system.MRU` (``model = "inertial"``,
+:meth:`~heavecomp.system.MRU.instrument`) and :mod:`heavecomp.motion` (``instrument``).
 """
 
 from __future__ import annotations

@@ -38,6 +38,8 @@ def timeseries_columns(traces: Any, motion: Any, scenario: Any) -> dict[str, np.
         "tip_z_m": np.asarray(motion.z),
         "tip_vz_m_per_s": np.asarray(motion.vz),
         "mru_z_m": np.asarray(motion.z_meas),
+        "mru_heave_m": np.asarray(motion.z_meas),
+        **_mru_outputs(motion),
         "hook_y_m": traces.y,
         "hook_v_m_per_s": traces.v,
         "residual_m": np.asarray(motion.z) - (traces.y - op),
@@ -47,6 +49,17 @@ def timeseries_columns(traces: Any, motion: Any, scenario: Any) -> dict[str, np.
         "peak_speed_m_per_s": traces.v_peak,
         "limit_flags": traces.flags.astype(np.uint8),
     }
+
+
+def _mru_outputs(motion: Any) -> dict[str, np.ndarray]:
+    """The inertial MRU's rate and acceleration outputs, where the motion has them."""
+    out = {}
+    for key, name in (("mru_heave_rate_m_per_s", "mru_rate"),
+                      ("mru_accel_m_per_s2", "mru_accel")):
+        a = getattr(motion, name, None)
+        if a is not None:
+            out[key] = np.asarray(a)
+    return out
 
 
 def _write_parquet(path: Path, cols: dict[str, np.ndarray], meta: dict[str, Any]) -> None:

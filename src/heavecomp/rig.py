@@ -48,8 +48,9 @@ def _spec(unit: str, doc: str, check: str, lo: Any = None, hi: Any = None) -> di
     """Field metadata: unit, one-line description and the check applied on reading.
 
     ``check`` is "range" (a number in [lo, hi]), "count" (a whole number in lo..hi),
-    "point" (three numbers, ``lo`` and ``hi`` per coordinate), "text", "plant",
-    "controller" or "bool"; the range is written in ``heavecomp init``'s comments.
+    "point" (three numbers, ``lo`` and ``hi`` per coordinate), "choice" (one of the
+    strings ``lo``), "text", "plant", "controller" or "bool"; the range is written in
+    ``heavecomp init``'s comments.
     """
     return {"unit": unit, "doc": doc, "check": check, "lo": lo, "hi": hi}
 
@@ -347,12 +348,14 @@ class WinchConfig:
 
 
 def _system_default(name: str) -> Any:
-    """A default of :class:`heavecomp.system.System` (``noise_std``, ``mru_latency``: of its
-    MRU)."""
+    """A default of :class:`heavecomp.system.System` (``noise_std``, ``mru_latency``,
+    ``mru_model``, ``mru_accuracy``: of its MRU)."""
     from heavecomp.system import MRU, System
 
-    if name in ("noise_std", "mru_latency"):
-        return getattr(MRU(), {"noise_std": "noise_std", "mru_latency": "latency"}[name])
+    mru = {"noise_std": "noise_std", "mru_latency": "latency", "mru_model": "model",
+           "mru_accuracy": "accuracy"}
+    if name in mru:
+        return getattr(MRU(), mru[name])
     return getattr(System(), name)
 
 
@@ -370,6 +373,12 @@ class MRUConfig:
     latency : float
         The MRU's output lags the motion by this much [s] (its filters and link); the
         predictors forecast ``loop.dead_time`` + latency ahead.
+    model : str
+        "white" (AHC-Bench v2's white noise of ``noise_std``), "inertial" (an MRU built
+        like the instrument, :mod:`heavecomp.mru`) or "ideal" (no error).
+    accuracy : str
+        The inertial MRU's class: "5cm-5pct" or "2cm-2pct" (real-time heave error "5 cm
+        or 5 %" / "2 cm or 2 %").
     """
 
     noise_std: float = field(default_factory=lambda: _system_default("noise_std"),
@@ -381,6 +390,14 @@ class MRUConfig:
     latency: float = field(default_factory=lambda: _system_default("mru_latency"),
                            metadata=_spec("s", "output lag of the MRU (filters, link)",
                                           "range", 0.0, 2.0))
+    model: str = field(default_factory=lambda: _system_default("mru_model"),
+                       metadata=_spec("-", "white noise (AHC-Bench v2), an inertial MRU"
+                                      " built like the instrument, or ideal", "choice",
+                                      ("white", "inertial", "ideal")))
+    accuracy: str = field(default_factory=lambda: _system_default("mru_accuracy"),
+                          metadata=_spec("-", "the inertial MRU's class: real-time heave"
+                                         " error 5 cm or 5 %, 2 cm or 2 %", "choice",
+                                         ("5cm-5pct", "2cm-2pct")))
 
 
 @dataclass(frozen=True)
@@ -509,7 +526,8 @@ class Rig:
 
         return System(
             winch=self.winch.hydraulic_winch(), vessel=self.crane_vessel(),
-            mru=MRU(noise_std=self.mru.noise_std, latency=self.mru.latency),
+            mru=MRU(noise_std=self.mru.noise_std, latency=self.mru.latency,
+                    model=self.mru.model, accuracy=self.mru.accuracy),
             delay=self.loop.dead_time, dt=self.loop.period, plant_kind=self.loop.plant,
             plant_step=self.loop.plant_step, end_stop=self.loop.end_stop)
 
@@ -576,6 +594,8 @@ def _allowed(md: dict[str, Any]) -> str:
         return f"in [{lo:g}, {hi:g}]"
     if check == "count":
         return f"{lo}..{hi}"
+    if check == "choice":
+        return "one of " + ", ".join(f'"{c}"' for c in lo)
     if check == "point":
         return ", ".join(f"{c} in [{a:g}, {b:g}]" for c, a, b in zip("xyz", lo, hi, strict=True))
     return ""
@@ -612,6 +632,10 @@ def _check(path: str, value: Any, md: dict[str, Any]) -> Any:
 
             if value not in CONTROLLERS:
                 raise bad("one of " + ", ".join(CONTROLLERS))
+        return value
+    if check == "choice":
+        if not isinstance(value, str) or value not in md["lo"]:
+            raise bad(_allowed(md))
         return value
     if check == "bool":
         if not isinstance(value, bool):

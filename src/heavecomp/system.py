@@ -37,7 +37,14 @@ from heavecomp.vessel import CraneVessel
 if TYPE_CHECKING:
     from heavecomp.plant import DiscreteDrive, Plant
 
-__all__ = ["MRU", "Rope", "Supply", "System", "SYSTEM_FIELDS"]
+__all__ = ["MRU", "MRU_MODELS", "MRU_ACCURACIES", "Rope", "Supply", "System", "SYSTEM_FIELDS"]
+
+
+#: the MRU models: "white" (AHC-Bench v2: i.i.d. noise of ``noise_std`` on each sample),
+#: "inertial" (:class:`heavecomp.mru.InertialMRU` of class ``accuracy``), "ideal" (no error)
+MRU_MODELS = ("white", "inertial", "ideal")
+#: the inertial MRU's accuracy classes (:data:`heavecomp.mru.MRU_CLASSES`)
+MRU_ACCURACIES = ("5cm-5pct", "2cm-2pct")
 
 
 @dataclass(frozen=True)
@@ -47,19 +54,72 @@ class MRU:
     Attributes
     ----------
     noise_std : float
-        Standard deviation of its white measurement noise on each sample [m].
+        Standard deviation of its white measurement noise on each sample [m]; used by
+        the "white" model only (the controllers' noise figure in every model).
     latency : float
         Its output lags the motion by this much [s] (its filters and its link, before
         the loop's dead time): a sample at t_k measures z(t_k - latency); the
-        predictors forecast the dead time plus this ahead.
+        predictors forecast the dead time plus this ahead. With the "inertial" model
+        it adds to the class's own output latency.
+    model : str
+        "white" (AHC-Bench v2, the default), "inertial" (an MRU built like the
+        instrument, :mod:`heavecomp.mru`) or "ideal" (the true motion, no error).
+    accuracy : str
+        The inertial MRU's class: "5cm-5pct" (real-time heave, 5 cm or 5 %, the
+        default) or "2cm-2pct"; ignored by the other models.
     """
 
     noise_std: float = 0.02
     latency: float = 0.0
+    model: str = "white"
+    accuracy: str = "5cm-5pct"
 
     def __post_init__(self) -> None:
         require_nonnegative("noise_std [m]", self.noise_std)
         require_range("mru_latency [s]", self.latency, 0.0, 2.0)
+        require_choice("MRU model", self.model, MRU_MODELS)
+        require_choice("MRU accuracy", self.accuracy, MRU_ACCURACIES)
+
+    @property
+    def white_noise(self) -> float:
+        """The white noise added to each sample [m]: ``noise_std`` for "white", else 0."""
+        return self.noise_std if self.model == "white" else 0.0
+
+    def instrument(self, rate: float = 100.0):
+        """The :mod:`heavecomp.mru` unit of this MRU at ``rate`` [Hz].
+
+        "white": ``WhiteMRU(noise_std)``; "ideal": ``WhiteMRU(0)``; "inertial": the class
+        ``accuracy`` (:func:`heavecomp.mru.mru_class`) with its latency plus
+        :attr:`latency` (a whole number of output periods, checked there).
+        """
+        from dataclasses import replace as _replace
+
+        from heavecomp.mru import WhiteMRU, mru_class
+
+        if self.model != "inertial":
+            return WhiteMRU(self.white_noise, rate=rate)
+        unit = mru_class(self.accuracy)
+        return _replace(unit, rate=rate, latency=unit.latency + self.latency)
+
+    def inertial(self, dt: float):
+        """The :class:`heavecomp.mru.InertialMRU` sampled every ``dt`` [s] for the
+        "inertial" model (:meth:`instrument`), None for "white" and "ideal"."""
+        return self.instrument(1.0 / dt) if self.model == "inertial" else None
+
+    def report(self, rate: float = 100.0) -> dict[str, object]:
+        """The MRU as plain data, SI units in the key names (``simulate --json``'s ``mru``)."""
+        out: dict[str, object] = {"model": self.model, "latency_s": self.latency}
+        if self.model == "white":
+            return {**out, "class": "white", "noise_std_m": self.noise_std}
+        if self.model == "ideal":
+            return {**out, "class": "ideal"}
+        u = self.instrument(rate)
+        return {**out, "class": self.accuracy,
+                "accel_noise_m_per_s2_per_sqrt_hz": u.accel_noise,
+                "bias_std_m_per_s2": u.bias_std, "bias_time_s": u.bias_time,
+                "corner_period_s": u.corner_period, "filter_order": u.order,
+                "output_latency_s": u.latency, "rate_hz": u.rate,
+                "spec_abs_m": u.spec_abs, "spec_pct": 100.0 * u.spec_pct}
 
 
 @dataclass(frozen=True)
@@ -80,6 +140,11 @@ class Supply:
 
     def __post_init__(self) -> None:
         require_choice("supply kind", self.kind, ("ideal",))
+
+
+#: System.with_'s keywords that change the MRU, and the MRU field each changes
+_MRU_KEYS = (("noise_std", "noise_std"), ("mru_latency", "latency"), ("mru_model", "model"),
+             ("mru_accuracy", "accuracy"))
 
 
 @dataclass(frozen=True)
@@ -140,11 +205,9 @@ class System:
         require_range("plant_step [s]", self.plant_step, 1e-6, 0.1)
 
     def with_(self, **changes: object) -> System:
-        """A copy with some fields changed (validated again); ``noise_std`` and
-        ``mru_latency`` change the MRU's."""
-        mru = {k: changes.pop(key) for key, k in (("noise_std", "noise_std"),
-                                                   ("mru_latency", "latency"))
-               if key in changes}
+        """A copy with some fields changed (validated again); ``noise_std``,
+        ``mru_latency``, ``mru_model`` and ``mru_accuracy`` change the MRU's."""
+        mru = {k: changes.pop(key) for key, k in _MRU_KEYS if key in changes}
         if mru:
             changes["mru"] = replace(changes.get("mru", self.mru), **mru)
         return replace(self, **changes)
@@ -170,4 +233,4 @@ class System:
 
 #: the keyword names a :class:`System` takes through :meth:`System.with_` (and that
 #: :meth:`heavecomp.scenarios.Scenario.with_` and ``bench_scenario`` route to it)
-SYSTEM_FIELDS = frozenset({f.name for f in fields(System)} | {"noise_std", "mru_latency"})
+SYSTEM_FIELDS = frozenset({f.name for f in fields(System)} | {key for key, _ in _MRU_KEYS})

@@ -300,7 +300,7 @@ def _configs(args: argparse.Namespace):
         require_input_path("--motion", args.motion, hint="give the path of a heave record")
         sy = _scenario(args).system
         mm = record_motion(read_record(args.motion, args.motion_time_column,
-                                       args.motion_column), sy.dt, sy.mru.noise_std, sy.delay,
+                                       args.motion_column), sy.dt, sy.mru.white_noise, sy.delay,
                            args.seed, kind=args.motion_kind, scale=args.motion_scale,
                            latency=sy.mru.latency)
         m = mm.motion

@@ -312,8 +312,18 @@ class _Sea:
             self.c_roll = a * roll
             self.c_pitch = -a * pitch  # body frame: bow down +; MRU convention: bow up +
         self.dt = sc.system.dt
-        self.noise_std = sc.system.mru.noise_std
+        self.noise_std = sc.system.mru.white_noise
         self.latency = sc.system.mru.latency
+        # an inertial MRU: its filter warmed up on the same sea, its state carried on, so
+        # that the chunks give the outputs of heavecomp.motion.tip_motion's one call
+        self.instrument = sc.system.mru.inertial(self.dt)
+        self.mru_state = None
+        self.mru_next = 0  # the first sample the inertial MRU has not measured yet
+        if self.instrument is not None:
+            from heavecomp.motion import warmed_up
+
+            self.mru_state = warmed_up(self.instrument, self.omega, self.c_tip, self.dt,
+                                       self.noise_rng)
 
     def chunk(self, k0: int, n: int) -> dict[str, np.ndarray]:
         """Samples k0 .. k0 + n (n + 1 of the true signals, n of the measured heave)."""
@@ -327,6 +337,22 @@ class _Sea:
             "roll": synthesize(self.omega, self.c_roll, t0, dt, m, derivative=0),
             "pitch": synthesize(self.omega, self.c_pitch, t0, dt, m, derivative=0),
         }
+        if self.instrument is not None:
+            from heavecomp.mru import mru_step
+
+            if k0 > self.mru_next:  # a skipped stretch: the MRU measured it all the same
+                skipped = synthesize(self.omega, self.c_tip, self.mru_next * dt, dt,
+                                     k0 - self.mru_next, derivative=2)
+                _, self.mru_state = mru_step(self.instrument, self.mru_state, skipped,
+                                             self.noise_rng)
+            elif k0 < self.mru_next:
+                raise RuntimeError(f"MRU chunk at sample {k0} after {self.mru_next}: the"
+                                   " inertial MRU's state runs forward only")
+            self.mru_next = k0 + n
+            mru, self.mru_state = mru_step(self.instrument, self.mru_state, out["az"][:n],
+                                           self.noise_rng)
+            out["z_meas"] = mru.heave
+            return out
         measured = out["z"][:n]
         if self.latency > 0.0:  # the MRU's output lags the motion
             measured = synthesize(self.omega, self.c_tip, t0 - self.latency, dt, n,

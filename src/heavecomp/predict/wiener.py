@@ -13,6 +13,18 @@ matrix is symmetric Toeplitz, solved by Levinson recursion
 right-hand side R'(tau + j dt). The minimum error variance is
 R(0) - w . R(tau + j dt). Because it knows the true spectrum this is a bound
 on what any causal linear predictor with the same memory can do, not a product.
+
+Through an instrument (:meth:`WienerPredictor.from_measurement`): an MRU built like the
+instrument measures y_k = (h * z)(t_k) + n_k, its heave filter and latency h (transfer
+H(jw)) on the true motion plus a coloured error n of one-sided spectrum S_n, independent
+of z. The same normal equations hold with the covariances of that y:
+
+    E[y_i y_j] = R_y(|i - j| dt),  S_y = |H|^2 S + S_n,
+    E[z(t + s) y(t)] = C(s) = int_0^inf S(w) Re(conj(H(jw)) exp(jws)) dw,
+
+(z = Re sum c e^(jwt) and h * z = Re sum c H e^(jwt) give E = sum |c|^2/2 Re(conj(H)
+e^(jws))), so the right-hand sides are C(tau + j dt) and C'(tau + j dt); the error variance
+R(0) - w . C(tau + j dt). H = 1, S_n = 0 and a white r is the case above.
 """
 
 from __future__ import annotations
@@ -43,7 +55,9 @@ def autocovariance(
     omega : np.ndarray
         Frequency grid [rad/s] (uniform or not; trapezoid weights).
     s : np.ndarray
-        One-sided spectral density on ``omega`` [m^2 s/rad].
+        One-sided spectral density on ``omega`` [m^2 s/rad]; complex: a cross-spectrum
+        S conj(H), and the sum is Re sum_j w_j s_j exp(i omega_j lag) (its derivative
+        for 1), the cross-covariance C(lag) of the module docstring.
     lags : np.ndarray
         Time lags [s].
     derivative : int
@@ -51,7 +65,8 @@ def autocovariance(
     """
     omega = np.asarray(omega, dtype=float)
     lags = np.asarray(lags, dtype=float)
-    ws = np.asarray(s, dtype=float) * np.gradient(omega)
+    s = np.asarray(s)
+    ws = (s if np.iscomplexobj(s) else s.astype(float)) * np.gradient(omega)
     if len(lags) >= 64 and len(omega) >= 64 and _uniform(omega) and _uniform(lags):
         return _autocovariance_czt(omega, ws, lags, derivative)
     return _autocovariance_direct(omega, ws, lags, derivative)
@@ -67,6 +82,12 @@ def _autocovariance_direct(omega: np.ndarray, ws: np.ndarray, lags: np.ndarray,
                            derivative: int) -> np.ndarray:
     """The sum over frequencies for each lag, in blocks of lags."""
     out = np.empty(len(lags))
+    if np.iscomplexobj(ws):  # Re sum c exp(i omega lag), c = ws (i omega)^derivative
+        c = ws * (1j * omega) ** derivative
+        for i0 in range(0, len(lags), 512):
+            out[i0 : i0 + 512] = (np.exp(1j * omega[None, :] * lags[i0 : i0 + 512, None])
+                                  @ c).real
+        return out
     for i0 in range(0, len(lags), 512):  # blocks keep the lag x frequency product small
         lag = lags[i0 : i0 + 512, None]
         if derivative == 0:
@@ -88,7 +109,7 @@ def _autocovariance_czt(omega: np.ndarray, ws: np.ndarray, lags: np.ndarray,
 
     d_w = (omega[-1] - omega[0]) / (len(omega) - 1)
     d_s = (lags[-1] - lags[0]) / (len(lags) - 1)
-    c = ws.astype(complex) if derivative == 0 else ws * (1j * omega)
+    c = ws.astype(complex) if derivative == 0 else ws * (1j * omega)  # (ws may be complex)
     c = c * np.exp(1j * d_w * lags[0] * np.arange(len(omega)))
     out = CZT(len(omega), len(lags), w=np.exp(1j * d_w * d_s), a=1.0)(c)
     return (out * np.exp(1j * omega[0] * lags)).real
@@ -157,6 +178,63 @@ class WienerPredictor:
         col[0] += max(noise_std**2, 1e-12 * r0)  # a tiny floor keeps noise-free cases regular
         b_pos = autocovariance(omega, s, horizon + lags)
         b_vel = autocovariance(omega, s, horizon + lags, derivative=1)
+        w_pos = solve_toeplitz(col, b_pos)
+        w_vel = solve_toeplitz(col, b_vel)
+        err = r0 - float(w_pos @ b_pos)
+        return cls(dt, horizon, w_pos, w_vel, err, r0)
+
+    @classmethod
+    def from_measurement(
+        cls,
+        omega: np.ndarray,
+        s: np.ndarray,
+        dt: float,
+        horizon: float,
+        transfer: np.ndarray,
+        noise_omega: np.ndarray,
+        noise_psd: np.ndarray,
+        noise_std: float = 0.0,
+        memory: float = 40.0,
+    ) -> WienerPredictor:
+        """The optimal predictor from an instrument's samples y = h * z + n (module docstring).
+
+        Parameters
+        ----------
+        omega, s : np.ndarray
+            The true motion's one-sided spectrum [rad/s], [m^2 s/rad].
+        dt : float
+            Sample period [s].
+        horizon : float
+            Forecast horizon tau [s], from the time stamp of the latest sample (the
+            instrument's latency is part of ``transfer``).
+        transfer : np.ndarray
+            The instrument's transfer H(j omega) from true to measured motion on
+            ``omega``, complex [-].
+        noise_omega, noise_psd : np.ndarray
+            The measurement error's one-sided spectrum [rad/s], [m^2 s/rad], independent
+            of z, on its own grid (an inertial MRU's lies near its filter corner, far
+            below the waves).
+        noise_std : float
+            White noise on each sample on top of it [m].
+        memory : float
+            Length of the past used [s].
+        """
+        from scipy.linalg import solve_toeplitz
+
+        require_positive("dt [s]", dt)
+        require_nonnegative("noise_std [m]", noise_std)
+        require_nonnegative("horizon [s]", horizon)
+        n = int(round(require_positive("memory [s]", memory) / dt))
+        lags = np.arange(n) * dt
+        h = np.asarray(transfer, dtype=complex)
+        s = np.asarray(s, dtype=float)
+        r0 = float(autocovariance(omega, s, lags[:1])[0])
+        col = autocovariance(omega, np.abs(h) ** 2 * s, lags) \
+            + autocovariance(noise_omega, noise_psd, lags)
+        col[0] += max(noise_std**2, 1e-12 * float(col[0]))
+        cross = s * np.conj(h)
+        b_pos = autocovariance(omega, cross, horizon + lags)
+        b_vel = autocovariance(omega, cross, horizon + lags, derivative=1)
         w_pos = solve_toeplitz(col, b_pos)
         w_vel = solve_toeplitz(col, b_vel)
         err = r0 - float(w_pos @ b_pos)

@@ -172,11 +172,12 @@ def prepare(
             motion = dataclasses.replace(motion, z_meas=z_meas)
         return _fit_kalman(RunSetup(scenario, config, drive, model, tuning, motion, plant))
     motion = tip_motion(
-        scenario.sea, scenario.seed, system.dt, n, system.mru.noise_std, preview, system.vessel,
-        system.mru.latency,
+        scenario.sea, scenario.seed, system.dt, n, system.mru.white_noise, preview,
+        system.vessel, system.mru.latency, instrument=system.mru.inertial(system.dt),
     )
     if config.reference.needs_sea:  # the Wiener forecasts take the oracle's place
-        motion = wiener_preview(scenario.sea, system.vessel, motion, system.mru.noise_std)
+        motion = wiener_preview(scenario.sea, system.vessel, motion, system.mru.white_noise,
+                                system.mru.inertial(system.dt))
     if scenario.fault is not None:  # the MRU's output as a faulty sensor sends it
         from heavecomp.simulation.faults import FaultInjector
 

@@ -90,12 +90,13 @@ def _simulate_long(scenario: Scenario, controller: str, chunk_s: float,
         sc.seed,
         sc.system.dt,
         setup.n,
-        sc.system.mru.noise_std,
+        sc.system.mru.white_noise,
         setup.model.dead_time.delay,
         sc.system.vessel,
         chunk,
         with_preview=setup.config.needs_future,
         latency=sc.system.mru.latency,
+        instrument=sc.system.mru.inertial(sc.system.dt),
     )
     inject = None
     if sc.fault is not None:

@@ -67,6 +67,7 @@ class MetricSums:
         self.drift = 0.0
         self.wiener = information_limit_predictor(sc) if information_limit else None
         self.info_err = 0.0
+        self.mru_sq = 0.0  # sum of (z_meas - z)^2 over the window [m^2]
         self.z_tail = np.zeros(0)  # MRU samples before the piece (the FIR's memory)
         self.fc_tail = np.zeros(0)  # forecasts made before the piece, still to come true
 
@@ -108,6 +109,7 @@ class MetricSums:
         self.speed = max(self.speed, speed)
         self.pressure = max(self.pressure, pressure)
         j = slice(j0, j1)
+        self.mru_sq += float(np.sum((motion.z_meas[j] - motion.z[j]) ** 2))
         ref = motion.vz[j] if sc.speed_mode else motion.z[j]
         if fc is not None:
             est = fc[0][j] if not sc.speed_mode else fc[1][j]
@@ -129,7 +131,7 @@ class MetricSums:
         self.z_tail = zm[-(len(wp.w_pos) - 1):]
         # made h samples before its target: the horizon less the MRU's latency (the
         # forecast starts from the motion the latest sample measured, latency earlier)
-        h = int(round((wp.horizon - self.sc.system.mru.latency) / wp.dt))
+        h = int(round((wp.horizon - _forecast_lag(self.sc.system.mru)) / wp.dt))
         both = np.concatenate([self.fc_tail, np.column_stack([pos, vel]).ravel()])
         both = both.reshape(-1, 2)
         if len(both) < n_new + h:  # the start of the run: no forecast yet
@@ -165,6 +167,7 @@ class MetricSums:
             operator_speed=self.operator_speed,
             information_limit=(1.0 - self.info_err / self.abs_ref) if self.wiener is not None
             else float("nan"),
+            mru_heave_error=float(np.sqrt(self.mru_sq / n)),
         )
 
 
@@ -217,15 +220,25 @@ def information_limit_predictor(scenario: Scenario):
 
     A winch position at t_k depends on commands sent before t_k - tau, so on MRU
     samples up to t_(k-m-1) (tau = (m + f) dt): the forecast horizon is (m + 1) dt,
-    plus the MRU's latency (those samples measure the motion that much earlier).
+    plus the MRU's latency (those samples measure the motion that much earlier). An
+    inertial MRU: the forecast from its heave output with its filter, latency and error
+    spectrum (:meth:`heavecomp.predict.wiener.WienerPredictor.from_measurement`), its
+    latency part of the filter, so the horizon is (m + 1) dt.
     """
     from heavecomp.delay import DeadTime
     from heavecomp.simulation.signals import _wiener
 
     sc = scenario
     sy = sc.system
-    horizon = (DeadTime(sy.delay, sy.dt).whole + 1) * sy.dt + sy.mru.latency
-    return _wiener(sc.sea, sc.system.vessel, sc.system.dt, sc.system.mru.noise_std, horizon)
+    horizon = (DeadTime(sy.delay, sy.dt).whole + 1) * sy.dt + _forecast_lag(sy.mru)
+    return _wiener(sc.sea, sy.vessel, sy.dt, sy.mru.white_noise, horizon,
+                   sy.mru.inertial(sy.dt))
+
+
+def _forecast_lag(mru) -> float:
+    """The lag added to the information limit's horizon [s]: the MRU's latency, except an
+    inertial MRU's (its transfer carries it)."""
+    return 0.0 if mru.model == "inertial" else mru.latency
 
 
 def metrics_of(setup: RunSetup, tr: Traces, information_limit: bool = True) -> RunMetrics:
