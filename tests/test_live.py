@@ -434,8 +434,11 @@ def sessions(tmp_path_factory):
     third of a core); each test takes its own session's result (:class:`Forked`)."""
     from heavecomp.live.runtime import make_controller, warm_up
 
-    for name in ("pid-smith", "pid-smith-ar"):  # compiled once here, not in each child
-        warm_up(make_controller(name, "displacement"), seconds=3.0)
+    warm_up(make_controller("pid-smith", "displacement"), seconds=3.0)
+    # a throwaway session first, here: whatever a session compiles (with a cold numba
+    # cache) is then compiled once, not by three children at a time during their training
+    run_session("pid-smith-ar", LiveConfig(train=0.5, duration=1.5, stop_ramp=0.2),
+                SimConfig(S4), mru_port=0, winch_port=0, command_port=0)
     path = tmp_path_factory.mktemp("replay") / "rec.csv"
     return Forked({"faults": (_fault_job, (), {}), "replay": (_replay_job, (path,), {}),
                    "tss1": (_tss1_job, (), {}), "mru_faults": (_mru_faults_job, (), {}),

@@ -39,7 +39,11 @@ def _session(faults: FaultConfig):
 
 @pytest.fixture(scope="module")
 def clean_and_biased():
-    # the two sessions side by side (each in a forked child: a third of a core each)
+    # a throwaway session first (what a session compiles with a cold numba cache is then
+    # compiled once, not by both children during their training), then the two sessions
+    # side by side (each in a forked child: a third of a core each)
+    run_session("pid-smith-ar", LiveConfig(train=0.5, duration=1.5, stop_ramp=0.2),
+                SimConfig(S4), mru_port=0, winch_port=0, command_port=0)
     jobs = Forked({"clean": (_session, (FaultConfig(),), {}),
                    "biased": (_session, (FaultConfig(mru=("bias", 4.0, 3.5, 2.0)),), {})})
     return jobs.get("clean"), jobs.get("biased")
