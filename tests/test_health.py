@@ -1,4 +1,11 @@
-"""The controller's self-check (heavecomp.control.health): faults, fail-safe, recovery."""
+"""The controller's self-check (heavecomp.control.health): faults, fail-safe, recovery.
+
+Twin checks: the tests here that compare the compiled engine with the readable loop
+(``run_reference``, ``REFERENCE``) or the compiled controller with the readable one run
+the same kernels on both sides (:mod:`heavecomp.simulation.reference`), so they check
+the loop and the state keeping, not the maths; the references that share no code are
+in ``tests/test_independent_references.py``.
+"""
 
 from __future__ import annotations
 

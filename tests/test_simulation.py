@@ -1,9 +1,15 @@
-"""Tests of heavecomp.simulation: compiled engine vs readable reference, limits, seeds,
+"""Tests of heavecomp.simulation: compiled engine vs readable loop (twin checks), limits, seeds,
 the oracle bound, bumpless engagement, scenario validation.
 
 The crane-tip motion is made with the ``tip_vessel`` fixture (conftest.py), passed to
 every scenario: the real default vessel if its data files are shipped, else a
 heave-only parametric stand-in.
+
+Twin checks: the tests here that compare the compiled engine with the readable loop
+(``run_reference``, ``REFERENCE``) or the compiled controller with the readable one run
+the same kernels on both sides (:mod:`heavecomp.simulation.reference`), so they check
+the loop and the state keeping, not the maths; the references that share no code are
+in ``tests/test_independent_references.py``.
 """
 
 from __future__ import annotations
@@ -52,7 +58,7 @@ CASE_IDS = [f"{m}-{c}-op{op}" for m, c, op in CASES]
 
 
 @pytest.mark.parametrize(("mode", "ctrl", "op"), CASES, ids=CASE_IDS)
-def test_compiled_engine_equals_reference(short_runs, mode: str, ctrl: str, op: float) -> None:
+def test_twin_engine_equals_readable_loop(short_runs, mode: str, ctrl: str, op: float) -> None:
     fast, ref = short_runs[(mode, ctrl, op)]
     a, b = fast.traces, ref.traces
     assert len(a.y) == len(b.y) == int(round(SHORT["t_end"] / AHC_BENCH.system.dt)) + 1
@@ -91,7 +97,7 @@ LIMIT_CASES = [
 
 @pytest.mark.parametrize(("mode", "ctrl", "op"), LIMIT_CASES,
                          ids=[f"S6-{m}-{c}-op{op}" for m, c, op in LIMIT_CASES])  # fmt: skip
-def test_compiled_engine_equals_reference_at_the_limits(
+def test_twin_engine_equals_readable_loop_at_the_limits(
     tip_vessel, mode: str, ctrl: str, op: float
 ) -> None:
     sc = bench_scenario(S6, mode, 0, **SHORT, operator_speed=op, vessel=tip_vessel)
@@ -106,7 +112,7 @@ def test_compiled_engine_equals_reference_at_the_limits(
     assert np.all(np.isfinite(a.u)) and np.all((a.u >= lo) & (a.u <= hi))
 
 
-def test_compiled_engine_equals_reference_with_model_mismatch(tip_vessel) -> None:
+def test_twin_engine_equals_readable_loop_with_model_mismatch(tip_vessel) -> None:
     from heavecomp.delay import DeadTime
     from heavecomp.plant import DiscreteDrive
 
