@@ -90,9 +90,10 @@ def test_run_metrics_as_dict_and_report_units() -> None:
                    end_stop_fraction=0.0, spool_saturation_fraction=0.0,
                    speed_limit_fraction=0.02, stroke_guard_fraction=0.0, limit_fraction=0.03,
                    information_limit=0.95, fault_fraction=0.004, faults=1,
-                   operator_limited_fraction=1.0, operator_speed=0.2)
+                   operator_limited_fraction=1.0, operator_speed=0.2, mru_heave_error=0.03)
     d = m.as_dict()
-    assert d["accuracy"] == 0.9 and d["max_pressure"] == 2e7 and len(d) == 19
+    assert d["accuracy"] == 0.9 and d["max_pressure"] == 2e7 and len(d) == 20
+    assert d["mru_heave_error"] == 0.03
     assert d["faults"] == 1 and d["operator_speed"] == 0.2
     r = m.report()  # engineering units: %, m/min, bar
     assert r["accuracy_pct"] == pytest.approx(90.0) and r["max_speed_m_per_min"] == 30.0
