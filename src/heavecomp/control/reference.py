@@ -18,12 +18,14 @@ between the AR's samples).
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numba
 import numpy as np
 
 from heavecomp._validation import HeavecompInputError, require_positive
+from heavecomp.caches import CACHES
 from heavecomp.predict import RecursiveAR, fit_selected
 
 __all__ = ["FilteredDifferentiator", "ARHeavePredictor", "differentiator_coefficients",
@@ -163,6 +165,31 @@ def _ar_root_modulus(a: np.ndarray) -> float:
     return float(np.max(np.abs(np.roots(np.concatenate(([1.0], -a))))))
 
 
+def _fit_stable(data: bytes, max_order: int, forgetting: float) -> tuple[RecursiveAR, float]:
+    """The AR fitted to the samples ``data`` (float64 bytes): AIC order and least squares
+    (:func:`heavecomp.predict.fit_selected`), stepped down to a stable order; with its
+    largest root modulus [-].
+
+    Memoised (``"ar_fit"`` in :mod:`heavecomp.caches`): the runs of one sea and seed
+    train their ARs on the same samples (both modes of a controller; the Kalman fit's
+    probe and the run itself), ~8 ms each.
+    """
+    x = np.frombuffer(data, dtype=float)
+    model = fit_selected(x, max_order, forgetting=forgetting)
+    # a heave signal is stationary: a fitted AR whose roots lie outside the unit circle
+    # (a short training, an order near N/2) makes forecasts that explode within the
+    # horizon (10^5 m after 2 s of training, seen live): step the order down until the
+    # model is stable, as fit_selected does for a singular one
+    root = _ar_root_modulus(model.coefficients)
+    while root > AR_MAX_ROOT and model.order > 1:
+        model = RecursiveAR.from_batch(x, model.order - 1, forgetting=forgetting)
+        root = _ar_root_modulus(model.coefficients)
+    return model, root
+
+
+_FIT = CACHES.add("ar_fit", _fit_stable, maxsize=32)
+
+
 class ARHeavePredictor:
     """The paper's AR extremely short-term heave prediction (section 4.4), in a loop.
 
@@ -270,15 +297,9 @@ class ARHeavePredictor:
                 f"the AR predictor has only {len(data)} training samples; switch"
                 " compensation on later (at least 8 AR samples are needed)"
             )
-        model = fit_selected(data, self.max_order, forgetting=self.forgetting)
-        # a heave signal is stationary: a fitted AR whose roots lie outside the unit circle
-        # (a short training, an order near N/2) makes forecasts that explode within the
-        # horizon (10^5 m after 2 s of training, seen live): step the order down until the
-        # model is stable, as fit_selected does for a singular one
-        root = _ar_root_modulus(model.coefficients)
-        while root > AR_MAX_ROOT and model.order > 1:
-            model = RecursiveAR.from_batch(data, model.order - 1, forgetting=self.forgetting)
-            root = _ar_root_modulus(model.coefficients)
+        model, root = _FIT(np.ascontiguousarray(data, dtype=float).tobytes(), self.max_order,
+                           float(self.forgetting))
+        model = copy.deepcopy(model)  # the memo's stays as fitted
         if root > AR_MAX_ROOT:
             raise HeavecompInputError(
                 f"the AR model fitted to {len(data)} training samples is unstable (a root of"
