@@ -97,12 +97,13 @@ def test_caches_list_inspect_and_clear_by_name() -> None:
 
 
 def test_package_caches_are_registered_in_one_place() -> None:
+    import heavecomp.control.reference  # noqa: F401
     import heavecomp.control.tuning  # noqa: F401
     import heavecomp.simulation.setup  # noqa: F401
 
     assert set(caches.names()) >= {
         "tip_motion", "wiener_predictor", "drive", "plant", "tuned", "robust_tuning",
-        "delay_free_drive", "default_rao_table", "default_vessel",
+        "delay_free_drive", "default_rao_table", "default_vessel", "ar_fit",
     }
     assert caches.info() == caches.CACHES.info()
     with pytest.raises(KeyError):

@@ -4,7 +4,8 @@ heavecomp remembers a few expensive, pure results so that repeated runs do not
 recompute them: the crane-tip motion of a (sea, seed, vessel, ...)
 (:mod:`heavecomp.motion`) and the Wiener predictor of a sea
 (:mod:`heavecomp.simulation.signals`), the discretised drives and plants of a winch
-(:mod:`heavecomp.plant`), its PID tunings (:mod:`heavecomp.control.build`,
+(:mod:`heavecomp.plant`), the AR fits of training samples
+(:mod:`heavecomp.control.reference`), its PID tunings (:mod:`heavecomp.control.build`,
 :mod:`heavecomp.control.tuning`), and the default vessel and its RAO table
 (:mod:`heavecomp.vessel`). Each is a :class:`heavecomp._cache.Memo` keyed on every
 argument of the call, the vessel included, and registered here under a name;
