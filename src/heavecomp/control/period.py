@@ -517,8 +517,11 @@ def reset_predictors(pa, zk):
     a, P, hist, a0, P0 = ar_views(pa.ar)
     if not (np.all(np.isfinite(a)) and np.all(np.isfinite(P))
             and np.all(np.isfinite(hist)) and np.all(np.isfinite(pa.fc))):
-        a[:] = a0
-        P[:, :] = P0
+        p = a.shape[0]
+        for i in range(p):  # element by element: an array assignment compiles numba's
+            a[i] = a0[i]    # shape-mismatch message (~12 s from a cold cache)
+            for j in range(p):
+                P[i, j] = P0[i, j]
         hist[:] = zk
         pa.fc[:] = zk
     x = kf_views(pa.kf)[3]
