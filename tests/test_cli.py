@@ -141,3 +141,31 @@ def test_compare_quick(tmp_path: Path) -> None:
     assert all(row["stable"] == "True" for row in robust if row["controller"] == "recommended")
     for name in ("compare.png", "delay_sweep.png"):
         assert (tmp_path / name).stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("mode", ["displacement", "speed"])
+def test_simulate_text_leads_with_metres(mode: str) -> None:
+    # issue 19.8: the load's residual heights beside the tip's, then Pc or Hc by name;
+    # speed mode puts the position residual beside Hc
+    r = run("simulate", "--mode", mode, "--hs", "2", "--controller", "pid-smith-ar")
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert "significant height" in lines[1] and "largest height" in lines[1]
+    assert lines[2].split()[:3] == ["load", "(hook)", "residual"]
+    assert lines[3].split()[:3] == ["crane", "tip,", "uncompensated"]
+    assert "(2 std)" in lines[4] and "max |residual|" in lines[4]
+    name = "Hc (speed accuracy" if mode == "speed" else "Pc (displacement accuracy"
+    assert lines[5].strip().startswith(name)
+    if mode == "speed":
+        assert lines[6].strip().startswith("position residual beside Hc: significant height")
+    out = json.loads(run("simulate", "--mode", mode, "--hs", "2", "--controller",
+                         "pid-smith-ar", "--json").stdout)
+    assert f"{out['residual_significant_height_m']:.3f}" in lines[2]
+    assert f"{out['tip_max_height_m']:.3f}" in lines[3]
+    # the new keys beside the old ones, like for like
+    assert out["residual_significant_height_m"] == out["residual_significant_m"]
+    assert out["residual_max_amplitude_m"] == out["peak_residual_m"]
+    assert out["residual_significant_amplitude_m"] == pytest.approx(
+        out["residual_significant_m"] / 2, rel=1e-15)
+    assert out["residual_max_amplitude_m"] < out["residual_max_height_m"]
+    assert out["tip_significant_m"] < out["tip_max_height_m"] < 2.5 * out["tip_significant_m"]

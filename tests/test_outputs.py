@@ -64,3 +64,22 @@ def test_predict_out_writes_the_forecast_and_the_figure(
         np.abs(data["truth_m"][fc]))
     assert 100 * err == pytest.approx(printed["error_pct"], rel=1e-6)  # 10 digits kept
     assert (tmp_path / "p" / "fig4.png").stat().st_size > 10_000
+
+
+def test_run_png_title_leads_with_metres_and_names_what_ran() -> None:
+    from heavecomp.outputs import _figure_title
+
+    base = {"mode": "speed", "controller": "recommended", "accuracy_pct": 95.5, "seed": 0,
+            "residual_significant_height_m": 0.17, "residual_max_height_m": 0.2,
+            "tip_significant_m": 1.145, "hs_m": 2.0, "tp_s": 8.0, "spectrum": "jonswap",
+            "rig": {"source": "/x/rig-150t.toml"}, "benchmark": None}
+    first, second = _figure_title(base).splitlines()
+    assert first.startswith("load residual: significant height 0.170 m, largest height 0.200 m")
+    assert "uncompensated tip: significant height 1.145 m" in first
+    assert first.endswith("Hc (speed accuracy) 95.50 %")
+    assert second == ("speed mode, sea Hs 2 m, Tp 8 s (jonswap), controller recommended,"
+                      " rig rig-150t.toml, seed 0")
+    rec = _figure_title({**base, "mode": "displacement", "motion_file": "/d/basin.csv",
+                         "hs_m": 1.234, "tp_s": 9.87}).splitlines()
+    assert "Pc (displacement accuracy)" in rec[0]
+    assert "record basin.csv (estimated Hs 1.23 m, Tp 9.9 s)" in rec[1]

@@ -62,3 +62,20 @@ def test_the_readme_python_example_runs() -> None:
     res = scope["res"]  # the measured record's run, the last in the example
     assert res.controller == "pid-smith-ar" and res.scenario.t_end == scope["mm"].duration
     assert -1.0 < res.metrics.accuracy <= 1.0
+
+
+def test_printed_tables_lead_with_metres_the_readme_tables_do_not(capsys) -> None:
+    # issue 19.8: reproduce/compare print the load's residual [m] in each cell and the
+    # tip's significant height; the README's and the CSVs' tables keep their columns
+    from heavecomp import reporting
+
+    row = {"mode": "speed", "hs_m": 2.0, "tp_s": 8.0, "controller": "pid-smith-ar",
+           "paper_pct": 91.61, "information_limit_pct": 96.9, "mean_pct": 89.03,
+           "worst_pct": 89.03, "limit_fraction": 0.0, "residual_significant_m": 0.119,
+           "tip_significant_m": 1.145}
+    header, rows = reporting.table_rows([row], "speed", ["pid-smith-ar"])
+    assert header == ["h1/3 [m]", "Tp [s]", "paper [%]", "information limit [%]",
+                      "pid-smith-ar"] and rows[0][-1] == "89.03 / 89.03 (0.0)"
+    reporting.print_table([row], "speed", "Table 1", ["pid-smith-ar"])
+    out = capsys.readouterr().out
+    assert "0.119 m" in out and "1.145" in out and "Hc (speed accuracy)" in out

@@ -514,16 +514,19 @@ def _json_safe(obj: object) -> object:
 
 
 def _print_run(args: argparse.Namespace, out: dict, heading: str, ar_order: int) -> int:
-    """A run's figures: one JSON object (--json) or lines for a person."""
+    """A run's figures: one JSON object (--json) or lines for a person.
+
+    The lines lead with what the load does in metres (the residual's heights beside the
+    uncompensated tip's), then Pc or Hc by name, then the rest (issue 19, item 8)."""
     if args.json:
         print(json.dumps(_json_safe(out), allow_nan=False))
         return 0
-    name = "Hc (eq. 29)" if out["mode"] == "speed" else "Pc (eq. 30)"
-    info = out["information_limit_pct"]
-    limit = "" if not math.isfinite(info) else f" (information limit {info:.2f} %)"
-    print(f"{heading}: {name} = {out['accuracy_pct']:.2f} %{limit}")
-    for k in ("rms_efficiency_pct", "peak_residual_m", "residual_significant_m",
-              "residual_drift_m", "max_stroke_m", "max_speed_m_per_min",
+    print(f"{heading}:")
+    for line in _residual_lines(out):
+        print(f"  {line}")
+    for line in _accuracy_lines(out):
+        print(f"  {line}")
+    for k in ("residual_drift_m", "rms_efficiency_pct", "max_stroke_m", "max_speed_m_per_min",
               "max_pressure_bar", "relief_fraction", "end_stop_fraction",
               "spool_saturation_fraction", "speed_limit_fraction", "stroke_guard_fraction",
               "limit_fraction"):
@@ -539,6 +542,34 @@ def _print_run(args: argparse.Namespace, out: dict, heading: str, ar_order: int)
     for w in out.get("warnings", ()):
         print(f"  warning: {w}")
     return 0
+
+
+def _residual_lines(out: dict) -> list[str]:
+    """The load's residual motion in metres beside the tip's: heights, then amplitudes."""
+    rows = (("load (hook) residual", out["residual_significant_height_m"],
+             out["residual_max_height_m"]),
+            ("crane tip, uncompensated", out["tip_significant_m"], out["tip_max_height_m"]))
+    return [
+        f"{'motion [m], crest to trough':<28} {'significant height':>18} {'largest height':>15}",
+        *(f"  {name:<26} {sig:>12.3f} (4 std) {big:>15.3f}" for name, sig, big in rows),
+        f"residual amplitudes: significant {out['residual_significant_amplitude_m']:.3f} m"
+        f" (2 std), largest {out['residual_max_amplitude_m']:.3f} m (max |residual|)",
+    ]
+
+
+def _accuracy_lines(out: dict) -> list[str]:
+    """Pc or Hc by name, the information limit beside it; speed mode adds the position
+    residual (Hc scores the winch's speed; the load's displacement is what a lift sees)."""
+    speed = out["mode"] == "speed"
+    name = "Hc (speed accuracy, eq. 29)" if speed else "Pc (displacement accuracy, eq. 30)"
+    info = out["information_limit_pct"]
+    limit = "" if not math.isfinite(info) else f" (information limit {info:.2f} %)"
+    lines = [f"{name} = {out['accuracy_pct']:.2f} %{limit}"]
+    if speed:
+        lines.append(f"  position residual beside Hc: significant height"
+                     f" {out['residual_significant_height_m']:.3f} m (4 std), largest height"
+                     f" {out['residual_max_height_m']:.3f} m")
+    return lines
 
 
 def _simulate_record(args: argparse.Namespace, rig, controller: Any) -> int:

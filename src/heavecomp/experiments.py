@@ -63,6 +63,8 @@ def summarise(rows: list[BenchRow]) -> list[dict[str, object]]:
                 "rms_efficiency_pct": float(np.mean([m.rms_efficiency for m in met]) * 100),
                 "peak_residual_m": float(np.max([m.peak_residual for m in met])),
                 "residual_significant_m": float(np.mean([m.residual_significant for m in met])),
+                "residual_max_height_m": float(np.max([m.residual_max_height for m in met])),
+                "tip_significant_m": float(np.mean([m.tip_significant for m in met])),
                 "residual_drift_m": float(np.max([m.residual_drift for m in met])),
                 "max_stroke_m": float(np.max([m.max_stroke for m in met])),
                 "max_speed_m_per_min": float(np.max([m.max_speed for m in met]) * 60.0),

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from heavecomp._validation import HeavecompInputError
 
-__all__ = ["compensation_accuracy", "rms_efficiency", "RunMetrics", "running_mean_extreme"]
+__all__ = ["compensation_accuracy", "rms_efficiency", "RunMetrics", "running_mean_extreme",
+           "CrossingHeight", "max_crossing_height"]
 
 
 def _pair(output: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -66,9 +68,11 @@ class RunMetrics:
     rms_efficiency : float
         1 - RMS(residual)/RMS(crane-tip motion) in the compensated variable, a fraction.
     peak_residual : float
-        Largest |residual hook displacement| = |H - H_hat| [m] (both modes).
+        Largest |residual hook displacement| = |H - H_hat| [m] (both modes): an
+        amplitude, from the set position (also :attr:`residual_max_amplitude`).
     residual_significant : float
-        Significant residual hook displacement, 4 std(H - H_hat) [m].
+        Significant residual hook displacement, 4 std(H - H_hat) [m] (both modes): a
+        height, crest to trough (also reported as ``residual_significant_height_m``).
     residual_drift : float
         Largest |60 s running mean of H - H_hat| [m]: how far the load wanders from
         where the operator put it (a speed-mode controller that drifts shows here).
@@ -107,6 +111,27 @@ class RunMetrics:
         window [m]: the run's measured MRU heave error (a fault injected included).
         NaN where it was not computed. In ``simulate --json`` (``mru_heave_error_m``),
         not in :meth:`report`.
+    residual_max_height : float
+        Largest crest-to-trough height of the residual H - H_hat [m] (both modes), by
+        the zero up-crossing definition of wave heights (:class:`CrossingHeight`):
+        the like of :attr:`residual_significant` as the largest wave is of Hs. NaN
+        where it was not computed.
+    tip_significant : float
+        Significant height of the uncompensated crane-tip motion H, 4 std(H) over the
+        metric window [m]: what the load would move with no compensation. NaN where
+        it was not computed.
+    tip_max_height : float
+        Largest crest-to-trough height of H over the window [m] (zero up-crossing,
+        :class:`CrossingHeight`). NaN where it was not computed.
+
+    Notes
+    -----
+    The residual figures come in like-for-like pairs: heights (crest to trough)
+    ``residual_significant`` (4 std) beside ``residual_max_height``; amplitudes
+    :attr:`residual_significant_amplitude` (2 std, from the mean) beside
+    :attr:`residual_max_amplitude` (max |H - H_hat|). For a sinusoid of amplitude A:
+    significant amplitude sqrt(2) A, max amplitude A, significant height 2 sqrt(2) A,
+    max height 2 A.
     """
 
     accuracy: float
@@ -129,6 +154,19 @@ class RunMetrics:
     operator_limited_fraction: float = 0.0
     operator_speed: float = 0.0
     mru_heave_error: float = float("nan")
+    residual_max_height: float = float("nan")
+    tip_significant: float = float("nan")
+    tip_max_height: float = float("nan")
+
+    @property
+    def residual_significant_amplitude(self) -> float:
+        """Significant residual amplitude, 2 std(H - H_hat) [m] (half the height)."""
+        return 0.5 * self.residual_significant
+
+    @property
+    def residual_max_amplitude(self) -> float:
+        """Largest |H - H_hat| [m]: :attr:`peak_residual` under its amplitude name."""
+        return self.peak_residual
 
     def as_dict(self) -> dict[str, float]:
         """The metrics as a plain dict (SI units)."""
@@ -142,6 +180,12 @@ class RunMetrics:
             "rms_efficiency_pct": 100.0 * self.rms_efficiency,
             "peak_residual_m": self.peak_residual,
             "residual_significant_m": self.residual_significant,
+            "residual_significant_height_m": self.residual_significant,
+            "residual_max_height_m": self.residual_max_height,
+            "residual_significant_amplitude_m": self.residual_significant_amplitude,
+            "residual_max_amplitude_m": self.residual_max_amplitude,
+            "tip_significant_m": self.tip_significant,
+            "tip_max_height_m": self.tip_max_height,
             "residual_drift_m": self.residual_drift,
             "max_stroke_m": self.max_stroke,
             "max_speed_m_per_min": 60.0 * self.max_speed,
@@ -166,3 +210,60 @@ def running_mean_extreme(x: np.ndarray, window: int) -> float:
         return 0.0
     c = np.concatenate([[0.0], np.cumsum(x)])
     return float(np.max(np.abs(c[window:] - c[:-window])) / window)
+
+
+class CrossingHeight:
+    """The largest crest-to-trough height of a record fed in pieces (zero up-crossing).
+
+    As for waves (DNV-RP-C205 3.2.1): the record is cut at its zero up-crossings
+    (``x[i-1] < 0 <= x[i]``; level 0 is the set position, the residual and the tip
+    motion are deviations from it) and a wave's height is its max - min. The pieces
+    before the first and after the last crossing count too, so a record that never
+    crosses has its range. Fed in pieces (:meth:`add`), it gives what one
+    :meth:`add` of the whole record gives, exactly (only max, min and comparisons);
+    it holds three numbers between pieces.
+    """
+
+    def __init__(self) -> None:
+        self._prev = math.nan  # the last sample fed (NaN: none yet)
+        self._hi = -math.inf  # max and min of the wave still open [m]
+        self._lo = math.inf
+        self._best = 0.0  # the largest closed wave [m]
+
+    def add(self, x: np.ndarray) -> None:
+        """Fold in the next samples of the record."""
+        x = np.asarray(x, dtype=float)
+        if x.size == 0:
+            return
+        before = np.concatenate([[self._prev], x[:-1]])
+        starts = np.flatnonzero((before < 0.0) & (x >= 0.0))  # NaN < 0 is False
+        head = x[:starts[0]] if starts.size else x
+        if head.size:
+            self._hi = max(self._hi, float(head.max()))
+            self._lo = min(self._lo, float(head.min()))
+        if starts.size:
+            self._close()
+            rest = x[starts[0]:]
+            idx = starts - starts[0]
+            hi = np.maximum.reduceat(rest, idx)
+            lo = np.minimum.reduceat(rest, idx)
+            if hi.size > 1:
+                self._best = max(self._best, float(np.max(hi[:-1] - lo[:-1])))
+            self._hi, self._lo = float(hi[-1]), float(lo[-1])
+        self._prev = float(x[-1])
+
+    def _close(self) -> None:
+        if self._hi >= self._lo:
+            self._best = max(self._best, self._hi - self._lo)
+
+    @property
+    def value(self) -> float:
+        """The largest height of everything fed, the wave still open included [m]."""
+        return max(self._best, self._hi - self._lo) if self._hi >= self._lo else self._best
+
+
+def max_crossing_height(x: np.ndarray) -> float:
+    """Largest crest-to-trough height of ``x`` by zero up-crossing [m] (:class:`CrossingHeight`)."""
+    h = CrossingHeight()
+    h.add(x)
+    return h.value

@@ -6,7 +6,9 @@ rename), so that an interrupted run leaves no half-written file:
 * ``timeseries.parquet`` (pyarrow, the ``io`` extra) or ``timeseries.csv``: one row per
   controller period, SI units in the column names;
 * ``run.json``: the run's figures (the same object as ``simulate --json``);
-* ``run.png``: crane tip, hook and residual over the run, the spool command below.
+* ``run.png``: led by the load's residual in metres beside the tip's and Pc or Hc by name
+  (the title, with mode, sea or record, controller and rig); the whole run, a 60 s zoom
+  and the spectra (Welch) of the tip and the residual.
 """
 
 from __future__ import annotations
@@ -84,27 +86,87 @@ def _write_csv(path: Path, cols: dict[str, np.ndarray]) -> None:
     _atomic(path, write)
 
 
-def _figure(path: Path, cols: dict[str, np.ndarray], title: str) -> None:
+def _figure(path: Path, cols: dict[str, np.ndarray], summary: dict[str, Any],
+            t_metric: float) -> None:
+    """``run.png``: the whole run, a 60 s zoom about the largest residual, the spectra."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from scipy.signal import welch
 
-    t = cols["t_s"]
-    fig, (a, b) = plt.subplots(2, 1, sharex=True, figsize=(10, 6),
-                               gridspec_kw={"height_ratios": [2, 1]})
-    a.plot(t, cols["tip_z_m"], lw=0.7, label="crane tip z")
-    a.plot(t, cols["hook_y_m"], lw=0.7, label="winch payout y")
-    a.plot(t, cols["residual_m"], lw=0.9, label="load's residual motion")
-    a.set_ylabel("m")
-    a.legend(loc="upper right", fontsize=8)
-    a.set_title(title, fontsize=10)
-    b.plot(t, cols["command"], lw=0.6, color="k")
-    b.set_ylabel("spool command [-]")
-    b.set_xlabel("t [s]")
+    t, z, y, r = cols["t_s"], cols["tip_z_m"], cols["hook_y_m"], cols["residual_m"]
+    dt = float(t[1] - t[0])
+    w = t >= t_metric - 1e-9
+    fig = plt.figure(figsize=(11, 8.5))
+    grid = fig.add_gridspec(3, 1, height_ratios=[1, 1, 1.1])
+    whole, zoom, spec = (fig.add_subplot(grid[i]) for i in range(3))
+    for ax in (whole, zoom):
+        ax.plot(t, z, lw=0.6, color="tab:blue", label="crane tip z (uncompensated)")
+        ax.plot(t, r, lw=0.7, color="tab:red", label="load's residual z - y")
+        ax.axvspan(t[0], t_metric, color="0.9", lw=0)
+        ax.set_ylabel("m")
+        ax.grid(alpha=0.3)
+    zoom.plot(t, y, lw=0.6, color="tab:green", ls="--", label="winch payout y")
+    whole.set_title("whole run (grey: before the metric window; before engagement the residual"
+                    " is the tip's motion)", fontsize=9, loc="left")
+    whole.legend(loc="upper right", fontsize=8, ncol=2)
+    k = int(np.flatnonzero(w)[0] + np.argmax(np.abs(r[w])))  # the largest |residual|
+    t0 = float(np.clip(t[k] - 30.0, t_metric, max(t_metric, t[-1] - 60.0)))
+    zoom.set_xlim(t0, t0 + 60.0)
+    sl = (t >= t0) & (t <= t0 + 60.0)
+    lo, hi = min(z[sl].min(), r[sl].min()), max(z[sl].max(), y[sl].max(), r[sl].max())
+    zoom.set_ylim(lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo))
+    zoom.set_title("60 s zoom about the largest |residual|", fontsize=9, loc="left")
+    zoom.legend(loc="upper right", fontsize=8, ncol=3)
+    zoom.set_xlabel("t [s]")
+    n = int(np.count_nonzero(w))
+    nper = min(n, int(round(200.0 / dt)))  # 200 s segments: 0.005 Hz resolution
+    top = 0.0
+    for x, label, color in ((z, "crane tip", "tab:blue"), (r, "residual", "tab:red")):
+        f, pxx = welch(x[w], fs=1.0 / dt, nperseg=nper)
+        spec.loglog(f[1:], pxx[1:], lw=0.8, color=color, label=label)
+        top = max(top, float(pxx[1:].max()))
+    spec.set_xlim(max(1.0 / (nper * dt), 0.01), min(10.0, 0.5 / dt))  # the wave band and up
+    spec.set_ylim(top * 1e-8, top * 3.0)  # eight decades: rounding floors left out
+    spec.set_xlabel("frequency [Hz]")
+    spec.set_ylabel("PSD [m²/Hz]")
+    spec.set_title(f"spectra over the metric window (Welch, {nper * dt:.0f} s segments)",
+                   fontsize=9, loc="left")
+    spec.grid(alpha=0.3, which="both")
+    spec.legend(loc="upper right", fontsize=8)
+    fig.suptitle(_figure_title(summary), fontsize=10, x=0.01, ha="left")
     fig.tight_layout()
-    _atomic(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
+    _atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     plt.close(fig)
+
+
+def _figure_title(summary: dict[str, Any]) -> str:
+    """Two lines: the residual in metres beside the tip and Pc or Hc, then what ran."""
+    def m(key: str) -> str:
+        v = summary.get(key)
+        return "n/a" if v is None else f"{v:.3f} m"
+
+    speed = summary.get("mode") == "speed"
+    acc = summary.get("accuracy_pct")
+    name = "Hc (speed accuracy)" if speed else "Pc (displacement accuracy)"
+    first = (f"load residual: significant height {m('residual_significant_height_m')},"
+             f" largest height {m('residual_max_height_m')}; uncompensated tip: significant"
+             f" height {m('tip_significant_m')}; {name} "
+             + ("n/a" if acc is None else f"{acc:.2f} %"))
+    if summary.get("motion_file"):
+        sea = (f"record {Path(str(summary['motion_file'])).name} (estimated Hs"
+               f" {summary.get('hs_m', float('nan')):.2f} m, Tp {summary.get('tp_s', 0):.1f} s)")
+    else:
+        sea = (f"sea Hs {summary.get('hs_m', float('nan')):g} m, Tp"
+               f" {summary.get('tp_s', float('nan')):g} s ({summary.get('spectrum', '?')})")
+    rig = summary.get("rig") or {}
+    source = str(rig.get("source", "built-in"))
+    rig_name = "built-in" if source == "built-in" else Path(source).name
+    bench = f", {summary['benchmark']}" if summary.get("benchmark") else ""
+    second = (f"{summary.get('mode')} mode, {sea}, controller {summary.get('controller')},"
+              f" rig {rig_name}{bench}, seed {summary.get('seed')}")
+    return f"{first}\n{second}"
 
 
 def write_run(out: Path, summary: dict[str, Any], traces: Any = None, motion: Any = None,
@@ -132,8 +194,7 @@ def write_run(out: Path, summary: dict[str, Any], traces: Any = None, motion: An
             _write_csv(series, cols)
         written.append(series)
         fig = out / "run.png"
-        _figure(fig, cols, f"{summary.get('controller')} {summary.get('mode')}:"
-                f" accuracy {summary.get('accuracy_pct', float('nan')):.2f} %")
+        _figure(fig, cols, summary, scenario.t_metric)
         written.append(fig)
     path = out / "run.json"
     write_text_atomic(path, json.dumps(summary, indent=2) + "\n")

@@ -70,26 +70,36 @@ def _cell(r: dict[str, object]) -> str:
     return f"{float(r['mean_pct']):.2f} / {float(r['worst_pct']):.2f} ({lim:.1f})"
 
 
-def table_rows(summary: Sequence[dict[str, object]], mode: str, controllers: Sequence[str]
-               ) -> tuple[list[str], list[list[str]]]:
+def _metres_cell(r: dict[str, object]) -> str:
+    """The load's residual significant height [m], then :func:`_cell` below it."""
+    return f"{float(r['residual_significant_m']):.3f} m\n{_cell(r)}"
+
+
+def table_rows(summary: Sequence[dict[str, object]], mode: str, controllers: Sequence[str],
+               metres: bool = False) -> tuple[list[str], list[list[str]]]:
     """Header and rows of Table 1 (speed) or 2 (displacement): one row per sea state.
 
     Each controller's cell is 'mean / worst (limits)': the accuracy over the seeds
     [%] and the mean fraction of time at any limit [%]; the information limit
-    (mean over seeds) and the paper's value stand beside them.
+    (mean over seeds) and the paper's value stand beside them. With ``metres`` (the
+    printed tables, not the README's or the CSVs') each cell leads with the load's
+    residual significant height [m] (4 std, mean over seeds), and a column gives the
+    uncompensated tip's significant height [m].
     """
     rows = [r for r in summary if r["mode"] == mode]
     cases = sorted({(float(r["hs_m"]), float(r["tp_s"])) for r in rows})
-    header = ["h1/3 [m]", "Tp [s]", "paper [%]", "information limit [%]",
-              *(f"{c}" for c in controllers)]
+    header = ["h1/3 [m]", "Tp [s]", *(["tip sig. height [m]"] if metres else []),
+              "paper [%]", "information limit [%]", *(f"{c}" for c in controllers)]
+    cell = _metres_cell if metres else _cell
     out = []
     for hs, tp in cases:
         sel = {r["controller"]: r for r in rows
                if (float(r["hs_m"]), float(r["tp_s"])) == (hs, tp)}
         first = next(iter(sel.values()))
-        out.append([f"{hs:g}", f"{tp:g}", f"{float(first['paper_pct']):.2f}",
+        tip = [f"{float(first.get('tip_significant_m', float('nan'))):.3f}"] if metres else []
+        out.append([f"{hs:g}", f"{tp:g}", *tip, f"{float(first['paper_pct']):.2f}",
                     f"{float(first['information_limit_pct']):.2f}",
-                    *(_cell(sel[c]) if c in sel else "-" for c in controllers)])
+                    *(cell(sel[c]) if c in sel else "-" for c in controllers)])
     return header, out
 
 
@@ -97,16 +107,21 @@ def print_table(
     summary: Sequence[dict[str, object]], mode: str, title: str, controllers: Sequence[str]
 ) -> None:
     """Print one paper table with our results beside the paper's, using rich."""
+    from rich.markup import escape
     from rich.table import Table
 
     from heavecomp._console import console as _console
 
-    header, rows = table_rows(summary, mode, controllers)
-    t = Table(title=title, caption="cells: mean / worst over seeds [%] (time at any limit [%])")
+    header, rows = table_rows(summary, mode, controllers, metres=True)
+    acc = "Hc (speed accuracy)" if mode == "speed" else "Pc (displacement accuracy)"
+    # escaped: rich would read "[m]" as a style tag and drop it
+    t = Table(title=escape(title), caption=escape(
+        f"{acc}; cells: the load's residual significant height [m] (4 std, mean over"
+        " seeds), then the accuracy mean / worst over seeds [%] (time at any limit [%])"))
     for h in header:
-        t.add_column(h, justify="right")
+        t.add_column(escape(h), justify="right")
     for row in rows:
-        t.add_row(*row)
+        t.add_row(*(escape(c) for c in row))
     _console().print(t)
 
 

@@ -11,7 +11,7 @@ import numba
 import numpy as np
 
 from heavecomp._validation import HeavecompInputError
-from heavecomp.metrics import RunMetrics, running_mean_extreme
+from heavecomp.metrics import CrossingHeight, RunMetrics, running_mean_extreme
 from heavecomp.scenarios import Scenario
 from heavecomp.simulation.setup import (
     FAULT,
@@ -65,6 +65,9 @@ class MetricSums:
         self.window = max(1, int(round(drift_window / sc.system.dt)))
         self.res_tail = np.zeros(0)
         self.drift = 0.0
+        self.res_height = CrossingHeight()  # the residual's largest height, streamed
+        self.tip_sum = self.tip_sq = 0.0  # sums of z and z^2 over the window
+        self.tip_height = CrossingHeight()
         self.wiener = information_limit_predictor(sc) if information_limit else None
         self.info_err = 0.0
         self.mru_sq = 0.0  # sum of (z_meas - z)^2 over the window [m^2]
@@ -105,10 +108,15 @@ class MetricSums:
         both = np.concatenate([self.res_tail, residual])
         self.drift = max(self.drift, running_mean_extreme(both, self.window))
         self.res_tail = both[-(self.window - 1):] if self.window > 1 else np.zeros(0)
+        self.res_height.add(residual)
         self.stroke = max(self.stroke, stroke)
         self.speed = max(self.speed, speed)
         self.pressure = max(self.pressure, pressure)
         j = slice(j0, j1)
+        tip = np.asarray(motion.z[j], dtype=float)
+        self.tip_sum += float(np.sum(tip))
+        self.tip_sq += float(np.dot(tip, tip))
+        self.tip_height.add(tip)
         self.mru_sq += float(np.sum((motion.z_meas[j] - motion.z[j]) ** 2))
         ref = motion.vz[j] if sc.speed_mode else motion.z[j]
         if fc is not None:
@@ -146,6 +154,7 @@ class MetricSums:
             raise HeavecompInputError("no motion in the metric window: metrics are undefined")
         n = self.count
         var = max(self.res_sq / n - (self.res_sum / n) ** 2, 0.0)
+        tip_var = max(self.tip_sq / n - (self.tip_sum / n) ** 2, 0.0)
         return RunMetrics(
             accuracy=1.0 - self.abs_err / self.abs_ref,
             rms_efficiency=1.0 - float(np.sqrt(self.sq_err / self.sq_ref)),
@@ -168,6 +177,9 @@ class MetricSums:
             information_limit=(1.0 - self.info_err / self.abs_ref) if self.wiener is not None
             else float("nan"),
             mru_heave_error=float(np.sqrt(self.mru_sq / n)),
+            residual_max_height=self.res_height.value,
+            tip_significant=4.0 * float(np.sqrt(tip_var)),
+            tip_max_height=self.tip_height.value,
         )
 
 
