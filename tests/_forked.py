@@ -71,3 +71,9 @@ class Forked:
         if status != "ok":
             raise RuntimeError(f"job {name!r} failed in its child:\n{value}")
         return value
+
+    def get_all(self) -> dict[str, Any]:
+        """Every job's result, ``{name: result}`` (waiting for all of them)."""
+        names = [n for n, _ in self._pending] + [n for n, _ in self._running.values()]
+        names += list(self._done)
+        return {n: self.get(n) for n in names}

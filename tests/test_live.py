@@ -440,10 +440,13 @@ def sessions(tmp_path_factory):
     run_session("pid-smith-ar", LiveConfig(train=0.5, duration=1.5, stop_ramp=0.2),
                 SimConfig(S4), mru_port=0, winch_port=0, command_port=0)
     path = tmp_path_factory.mktemp("replay") / "rec.csv"
-    return Forked({"faults": (_fault_job, (), {}), "replay": (_replay_job, (path,), {}),
+    jobs = Forked({"faults": (_fault_job, (), {}), "replay": (_replay_job, (path,), {}),
                    "tss1": (_tss1_job, (), {}), "mru_faults": (_mru_faults_job, (), {}),
                    "training_gap": (_training_gap_job, (), {}),
                    "winch": (_winch_job, (), {})}, width=3)
+    # every session ends here, before any test goes on: no child runs beside the
+    # timing-sensitive loops of the other tests
+    return jobs.get_all()
 
 
 @pytest.fixture(scope="module")
