@@ -151,3 +151,14 @@ def test_gate_codes_of_a_record_refuse_a_spike() -> None:
     z[40] = 500.0
     codes = gate_codes(z, 0.5)
     assert codes[40] == 2 and np.count_nonzero(codes != TAKEN) == 1
+
+
+def test_the_measurement_state_begins_with_the_gate_state() -> None:
+    # period.MeasureState repeats GateState's fields first and in its order (a typed
+    # NamedTuple numba keeps in registers); MeasureState.fresh and the gate's calls rely on it
+    from heavecomp.control.gate import GateState
+    from heavecomp.control.period import MeasureState
+
+    n = len(GateState._fields)
+    assert MeasureState._fields[:n] == GateState._fields
+    assert tuple(MeasureState.fresh())[:n] == tuple(GateState.fresh())

@@ -115,6 +115,15 @@ def _autocovariance_czt(omega: np.ndarray, ws: np.ndarray, lags: np.ndarray,
     return (out * np.exp(1j * omega[0] * lags)).real
 
 
+def _lags(dt: float, noise_std: float, horizon: float, memory: float) -> np.ndarray:
+    """The predictor's lags 0, dt, ... over ``memory`` [s], the arguments checked."""
+    require_positive("dt [s]", dt)
+    require_nonnegative("noise_std [m]", noise_std)
+    require_nonnegative("horizon [s]", horizon)
+    n = int(round(require_positive("memory [s]", memory) / dt))
+    return np.arange(n) * dt
+
+
 @dataclass(frozen=True)
 class WienerPredictor:
     """FIR weights of the optimal tau-ahead predictor of z and dz/dt.
@@ -165,23 +174,14 @@ class WienerPredictor:
         memory : float
             Length of the past used [s].
         """
-        from scipy.linalg import solve_toeplitz
-
-        require_positive("dt [s]", dt)
-        require_nonnegative("noise_std [m]", noise_std)
-        require_nonnegative("horizon [s]", horizon)
-        n = int(round(require_positive("memory [s]", memory) / dt))
-        lags = np.arange(n) * dt
+        lags = _lags(dt, noise_std, horizon, memory)
         col = autocovariance(omega, s, lags)
         r0 = float(col[0])
         col = col.copy()
         col[0] += max(noise_std**2, 1e-12 * r0)  # a tiny floor keeps noise-free cases regular
         b_pos = autocovariance(omega, s, horizon + lags)
         b_vel = autocovariance(omega, s, horizon + lags, derivative=1)
-        w_pos = solve_toeplitz(col, b_pos)
-        w_vel = solve_toeplitz(col, b_vel)
-        err = r0 - float(w_pos @ b_pos)
-        return cls(dt, horizon, w_pos, w_vel, err, r0)
+        return cls._solved(dt, horizon, col, b_pos, b_vel, r0)
 
     @classmethod
     def from_measurement(
@@ -219,13 +219,7 @@ class WienerPredictor:
         memory : float
             Length of the past used [s].
         """
-        from scipy.linalg import solve_toeplitz
-
-        require_positive("dt [s]", dt)
-        require_nonnegative("noise_std [m]", noise_std)
-        require_nonnegative("horizon [s]", horizon)
-        n = int(round(require_positive("memory [s]", memory) / dt))
-        lags = np.arange(n) * dt
+        lags = _lags(dt, noise_std, horizon, memory)
         h = np.asarray(transfer, dtype=complex)
         s = np.asarray(s, dtype=float)
         r0 = float(autocovariance(omega, s, lags[:1])[0])
@@ -235,6 +229,16 @@ class WienerPredictor:
         cross = s * np.conj(h)
         b_pos = autocovariance(omega, cross, horizon + lags)
         b_vel = autocovariance(omega, cross, horizon + lags, derivative=1)
+        return cls._solved(dt, horizon, col, b_pos, b_vel, r0)
+
+    @classmethod
+    def _solved(cls, dt: float, horizon: float, col: np.ndarray, b_pos: np.ndarray,
+                b_vel: np.ndarray, r0: float) -> WienerPredictor:
+        """The predictor from the normal equations: the measurement's autocovariance
+        ``col`` (a Toeplitz column) against its cross-covariances ``b_pos``, ``b_vel`` with
+        the motion and its speed tau ahead; ``r0`` the motion's variance [m^2]."""
+        from scipy.linalg import solve_toeplitz
+
         w_pos = solve_toeplitz(col, b_pos)
         w_vel = solve_toeplitz(col, b_vel)
         err = r0 - float(w_pos @ b_pos)
